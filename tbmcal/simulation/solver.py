@@ -154,6 +154,10 @@ class Solver:
                  H=beta * dt * dt * nl.gauges @ W),
         )  # fmt: skip
 
+    def path_for(self, model: Model | None = None) -> str:
+        """The path (``modal`` or ``dense``) this solver takes for ``model``."""
+        return self._prepare(model or self.model, 1.0).path
+
     # -- running -------------------------------------------------------------------------
     def run(self, model: Model | None = None, *, load_scale: float = 1.0) -> SimulationResult:
         """Simulate ``model`` (default: the solver's own) from rest over the grid."""

@@ -1,0 +1,223 @@
+"""The public operations behind the commands: simulate, modal, check (fit lives in .fitting).
+
+Each takes a config (a path or a loaded :class:`Config`), does its work, writes its files and
+returns a plain result the caller can print or inspect. The CLI is one caller among others.
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ._io import atomic_write_text
+from .config import Config, Scenario, build_scenario, load_config
+from .config.yaml_io import load_yaml
+from .exceptions import ConfigError, DataError, TbmcalError
+from .model import Modes, modal_analysis
+from .simulation import SimulationResult, check_time_step
+
+UNITS = {"acceleration": "m/s2", "velocity": "m/s", "displacement": "m"}
+
+
+def _config(config: str | Path | Config) -> Config:
+    return config if isinstance(config, Config) else load_config(config)
+
+
+def read_params(path: str | Path) -> dict[str, float]:
+    """Calibrated values from a ``calibrated.yaml`` (its ``calibration.parameters`` block) or
+    from a flat YAML mapping ``{name: value}``."""
+    data = load_yaml(path)
+    if isinstance(data, Mapping) and isinstance(data.get("calibration"), Mapping):
+        values = data["calibration"].get("parameters")
+    else:
+        values = data
+    if not isinstance(values, Mapping) or not values:
+        raise ConfigError("expected calibration.parameters or a mapping {name: value}",
+                          file=str(path))  # fmt: skip
+    out = {}
+    for k, v in values.items():
+        if isinstance(v, Mapping):
+            v = v.get("value")
+        try:
+            out[str(k)] = float(v)
+        except (TypeError, ValueError):
+            raise ConfigError(f"expected a number, found {v!r}", key=str(k),
+                              file=str(path)) from None  # fmt: skip
+    return out
+
+
+def scenario_for(config: str | Path | Config, params: Mapping[str, float] | None = None,
+                 *, check: bool = True) -> Scenario:  # fmt: skip
+    """The config's scenario with ``params`` (calibrated values) in place; unknown names are
+    ConfigErrors naming the nearest valid one."""
+    cfg = _config(config)
+    if params:
+        sc = build_scenario(cfg, check=check)
+        valid = set(sc.value_names())
+        for name in params:
+            if name not in valid:
+                from ._validate import suggestion
+
+                raise ConfigError(f"unknown parameter '{name}'; {suggestion(name, valid)}",
+                                  key="--params", file=cfg.file)  # fmt: skip
+        return build_scenario(cfg, params=params, check=False)
+    return build_scenario(cfg, check=check)
+
+
+def band_upper_hz(scenario: Scenario) -> float:
+    """Upper edge of the analysis band: the low-pass of the measurement, else Nyquist."""
+    m = scenario.measurement
+    lp = getattr(m, "lowpass_hz", None) if m is not None else None
+    return float(lp) if lp else 0.5 / scenario.model.dt
+
+
+@dataclass(frozen=True)
+class SimulateOutput:
+    """What ``simulate`` wrote and computed."""
+
+    result: SimulationResult
+    rms: dict[str, float]
+    files: list[Path] = field(default_factory=list)
+
+
+def simulate(config: str | Path | Config, *, params: Mapping[str, float] | None = None,
+             out: str | Path | None = None) -> SimulateOutput:  # fmt: skip
+    """Run the model once; write ``simulated.csv`` (time + one column per sensor, SI) and
+    ``rms.csv`` (sensor, rms, units) into the run directory. A failed (diverged) run raises
+    :class:`~tbmcal.TbmcalError` after writing nothing."""
+    cfg = _config(config)
+    sc = scenario_for(cfg, params)
+    check_time_step(modal_analysis(sc.model).frequencies_hz, sc.model.dt, band_upper_hz(sc))
+    scale = float((params or {}).get("load_scale", 1.0))
+    res = sc.solver().run(load_scale=scale)
+    if not res.ok:
+        raise SimulationFailed(f"simulation failed: {res.message}")
+    window = slice(None)
+    if sc.measurement is not None:
+        i0, i1 = sc.measurement.window_indices(res.time)
+        window = slice(i0, i1)
+    rms = {n: float(np.sqrt(np.mean(res.outputs[i, window] ** 2))) for i, n in
+           enumerate(res.names)}  # fmt: skip
+    run_dir = cfg.run_dir(str(out) if out else None)
+    frame = pd.DataFrame({"time_s": res.time, **dict(zip(res.names, res.outputs, strict=True))})
+    buf = io.StringIO()
+    frame.to_csv(buf, index=False, float_format="%.9g")
+    atomic_write_text(run_dir / "simulated.csv", buf.getvalue())
+    rows = ["sensor,rms,units"] + [
+        f"{s.name},{rms[s.name]:.9g},{UNITS[s.quantity]}" for s in sc.sensors
+    ]
+    atomic_write_text(run_dir / "rms.csv", "\n".join(rows) + "\n")
+    return SimulateOutput(res, rms, [run_dir / "simulated.csv", run_dir / "rms.csv"])
+
+
+class SimulationFailed(TbmcalError):
+    """The model diverged or the nonlinear solve failed (a run failure, exit code 3)."""
+
+
+def modal(config: str | Path | Config, *, params: Mapping[str, float] | None = None,
+          out: str | Path | None = None, write: bool = True) -> Modes:  # fmt: skip
+    """Natural frequencies and mode shapes; writes ``modes.csv`` (one row per mode)."""
+    cfg = _config(config)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # no time grid or data needed for modes
+        sc = scenario_for(cfg, params) if params else None
+    if sc is None:
+        from .model import build_model
+
+        spec = dict(cfg.data["model"])
+        spec.pop("solver", None)
+        try:
+            model = build_model(spec)
+        except (ConfigError, DataError) as exc:
+            raise exc.located(file=cfg.file) from None
+    else:
+        model = sc.model
+    modes = modal_analysis(model)
+    if write:
+        run_dir = cfg.run_dir(str(out) if out else None)
+        atomic_write_text(run_dir / "modes.csv", modes_frame(modes).to_csv(index=False))
+    return modes
+
+
+def modes_frame(modes: Modes) -> pd.DataFrame:
+    rows = []
+    for r in modes.table():
+        kin = r["kinetic_energy_shares"]
+        top = sorted(kin, key=kin.get, reverse=True)[:3]
+        rows.append({
+            "index": r["index"],
+            "frequency_hz": r["frequency_hz"],
+            "damping_ratio": r["damping_ratio"],
+            "dominant_dof": r["dominant_dof"],
+            "dominant_body": r["dominant_body"],
+            "dominant_spring": r["dominant_spring"],
+            "kinetic_energy": "; ".join(f"{b} {kin[b]:.0%}" for b in top),
+        })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+@dataclass(frozen=True)
+class CheckSummary:
+    """What ``check`` found: the model, loads, sensors, data quality and warnings."""
+
+    config: str
+    dofs: int
+    springs: int
+    nonlinear_springs: int
+    path: str
+    steps: int
+    dt: float
+    loads: list[str]
+    sensors: list[dict[str, Any]]
+    first_frequencies_hz: list[float]
+    warnings: list[str]
+    quality: Any = None  # pandas DataFrame of the data quality, when there is a measurement
+
+    def as_dict(self) -> dict[str, Any]:
+        d = {k: v for k, v in self.__dict__.items() if k != "quality"}
+        if self.quality is not None:
+            d["quality"] = self.quality.to_dict(orient="records")
+        return d
+
+
+def check(config: str | Path | Config) -> CheckSummary:
+    """Validate the config and its data without running a fit."""
+    cfg = _config(config)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sc = build_scenario(cfg)
+        modes = modal_analysis(sc.model)
+        check_time_step(modes.frequencies_hz, sc.model.dt, band_upper_hz(sc))
+        quality = None
+        if sc.measurement is not None:
+            quality = sc.measurement.quality()
+    path = sc.solver().path_for()
+    return CheckSummary(
+        config=cfg.file or "<memory>",
+        dofs=sc.model.n_dofs,
+        springs=len(sc.model.springs),
+        nonlinear_springs=sum(s.nonlinear for s in sc.model.springs),
+        path=path,
+        steps=int(sc.t.size),
+        dt=sc.model.dt,
+        loads=[ld.label for ld in sc.loads],
+        sensors=[
+            {
+                "name": s.name,
+                "gauge": dict(s.gauge),
+                "quantity": s.quantity,
+                "channel": sc.channels.get(s.name),
+            }
+            for s in sc.sensors
+        ],  # fmt: skip
+        first_frequencies_hz=[float(f) for f in modes.frequencies_hz[:6]],
+        warnings=[str(w.message) for w in caught],
+        quality=quality,
+    )

@@ -1,0 +1,177 @@
+"""The ``tbmcal`` command line. Exit codes: 0 done, 1 bad input, 2 usage, 3 run failed."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+from . import __version__
+
+EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_FAILED = 0, 1, 2, 3
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", metavar="DIR", help="run directory (default: reports/<name>/)")
+    p.add_argument("--seed", type=int, help="random seed (overrides calibrate.seed)")
+    p.add_argument("--quiet", action="store_true", help="no progress, only errors")
+    p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="tbmcal", description=__doc__)
+    ap.add_argument("--version", action="version", version=f"tbmcal {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("simulate", help="run the model once, write simulated.csv and rms.csv")
+    p.add_argument("config")
+    p.add_argument("--params", metavar="YAML", help="calibrated.yaml or {name: value} YAML")
+    _common(p)
+
+    p = sub.add_parser("modal", help="natural frequencies and mode shapes, write modes.csv")
+    p.add_argument("config")
+    p.add_argument("--params", metavar="YAML", help="calibrated.yaml or {name: value} YAML")
+    _common(p)
+
+    p = sub.add_parser("check", help="validate the config and data without running a fit")
+    p.add_argument("config")
+    p.add_argument("--expand", action="store_true",
+                   help="print the explicit model (bodies, springs, ...) of a template")  # fmt: skip
+    _common(p)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if not args.debug:
+        warnings.showwarning = _show_warning
+    try:
+        return COMMANDS[args.command](args)
+    except KeyboardInterrupt:
+        print("tbmcal: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+    except Exception as exc:  # noqa: BLE001 - one place turns errors into exit codes
+        from .api import SimulationFailed
+        from .exceptions import TbmcalError
+
+        if args.debug:
+            raise
+        if isinstance(exc, SimulationFailed):
+            print(f"tbmcal: {exc}", file=sys.stderr)
+            return EXIT_FAILED
+        if isinstance(exc, TbmcalError):
+            print(f"tbmcal: error: {exc}", file=sys.stderr)
+            return EXIT_INPUT
+        print(f"tbmcal: internal error: {type(exc).__name__}: {exc} (rerun with --debug for "
+              "the traceback)", file=sys.stderr)  # fmt: skip
+        return EXIT_FAILED
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"tbmcal: warning: {message}", file=sys.stderr)
+
+
+def _params(args) -> dict | None:
+    from .api import read_params
+
+    return read_params(args.params) if getattr(args, "params", None) else None
+
+
+def _emit(args, payload: dict, text: str) -> None:
+    if args.json:
+        print(json.dumps(payload, indent=2, default=_json_default))
+    elif not args.quiet:
+        print(text)
+
+
+def _json_default(o):
+    import numpy as np
+
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(type(o).__name__)
+
+
+def cmd_simulate(args) -> int:
+    from .api import simulate
+
+    out = simulate(args.config, params=_params(args), out=args.out)
+    lines = [f"{'sensor':<24} {'rms':>12}  units"]
+    lines += [f"{n:<24} {v:>12.6g}  m/s2" for n, v in out.rms.items()]
+    lines.append("wrote " + ", ".join(str(f) for f in out.files))
+    payload = {"status": out.result.status, "path": out.result.path, "rms": out.rms,
+               "steps": int(out.result.time.size), "files": [str(f) for f in out.files]}  # fmt: skip
+    _emit(args, payload, "\n".join(lines))
+    return EXIT_OK
+
+
+def cmd_modal(args) -> int:
+    from .api import modal
+
+    modes = modal(args.config, params=_params(args), out=args.out)
+    table = modes.table()
+    lines = [f"{'mode':>4} {'f [Hz]':>10} {'zeta':>7}  {'dominant DOF':<22} {'body (kinetic)':<22}"]
+    for r in table:
+        lines.append(f"{r['index']:>4} {r['frequency_hz']:>10.4g} {r['damping_ratio']:>7.4f}  "
+                     f"{r['dominant_dof']:<22} {r['dominant_body']:<22}")  # fmt: skip
+    _emit(args, {"modes": table}, "\n".join(lines))
+    return EXIT_OK
+
+
+def cmd_check(args) -> int:
+    from .api import check
+
+    if args.expand:
+        return _expand(args)
+    s = check(args.config)
+    lines = [
+        f"config      {s.config}",
+        f"model       {s.dofs} DOFs, {s.springs} springs ({s.nonlinear_springs} nonlinear), "
+        f"{s.path} path",
+        f"time        {s.steps} steps of {s.dt:g} s",
+        f"loads       {', '.join(s.loads)}",
+        "sensors     " + ", ".join(f"{x['name']}" + (f" <- {x['channel']}" if x["channel"] else "")
+                                   for x in s.sensors),
+        "modes [Hz]  " + ", ".join(f"{f:.4g}" for f in s.first_frequencies_hz),
+    ]  # fmt: skip
+    if s.quality is not None:
+        lines += ["", "data quality:", s.quality.to_string(index=False)]
+    lines += [f"warning: {w}" for w in s.warnings]
+    lines.append("ok: the config and its data are valid")
+    _emit(args, s.as_dict(), "\n".join(lines))
+    return EXIT_OK
+
+
+def _expand(args) -> int:
+    from .config import dump_yaml, load_config
+    from .exceptions import ConfigError, DataError
+    from .model import templates
+
+    cfg = load_config(args.config)
+    spec = dict(cfg.data["model"])
+    if "template" not in spec:
+        explicit = spec
+    else:
+        try:
+            explicit = templates.expand(spec["template"], spec.get("parameters") or {},
+                                        key="model")  # fmt: skip
+        except (ConfigError, DataError) as exc:
+            raise exc.located(file=cfg.file) from None
+        explicit = {**explicit, **{k: v for k, v in spec.items()
+                                   if k not in ("template", "parameters")}}  # fmt: skip
+    print(dump_yaml({"model": explicit}), end="")
+    return EXIT_OK
+
+
+COMMANDS = {"simulate": cmd_simulate, "modal": cmd_modal, "check": cmd_check}
+
+if __name__ == "__main__":
+    sys.exit(main())

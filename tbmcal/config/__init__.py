@@ -1,0 +1,15 @@
+"""Layer 7: the config file (schema, YAML), and the scenario it describes."""
+
+from .problem import Scenario, build_scenario
+from .schema import Config, config_from_dict, load_config
+from .yaml_io import dump_yaml, load_yaml
+
+__all__ = [
+    "Config",
+    "Scenario",
+    "build_scenario",
+    "config_from_dict",
+    "dump_yaml",
+    "load_config",
+    "load_yaml",
+]

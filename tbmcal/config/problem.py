@@ -1,0 +1,310 @@
+"""Turn a config into what the solver needs: the model, loads on a time grid, sensors, data.
+
+This is where the config's sections meet: ``model`` (explicit or a template), ``excitation``
+entries (load files, log channels, base acceleration, generators, harmonic forces),
+``sensors`` and ``measurement``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._validate import as_float, as_str, check_keys, suggestion
+from ..exceptions import ConfigError, DataError
+from ..model import Model, build_model
+from ..model.build import _dof
+from ..model.model import TRANSLATIONS
+from ..simulation import QUANTITIES, Load, Sensor, Solver, time_grid
+from .schema import Config
+
+EXCITATION_SOURCES = ("file", "channel", "generator", "sine")
+EXCITATION_KEYS = ("dof", "gauge", "base", "file", "column", "time_column", "channel", "units",
+                   "scale", "sine", "generator")  # fmt: skip
+SENSOR_KEYS = ("name", "channel", "dof", "gauge", "quantity", "relative", "units", "sign")
+FORCE_UNITS = {"N": 1.0, "kN": 1e3, "MN": 1e6, "N*m": 1.0, "N·m": 1.0, "Nm": 1.0, "kN*m": 1e3,
+               "kNm": 1e3, "kN·m": 1e3}  # fmt: skip
+ACC_UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "m/s²": 1.0, "g": 9.80665}
+SOLVER_KEYS = ("path", "max_mode_hz")
+
+
+@dataclass
+class Scenario:
+    """A config made concrete: model, loads on the model grid ``t`` (s), sensors, data."""
+
+    config: Config
+    spec: Mapping[str, Any]  # the model: section (template form kept as given)
+    model: Model
+    loads: list[Load]
+    sensors: list[Sensor]
+    t: np.ndarray
+    channels: dict[str, str | None] = field(default_factory=dict)  # sensor -> log channel
+    measurement: Any = None
+    solver_options: dict = field(default_factory=dict)
+
+    def solver(self) -> Solver:
+        return Solver(self.model, self.loads, self.sensors, self.t, **self.solver_options)
+
+    def model_for(self, values: Mapping[str, float]) -> tuple[Model, float]:
+        """The model with calibrated ``values`` in place, and the load scale (default 1)."""
+        values = dict(values)
+        load_scale = float(values.pop("load_scale", 1.0))
+        settable = set(self.model.value_names())
+        direct = {k: v for k, v in values.items() if k in settable}
+        template = {k: v for k, v in values.items() if k not in settable}
+        model = self.model
+        if template:
+            spec = dict(self.spec)
+            spec["parameters"] = {**(spec.get("parameters") or {}), **template}
+            spec.pop("solver", None)
+            model = build_model(spec, check=False)
+        return model.with_values(direct) if direct else model, load_scale
+
+    def value_names(self) -> list[str]:
+        """Every name a calibration may set: model values, template parameters, load_scale."""
+        names = self.model.value_names() + ["load_scale"]
+        if self.model.template:
+            from ..model import templates
+
+            names += list(templates.defaults(self.model.template))
+        return names
+
+
+def _located(exc: ConfigError | DataError, cfg: Config) -> ConfigError | DataError:
+    return exc.located(file=cfg.file)
+
+
+def build_scenario(cfg: Config, *, params: Mapping[str, float] | None = None,
+                   check: bool = True) -> Scenario:  # fmt: skip
+    """Build the scenario of a config; errors name the config file and the key path."""
+    try:
+        return _build(cfg, params or {}, check)
+    except (ConfigError, DataError) as exc:
+        raise _located(exc, cfg) from None
+
+
+def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
+    data = cfg.data
+    spec = dict(data["model"] or {})
+    solver_spec = spec.pop("solver", None) or {}
+    check_keys(solver_spec, "model.solver", SOLVER_KEYS)
+    solver_options: dict[str, Any] = {}
+    if "path" in solver_spec:
+        if solver_spec["path"] not in ("auto", "modal", "dense"):
+            raise ConfigError(f"expected auto, modal or dense, found {solver_spec['path']!r}",
+                              key="model.solver.path")  # fmt: skip
+        solver_options["path"] = solver_spec["path"]
+    if solver_spec.get("max_mode_hz") is not None:
+        solver_options["max_mode_hz"] = as_float(
+            solver_spec["max_mode_hz"], "model.solver.max_mode_hz", positive=True
+        )
+    model = build_model(spec, check=check)
+    scenario = Scenario(cfg, spec, model, [], [], np.zeros(0), solver_options=solver_options)
+    if params:
+        model, scale = scenario.model_for(params)
+        scenario.model = model
+
+    measurement = None
+    if data.get("measurement") is not None:
+        from ..data import load_measurement
+
+        measurement = load_measurement(data["measurement"], base_dir=cfg.base_dir,
+                                       config_file=cfg.file)  # fmt: skip
+    scenario.measurement = measurement
+    entries = data.get("excitation") or []
+    if not isinstance(entries, list):
+        raise ConfigError("expected a list of excitation entries", key="excitation")
+    for i, e in enumerate(entries):
+        check_keys(e, f"excitation[{i}]", EXCITATION_KEYS)
+
+    # the time grid: the log (from its start or warm-up) or the file loads, else duration_s
+    file_loads = [
+        _file_load(cfg, model, e, f"excitation[{i}]") for i, e in enumerate(entries) if "file" in e
+    ]
+    if measurement is not None:
+        t0, t1 = measurement.simulation_span()
+    elif file_loads:
+        t0 = max(float(ld.times[0]) for ld in file_loads)
+        t1 = min(float(ld.times[-1]) for ld in file_loads)
+        if model.duration_s is not None:
+            t1 = min(t1, t0 + model.duration_s)
+    elif model.duration_s is not None:
+        t0, t1 = 0.0, model.duration_s
+    else:
+        raise ConfigError("no measurement and no load file to span the simulation: set "
+                          "model.duration_s (s)", key="model.duration_s")  # fmt: skip
+    t = time_grid(model.dt, t1 - t0, t0)
+    scenario.t = t
+
+    loads: list[Load] = []
+    file_iter = iter(file_loads)
+    for i, e in enumerate(entries):
+        key = f"excitation[{i}]"
+        sources = [s for s in EXCITATION_SOURCES if s in e]
+        if len(sources) != 1:
+            raise ConfigError(
+                "give exactly one source: file (+ column), channel, generator or sine; found "
+                + (", ".join(sources) or "none"), key=key)  # fmt: skip
+        if "generator" in e:
+            loads += _generator_loads(model, e, t, key)
+            continue
+        if "file" in e:
+            loads.append(next(file_iter))
+        elif "channel" in e:
+            loads.append(_channel_load(model, e, measurement, key))
+        else:
+            loads.append(_sine_load(model, e, t, key))
+    if not loads:
+        raise ConfigError("no excitation: add at least one entry", key="excitation")
+    for ld in loads:
+        if ld.times[0] > t[0] + 1e-9 or ld.times[-1] < t[-1] - 1e-9:
+            raise DataError(
+                f"load '{ld.label}' spans {ld.times[0]:.6g}..{ld.times[-1]:.6g} s but the "
+                f"simulation needs {t[0]:.6g}..{t[-1]:.6g} s", key="excitation")  # fmt: skip
+    scenario.loads = loads
+    scenario.sensors, scenario.channels = _sensors(model, data.get("sensors"), loads)
+    return scenario
+
+
+def _target(model: Model, e: Mapping[str, Any], key: str) -> dict[str, Any]:
+    """The gauge (force entries) or base direction of an excitation entry."""
+    given = [k for k in ("dof", "gauge", "base") if k in e]
+    if len(given) != 1:
+        raise ConfigError("give exactly one of dof, gauge or base", key=key)
+    dofs = set(model.dof_names)
+    bodies = list(model.bodies)
+    if "dof" in e:
+        return {"gauge": {_dof(e["dof"], f"{key}.dof", bodies, dofs): 1.0}}
+    if "gauge" in e:
+        g = e["gauge"]
+        if not isinstance(g, Mapping) or not g:
+            raise ConfigError("expected a mapping {dof: coefficient}", key=f"{key}.gauge")
+        return {"gauge": {_dof(d, f"{key}.gauge.{d}", bodies, dofs):
+                          as_float(c, f"{key}.gauge.{d}") for d, c in g.items()}}  # fmt: skip
+    if e["base"] not in TRANSLATIONS:
+        raise ConfigError(f"base direction must be x, y or z, found {e['base']!r}",
+                          key=f"{key}.base")  # fmt: skip
+    return {"base": e["base"]}
+
+
+def _unit_factor(e: Mapping[str, Any], key: str, base: bool, default_acc: str = "m/s2") -> float:
+    unit = e.get("units", default_acc if base else "N")
+    table = ACC_UNITS if base else FORCE_UNITS
+    if unit not in table:
+        raise ConfigError(f"unknown unit '{unit}'; {suggestion(str(unit), table)}",
+                          key=f"{key}.units")  # fmt: skip
+    return table[unit] * as_float(e.get("scale", 1.0), f"{key}.scale")
+
+
+def _file_load(cfg: Config, model: Model, e: Mapping[str, Any], key: str) -> Load:
+    from ..data import ReadOptions, read_record
+
+    target = _target(model, e, key)
+    path = cfg.resolve(e["file"], f"{key}.file")
+    column = as_str(e.get("column"), f"{key}.column")
+    rec = read_record(path, ReadOptions(time_column=e.get("time_column")))
+    if column not in rec.channels:
+        raise DataError(
+            f"no column '{column}'; {suggestion(column, rec.channels)} (columns: "
+            f"{', '.join(rec.channels)})", key=f"{key}.column", file=str(path))  # fmt: skip
+    values = np.asarray(rec.channels[column], dtype=float)
+    if not np.all(np.isfinite(values)):
+        bad = int(np.flatnonzero(~np.isfinite(values))[0])
+        raise DataError(f"column '{column}' has NaN/inf values (first at row {bad}, "
+                        f"t = {rec.time[bad]:.6g} s)", key=f"{key}.column", file=str(path))  # fmt: skip
+    factor = _unit_factor(e, key, "base" in target)
+    return Load(f"{e.get('dof') or e.get('base') or 'gauge'}:{column}", np.asarray(rec.time),
+                values * factor, gauge=target.get("gauge"), base=target.get("base"),
+                scaled="base" not in target)  # fmt: skip
+
+
+def _channel_load(model: Model, e: Mapping[str, Any], measurement: Any, key: str) -> Load:
+    target = _target(model, e, key)
+    if measurement is None:
+        raise ConfigError("an excitation 'channel' needs a 'measurement' section",
+                          key=f"{key}.channel")  # fmt: skip
+    quantity = "acceleration" if "base" in target else _force_quantity(model, target["gauge"])
+    values = measurement.channel(e["channel"], quantity=quantity, units=e.get("units"),
+                                 key=f"{key}.channel")  # fmt: skip
+    values = values * as_float(e.get("scale", 1.0), f"{key}.scale")
+    return Load(f"{e.get('dof') or e.get('base') or 'gauge'}:{e['channel']}", measurement.time,
+                values, gauge=target.get("gauge"), base=target.get("base"),
+                scaled="base" not in target)  # fmt: skip
+
+
+def _force_quantity(model: Model, gauge: Mapping[str, float]) -> str:
+    rot = all(d.split(".")[1].startswith("r") for d in gauge)
+    return "moment" if rot else "force"
+
+
+def _sine_load(model: Model, e: Mapping[str, Any], t: np.ndarray, key: str) -> Load:
+    target = _target(model, e, key)
+    s = e["sine"]
+    check_keys(s, f"{key}.sine", ("amplitude", "frequency_hz", "phase_deg"),
+               required=("amplitude", "frequency_hz"))  # fmt: skip
+    amp = as_float(s["amplitude"], f"{key}.sine.amplitude") * _unit_factor(e, key, "base" in target)
+    f = as_float(s["frequency_hz"], f"{key}.sine.frequency_hz", nonnegative=True)
+    ph = np.radians(as_float(s.get("phase_deg", 0.0), f"{key}.sine.phase_deg"))
+    return Load(f"{e.get('dof') or e.get('base') or 'gauge'}:sine", t,
+                amp * np.sin(2 * np.pi * f * t + ph), gauge=target.get("gauge"),
+                base=target.get("base"), scaled="base" not in target)  # fmt: skip
+
+
+def _generator_loads(model: Model, e: Mapping[str, Any], t: np.ndarray, key: str) -> list[Load]:
+    name = e["generator"]
+    if name != "cutterhead_loads":
+        raise ConfigError(f"unknown generator '{name}'; valid: cutterhead_loads",
+                          key=f"{key}.generator")  # fmt: skip
+    from ..simulation.loads import generate_loads
+
+    spec = {k: v for k, v in e.items() if k != "generator"}
+    series = generate_loads(spec, t, key=key)
+    dofs = set(model.dof_names)
+    loads = []
+    for dof, values in series.items():
+        if dof not in dofs:
+            raise ConfigError(f"the generator loads DOF '{dof}' which the model does not have; "
+                              f"{suggestion(dof, dofs)}", key=key)  # fmt: skip
+        loads.append(Load(f"{dof}:{name}", t, np.asarray(values, dtype=float), gauge={dof: 1.0}))
+    return loads
+
+
+def _sensors(model: Model, items: Any, loads: list[Load]) -> tuple[list[Sensor], dict]:
+    if items is None:
+        raise ConfigError("no sensors: add at least one {name, dof} entry", key="sensors")
+    if not isinstance(items, list) or not items:
+        raise ConfigError("expected a non-empty list of sensors", key="sensors")
+    sensors, channels = [], {}
+    dofs = set(model.dof_names)
+    bodies = list(model.bodies)
+    for i, s in enumerate(items):
+        key = f"sensors[{i}]"
+        check_keys(s, key, SENSOR_KEYS, required=("name",))
+        name = as_str(s["name"], f"{key}.name")
+        if name in channels:
+            raise ConfigError(f"duplicate sensor name '{name}'", key=f"{key}.name")
+        if ("dof" in s) == ("gauge" in s):
+            raise ConfigError("give exactly one of dof or gauge", key=key)
+        if "dof" in s:
+            gauge = {_dof(s["dof"], f"{key}.dof", bodies, dofs): 1.0}
+        else:
+            g = s["gauge"]
+            if not isinstance(g, Mapping) or not g:
+                raise ConfigError("expected a mapping {dof: coefficient}", key=f"{key}.gauge")
+            gauge = {_dof(d, f"{key}.gauge.{d}", bodies, dofs): as_float(c, f"{key}.gauge.{d}")
+                     for d, c in g.items()}  # fmt: skip
+        if "ground" in gauge:
+            raise ConfigError("a sensor cannot read 'ground'", key=key)
+        quantity = s.get("quantity", "acceleration")
+        if quantity not in QUANTITIES:
+            raise ConfigError(f"unknown quantity '{quantity}'; {suggestion(quantity, QUANTITIES)}",
+                              key=f"{key}.quantity")  # fmt: skip
+        relative = s.get("relative", False)
+        if not isinstance(relative, bool):
+            raise ConfigError(f"expected true or false, found {relative!r}", key=f"{key}.relative")
+        sensors.append(Sensor(name, gauge, quantity, relative))
+        channels[name] = s.get("channel")
+    return sensors, channels
