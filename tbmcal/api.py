@@ -39,8 +39,9 @@ def read_params(path: str | Path) -> dict[str, float]:
     else:
         values = data
     if not isinstance(values, Mapping) or not values:
-        raise ConfigError("expected calibration.parameters or a mapping {name: value}",
-                          file=str(path))  # fmt: skip
+        raise ConfigError(
+            "expected calibration.parameters or a mapping {name: value}", file=str(path)
+        )
     out = {}
     for k, v in values.items():
         if isinstance(v, Mapping):
@@ -48,13 +49,15 @@ def read_params(path: str | Path) -> dict[str, float]:
         try:
             out[str(k)] = float(v)
         except (TypeError, ValueError):
-            raise ConfigError(f"expected a number, found {v!r}", key=str(k),
-                              file=str(path)) from None  # fmt: skip
+            raise ConfigError(
+                f"expected a number, found {v!r}", key=str(k), file=str(path)
+            ) from None
     return out
 
 
-def scenario_for(config: str | Path | Config, params: Mapping[str, float] | None = None,
-                 *, check: bool = True) -> Scenario:  # fmt: skip
+def scenario_for(
+    config: str | Path | Config, params: Mapping[str, float] | None = None, *, check: bool = True
+) -> Scenario:
     """The config's scenario with ``params`` (calibrated values) in place; unknown names are
     ConfigErrors naming the nearest valid one."""
     cfg = _config(config)
@@ -65,8 +68,11 @@ def scenario_for(config: str | Path | Config, params: Mapping[str, float] | None
             if name not in valid:
                 from ._validate import suggestion
 
-                raise ConfigError(f"unknown parameter '{name}'; {suggestion(name, valid)}",
-                                  key="--params", file=cfg.file)  # fmt: skip
+                raise ConfigError(
+                    f"unknown parameter '{name}'; {suggestion(name, valid)}",
+                    key="--params",
+                    file=cfg.file,
+                )
         return build_scenario(cfg, params=params, check=False)
     return build_scenario(cfg, check=check)
 
@@ -87,8 +93,12 @@ class SimulateOutput:
     files: list[Path] = field(default_factory=list)
 
 
-def simulate(config: str | Path | Config, *, params: Mapping[str, float] | None = None,
-             out: str | Path | None = None) -> SimulateOutput:  # fmt: skip
+def simulate(
+    config: str | Path | Config,
+    *,
+    params: Mapping[str, float] | None = None,
+    out: str | Path | None = None,
+) -> SimulateOutput:
     """Run the model once; write ``simulated.csv`` (time + one column per sensor, SI) and
     ``rms.csv`` (sensor, rms, units) into the run directory. A failed (diverged) run raises
     :class:`~tbmcal.TbmcalError` after writing nothing."""
@@ -103,8 +113,7 @@ def simulate(config: str | Path | Config, *, params: Mapping[str, float] | None 
     if sc.measurement is not None:
         i0, i1 = sc.measurement.window_indices(res.time)
         window = slice(i0, i1)
-    rms = {n: float(np.sqrt(np.mean(res.outputs[i, window] ** 2))) for i, n in
-           enumerate(res.names)}  # fmt: skip
+    rms = {n: float(np.sqrt(np.mean(res.outputs[i, window] ** 2))) for i, n in enumerate(res.names)}
     run_dir = cfg.run_dir(str(out) if out else None)
     frame = pd.DataFrame({"time_s": res.time, **dict(zip(res.names, res.outputs, strict=True))})
     buf = io.StringIO()
@@ -121,8 +130,13 @@ class SimulationFailed(TbmcalError):
     """The model diverged or the nonlinear solve failed (a run failure, exit code 3)."""
 
 
-def modal(config: str | Path | Config, *, params: Mapping[str, float] | None = None,
-          out: str | Path | None = None, write: bool = True) -> Modes:  # fmt: skip
+def modal(
+    config: str | Path | Config,
+    *,
+    params: Mapping[str, float] | None = None,
+    out: str | Path | None = None,
+    write: bool = True,
+) -> Modes:
     """Natural frequencies and mode shapes; writes ``modes.csv`` (one row per mode)."""
     cfg = _config(config)
     with warnings.catch_warnings():
@@ -151,15 +165,17 @@ def modes_frame(modes: Modes) -> pd.DataFrame:
     for r in modes.table():
         kin = r["kinetic_energy_shares"]
         top = sorted(kin, key=kin.get, reverse=True)[:3]
-        rows.append({
-            "index": r["index"],
-            "frequency_hz": r["frequency_hz"],
-            "damping_ratio": r["damping_ratio"],
-            "dominant_dof": r["dominant_dof"],
-            "dominant_body": r["dominant_body"],
-            "dominant_spring": r["dominant_spring"],
-            "kinetic_energy": "; ".join(f"{b} {kin[b]:.0%}" for b in top),
-        })  # fmt: skip
+        rows.append(
+            {
+                "index": r["index"],
+                "frequency_hz": r["frequency_hz"],
+                "damping_ratio": r["damping_ratio"],
+                "dominant_dof": r["dominant_dof"],
+                "dominant_body": r["dominant_body"],
+                "dominant_spring": r["dominant_spring"],
+                "kinetic_energy": "; ".join(f"{b} {kin[b]:.0%}" for b in top),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -216,7 +232,7 @@ def check(config: str | Path | Config) -> CheckSummary:
                 "channel": sc.channels.get(s.name),
             }
             for s in sc.sensors
-        ],  # fmt: skip
+        ],
         first_frequencies_hz=[float(f) for f in modes.frequencies_hz[:6]],
         warnings=[str(w.message) for w in caught],
         quality=quality,

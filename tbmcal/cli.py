@@ -39,8 +39,11 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("check", help="validate the config and data without running a fit")
     p.add_argument("config")
-    p.add_argument("--expand", action="store_true",
-                   help="print the explicit model (bodies, springs, ...) of a template")  # fmt: skip
+    p.add_argument(
+        "--expand",
+        action="store_true",
+        help="print the explicit model (bodies, springs, ...) of a template",
+    )
     _common(p)
     return ap
 
@@ -66,8 +69,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if isinstance(exc, TbmcalError):
             print(f"tbmcal: error: {exc}", file=sys.stderr)
             return EXIT_INPUT
-        print(f"tbmcal: internal error: {type(exc).__name__}: {exc} (rerun with --debug for "
-              "the traceback)", file=sys.stderr)  # fmt: skip
+        print(
+            f"tbmcal: internal error: {type(exc).__name__}: {exc} (rerun with --debug for "
+            "the traceback)",
+            file=sys.stderr,
+        )
         return EXIT_FAILED
 
 
@@ -107,8 +113,13 @@ def cmd_simulate(args) -> int:
     lines = [f"{'sensor':<24} {'rms':>12}  units"]
     lines += [f"{n:<24} {v:>12.6g}  m/s2" for n, v in out.rms.items()]
     lines.append("wrote " + ", ".join(str(f) for f in out.files))
-    payload = {"status": out.result.status, "path": out.result.path, "rms": out.rms,
-               "steps": int(out.result.time.size), "files": [str(f) for f in out.files]}  # fmt: skip
+    payload = {
+        "status": out.result.status,
+        "path": out.result.path,
+        "rms": out.rms,
+        "steps": int(out.result.time.size),
+        "files": [str(f) for f in out.files],
+    }
     _emit(args, payload, "\n".join(lines))
     return EXIT_OK
 
@@ -120,8 +131,10 @@ def cmd_modal(args) -> int:
     table = modes.table()
     lines = [f"{'mode':>4} {'f [Hz]':>10} {'zeta':>7}  {'dominant DOF':<22} {'body (kinetic)':<22}"]
     for r in table:
-        lines.append(f"{r['index']:>4} {r['frequency_hz']:>10.4g} {r['damping_ratio']:>7.4f}  "
-                     f"{r['dominant_dof']:<22} {r['dominant_body']:<22}")  # fmt: skip
+        lines.append(
+            f"{r['index']:>4} {r['frequency_hz']:>10.4g} {r['damping_ratio']:>7.4f}  "
+            f"{r['dominant_dof']:<22} {r['dominant_body']:<22}"
+        )
     _emit(args, {"modes": table}, "\n".join(lines))
     return EXIT_OK
 
@@ -138,10 +151,12 @@ def cmd_check(args) -> int:
         f"{s.path} path",
         f"time        {s.steps} steps of {s.dt:g} s",
         f"loads       {', '.join(s.loads)}",
-        "sensors     " + ", ".join(f"{x['name']}" + (f" <- {x['channel']}" if x["channel"] else "")
-                                   for x in s.sensors),
+        "sensors     "
+        + ", ".join(
+            f"{x['name']}" + (f" <- {x['channel']}" if x["channel"] else "") for x in s.sensors
+        ),
         "modes [Hz]  " + ", ".join(f"{f:.4g}" for f in s.first_frequencies_hz),
-    ]  # fmt: skip
+    ]
     if s.quality is not None:
         lines += ["", "data quality:", s.quality.to_string(index=False)]
     lines += [f"warning: {w}" for w in s.warnings]
@@ -161,12 +176,13 @@ def _expand(args) -> int:
         explicit = spec
     else:
         try:
-            explicit = templates.expand(spec["template"], spec.get("parameters") or {},
-                                        key="model")  # fmt: skip
+            explicit = templates.expand(spec["template"], spec.get("parameters") or {}, key="model")
         except (ConfigError, DataError) as exc:
             raise exc.located(file=cfg.file) from None
-        explicit = {**explicit, **{k: v for k, v in spec.items()
-                                   if k not in ("template", "parameters")}}  # fmt: skip
+        explicit = {
+            **explicit,
+            **{k: v for k, v in spec.items() if k not in ("template", "parameters")},
+        }
     print(dump_yaml({"model": explicit}), end="")
     return EXIT_OK
 

@@ -22,11 +22,31 @@ from ..simulation import QUANTITIES, Load, Sensor, Solver, time_grid
 from .schema import Config
 
 EXCITATION_SOURCES = ("file", "channel", "generator", "sine")
-EXCITATION_KEYS = ("dof", "gauge", "base", "file", "column", "time_column", "channel", "units",
-                   "scale", "sine", "generator")  # fmt: skip
+EXCITATION_KEYS = (
+    "dof",
+    "gauge",
+    "base",
+    "file",
+    "column",
+    "time_column",
+    "channel",
+    "units",
+    "scale",
+    "sine",
+    "generator",
+)
 SENSOR_KEYS = ("name", "channel", "dof", "gauge", "quantity", "relative", "units", "sign")
-FORCE_UNITS = {"N": 1.0, "kN": 1e3, "MN": 1e6, "N*m": 1.0, "N·m": 1.0, "Nm": 1.0, "kN*m": 1e3,
-               "kNm": 1e3, "kN·m": 1e3}  # fmt: skip
+FORCE_UNITS = {
+    "N": 1.0,
+    "kN": 1e3,
+    "MN": 1e6,
+    "N*m": 1.0,
+    "N·m": 1.0,
+    "Nm": 1.0,
+    "kN*m": 1e3,
+    "kNm": 1e3,
+    "kN·m": 1e3,
+}
 ACC_UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "m/s²": 1.0, "g": 9.80665}
 SOLVER_KEYS = ("path", "max_mode_hz")
 
@@ -77,8 +97,9 @@ def _located(exc: ConfigError | DataError, cfg: Config) -> ConfigError | DataErr
     return exc.located(file=cfg.file)
 
 
-def build_scenario(cfg: Config, *, params: Mapping[str, float] | None = None,
-                   check: bool = True) -> Scenario:  # fmt: skip
+def build_scenario(
+    cfg: Config, *, params: Mapping[str, float] | None = None, check: bool = True
+) -> Scenario:
     """Build the scenario of a config; errors name the config file and the key path."""
     try:
         return _build(cfg, params or {}, check)
@@ -94,8 +115,10 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     solver_options: dict[str, Any] = {}
     if "path" in solver_spec:
         if solver_spec["path"] not in ("auto", "modal", "dense"):
-            raise ConfigError(f"expected auto, modal or dense, found {solver_spec['path']!r}",
-                              key="model.solver.path")  # fmt: skip
+            raise ConfigError(
+                f"expected auto, modal or dense, found {solver_spec['path']!r}",
+                key="model.solver.path",
+            )
         solver_options["path"] = solver_spec["path"]
     if solver_spec.get("max_mode_hz") is not None:
         solver_options["max_mode_hz"] = as_float(
@@ -111,8 +134,9 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     if data.get("measurement") is not None:
         from ..data import load_measurement
 
-        measurement = load_measurement(data["measurement"], base_dir=cfg.base_dir,
-                                       config_file=cfg.file)  # fmt: skip
+        measurement = load_measurement(
+            data["measurement"], base_dir=cfg.base_dir, config_file=cfg.file
+        )
     scenario.measurement = measurement
     entries = data.get("excitation") or []
     if not isinstance(entries, list):
@@ -134,8 +158,10 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     elif model.duration_s is not None:
         t0, t1 = 0.0, model.duration_s
     else:
-        raise ConfigError("no measurement and no load file to span the simulation: set "
-                          "model.duration_s (s)", key="model.duration_s")  # fmt: skip
+        raise ConfigError(
+            "no measurement and no load file to span the simulation: set model.duration_s (s)",
+            key="model.duration_s",
+        )
     t = time_grid(model.dt, t1 - t0, t0)
     scenario.t = t
 
@@ -147,7 +173,9 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
         if len(sources) != 1:
             raise ConfigError(
                 "give exactly one source: file (+ column), channel, generator or sine; found "
-                + (", ".join(sources) or "none"), key=key)  # fmt: skip
+                + (", ".join(sources) or "none"),
+                key=key,
+            )
         if "generator" in e:
             loads += _generator_loads(model, e, t, key)
             continue
@@ -163,7 +191,9 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
         if ld.times[0] > t[0] + 1e-9 or ld.times[-1] < t[-1] - 1e-9:
             raise DataError(
                 f"load '{ld.label}' spans {ld.times[0]:.6g}..{ld.times[-1]:.6g} s but the "
-                f"simulation needs {t[0]:.6g}..{t[-1]:.6g} s", key="excitation")  # fmt: skip
+                f"simulation needs {t[0]:.6g}..{t[-1]:.6g} s",
+                key="excitation",
+            )
     scenario.loads = loads
     scenario.sensors, scenario.channels = _sensors(model, data.get("sensors"), loads)
     return scenario
@@ -182,11 +212,16 @@ def _target(model: Model, e: Mapping[str, Any], key: str) -> dict[str, Any]:
         g = e["gauge"]
         if not isinstance(g, Mapping) or not g:
             raise ConfigError("expected a mapping {dof: coefficient}", key=f"{key}.gauge")
-        return {"gauge": {_dof(d, f"{key}.gauge.{d}", bodies, dofs):
-                          as_float(c, f"{key}.gauge.{d}") for d, c in g.items()}}  # fmt: skip
+        return {
+            "gauge": {
+                _dof(d, f"{key}.gauge.{d}", bodies, dofs): as_float(c, f"{key}.gauge.{d}")
+                for d, c in g.items()
+            }
+        }
     if e["base"] not in TRANSLATIONS:
-        raise ConfigError(f"base direction must be x, y or z, found {e['base']!r}",
-                          key=f"{key}.base")  # fmt: skip
+        raise ConfigError(
+            f"base direction must be x, y or z, found {e['base']!r}", key=f"{key}.base"
+        )
     return {"base": e["base"]}
 
 
@@ -194,8 +229,9 @@ def _unit_factor(e: Mapping[str, Any], key: str, base: bool, default_acc: str = 
     unit = e.get("units", default_acc if base else "N")
     table = ACC_UNITS if base else FORCE_UNITS
     if unit not in table:
-        raise ConfigError(f"unknown unit '{unit}'; {suggestion(str(unit), table)}",
-                          key=f"{key}.units")  # fmt: skip
+        raise ConfigError(
+            f"unknown unit '{unit}'; {suggestion(str(unit), table)}", key=f"{key}.units"
+        )
     return table[unit] * as_float(e.get("scale", 1.0), f"{key}.scale")
 
 
@@ -209,30 +245,48 @@ def _file_load(cfg: Config, model: Model, e: Mapping[str, Any], key: str) -> Loa
     if column not in rec.channels:
         raise DataError(
             f"no column '{column}'; {suggestion(column, rec.channels)} (columns: "
-            f"{', '.join(rec.channels)})", key=f"{key}.column", file=str(path))  # fmt: skip
+            f"{', '.join(rec.channels)})",
+            key=f"{key}.column",
+            file=str(path),
+        )
     values = np.asarray(rec.channels[column], dtype=float)
     if not np.all(np.isfinite(values)):
         bad = int(np.flatnonzero(~np.isfinite(values))[0])
-        raise DataError(f"column '{column}' has NaN/inf values (first at row {bad}, "
-                        f"t = {rec.time[bad]:.6g} s)", key=f"{key}.column", file=str(path))  # fmt: skip
+        raise DataError(
+            f"column '{column}' has NaN/inf values (first at row {bad}, t = {rec.time[bad]:.6g} s)",
+            key=f"{key}.column",
+            file=str(path),
+        )
     factor = _unit_factor(e, key, "base" in target)
-    return Load(f"{e.get('dof') or e.get('base') or 'gauge'}:{column}", np.asarray(rec.time),
-                values * factor, gauge=target.get("gauge"), base=target.get("base"),
-                scaled="base" not in target)  # fmt: skip
+    return Load(
+        f"{e.get('dof') or e.get('base') or 'gauge'}:{column}",
+        np.asarray(rec.time),
+        values * factor,
+        gauge=target.get("gauge"),
+        base=target.get("base"),
+        scaled="base" not in target,
+    )
 
 
 def _channel_load(model: Model, e: Mapping[str, Any], measurement: Any, key: str) -> Load:
     target = _target(model, e, key)
     if measurement is None:
-        raise ConfigError("an excitation 'channel' needs a 'measurement' section",
-                          key=f"{key}.channel")  # fmt: skip
+        raise ConfigError(
+            "an excitation 'channel' needs a 'measurement' section", key=f"{key}.channel"
+        )
     quantity = "acceleration" if "base" in target else _force_quantity(model, target["gauge"])
-    values = measurement.channel(e["channel"], quantity=quantity, units=e.get("units"),
-                                 key=f"{key}.channel")  # fmt: skip
+    values = measurement.channel(
+        e["channel"], quantity=quantity, units=e.get("units"), key=f"{key}.channel"
+    )
     values = values * as_float(e.get("scale", 1.0), f"{key}.scale")
-    return Load(f"{e.get('dof') or e.get('base') or 'gauge'}:{e['channel']}", measurement.time,
-                values, gauge=target.get("gauge"), base=target.get("base"),
-                scaled="base" not in target)  # fmt: skip
+    return Load(
+        f"{e.get('dof') or e.get('base') or 'gauge'}:{e['channel']}",
+        measurement.time,
+        values,
+        gauge=target.get("gauge"),
+        base=target.get("base"),
+        scaled="base" not in target,
+    )
 
 
 def _force_quantity(model: Model, gauge: Mapping[str, float]) -> str:
@@ -243,21 +297,31 @@ def _force_quantity(model: Model, gauge: Mapping[str, float]) -> str:
 def _sine_load(model: Model, e: Mapping[str, Any], t: np.ndarray, key: str) -> Load:
     target = _target(model, e, key)
     s = e["sine"]
-    check_keys(s, f"{key}.sine", ("amplitude", "frequency_hz", "phase_deg"),
-               required=("amplitude", "frequency_hz"))  # fmt: skip
+    check_keys(
+        s,
+        f"{key}.sine",
+        ("amplitude", "frequency_hz", "phase_deg"),
+        required=("amplitude", "frequency_hz"),
+    )
     amp = as_float(s["amplitude"], f"{key}.sine.amplitude") * _unit_factor(e, key, "base" in target)
     f = as_float(s["frequency_hz"], f"{key}.sine.frequency_hz", nonnegative=True)
     ph = np.radians(as_float(s.get("phase_deg", 0.0), f"{key}.sine.phase_deg"))
-    return Load(f"{e.get('dof') or e.get('base') or 'gauge'}:sine", t,
-                amp * np.sin(2 * np.pi * f * t + ph), gauge=target.get("gauge"),
-                base=target.get("base"), scaled="base" not in target)  # fmt: skip
+    return Load(
+        f"{e.get('dof') or e.get('base') or 'gauge'}:sine",
+        t,
+        amp * np.sin(2 * np.pi * f * t + ph),
+        gauge=target.get("gauge"),
+        base=target.get("base"),
+        scaled="base" not in target,
+    )
 
 
 def _generator_loads(model: Model, e: Mapping[str, Any], t: np.ndarray, key: str) -> list[Load]:
     name = e["generator"]
     if name != "cutterhead_loads":
-        raise ConfigError(f"unknown generator '{name}'; valid: cutterhead_loads",
-                          key=f"{key}.generator")  # fmt: skip
+        raise ConfigError(
+            f"unknown generator '{name}'; valid: cutterhead_loads", key=f"{key}.generator"
+        )
     from ..simulation.loads import generate_loads
 
     spec = {k: v for k, v in e.items() if k != "generator"}
@@ -266,8 +330,11 @@ def _generator_loads(model: Model, e: Mapping[str, Any], t: np.ndarray, key: str
     loads = []
     for dof, values in series.items():
         if dof not in dofs:
-            raise ConfigError(f"the generator loads DOF '{dof}' which the model does not have; "
-                              f"{suggestion(dof, dofs)}", key=key)  # fmt: skip
+            raise ConfigError(
+                f"the generator loads DOF '{dof}' which the model does not have; "
+                f"{suggestion(dof, dofs)}",
+                key=key,
+            )
         loads.append(Load(f"{dof}:{name}", t, np.asarray(values, dtype=float), gauge={dof: 1.0}))
     return loads
 
@@ -294,14 +361,18 @@ def _sensors(model: Model, items: Any, loads: list[Load]) -> tuple[list[Sensor],
             g = s["gauge"]
             if not isinstance(g, Mapping) or not g:
                 raise ConfigError("expected a mapping {dof: coefficient}", key=f"{key}.gauge")
-            gauge = {_dof(d, f"{key}.gauge.{d}", bodies, dofs): as_float(c, f"{key}.gauge.{d}")
-                     for d, c in g.items()}  # fmt: skip
+            gauge = {
+                _dof(d, f"{key}.gauge.{d}", bodies, dofs): as_float(c, f"{key}.gauge.{d}")
+                for d, c in g.items()
+            }
         if "ground" in gauge:
             raise ConfigError("a sensor cannot read 'ground'", key=key)
         quantity = s.get("quantity", "acceleration")
         if quantity not in QUANTITIES:
-            raise ConfigError(f"unknown quantity '{quantity}'; {suggestion(quantity, QUANTITIES)}",
-                              key=f"{key}.quantity")  # fmt: skip
+            raise ConfigError(
+                f"unknown quantity '{quantity}'; {suggestion(quantity, QUANTITIES)}",
+                key=f"{key}.quantity",
+            )
         relative = s.get("relative", False)
         if not isinstance(relative, bool):
             raise ConfigError(f"expected true or false, found {relative!r}", key=f"{key}.relative")

@@ -12,8 +12,17 @@ from .._validate import as_str, check_keys
 from ..exceptions import ConfigError, DataError
 from .yaml_io import load_yaml
 
-TOP_KEYS = ("name", "model", "excitation", "measurement", "sensors", "targets", "calibrate",
-            "output", "calibration")  # fmt: skip
+TOP_KEYS = (
+    "name",
+    "model",
+    "excitation",
+    "measurement",
+    "sensors",
+    "targets",
+    "calibrate",
+    "output",
+    "calibration",
+)
 
 
 @dataclass(frozen=True)
@@ -48,8 +57,7 @@ class Config:
             if c.exists():
                 return c
         tried = " or ".join(str(c) for c in dict.fromkeys(candidates))
-        raise ConfigError(f"file not found: {value} (looked for {tried})", key=key,
-                          file=self.file)  # fmt: skip
+        raise ConfigError(f"file not found: {value} (looked for {tried})", key=key, file=self.file)
 
     def run_dir(self, out: str | None = None) -> Path:
         """--out, else output.dir, else reports/<name>/ (relative to the working directory)."""
@@ -69,8 +77,9 @@ def load_config(path: str | Path) -> Config:
     path = Path(path)
     data = load_yaml(path)
     if not isinstance(data, Mapping):
-        raise ConfigError(f"expected a mapping at the top level, found {type(data).__name__}",
-                          file=str(path))  # fmt: skip
+        raise ConfigError(
+            f"expected a mapping at the top level, found {type(data).__name__}", file=str(path)
+        )
     try:
         check_keys(data, "", TOP_KEYS, required=("model",))
         if "name" in data:

@@ -58,8 +58,9 @@ def load_yaml(path: str | Path) -> Any:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        raise ConfigError(f"invalid YAML: {where}{getattr(exc, 'problem', exc)}",
-                          file=str(path)) from None  # fmt: skip
+        raise ConfigError(
+            f"invalid YAML: {where}{getattr(exc, 'problem', exc)}", file=str(path)
+        ) from None
 
 
 def dump_yaml(data: Any) -> str:

@@ -12,8 +12,16 @@ from .._validate import as_float, as_str, check_keys, suggestion
 from ..exceptions import ConfigError, RigidBodyModeWarning
 from .model import DIRECTIONS, GROUND, ROTATIONS, Body, Damping, Mesh, MeshError, Model, Spring
 
-MODEL_KEYS = ("template", "parameters", "bodies", "springs", "damping", "dt", "newmark",
-              "duration_s")  # fmt: skip
+MODEL_KEYS = (
+    "template",
+    "parameters",
+    "bodies",
+    "springs",
+    "damping",
+    "dt",
+    "newmark",
+    "duration_s",
+)
 BODY_KEYS = ("name", "mass", "inertia", "dofs")
 SPRING_KEYS = ("name", "between", "gauge", "k", "c", "backlash", "mesh")
 MESH_KEYS = ("eps", "frequency_hz", "phase_deg", "errors")
@@ -93,8 +101,9 @@ def _bodies(items: Any, key: str) -> list[Body]:
         check_keys(b, k, BODY_KEYS, required=("name", "mass", "dofs"))
         name = as_str(b["name"], f"{k}.name")
         if name == GROUND or "." in name:
-            raise ConfigError(f"invalid body name '{name}' ('ground' is reserved, no dots)",
-                              key=f"{k}.name")  # fmt: skip
+            raise ConfigError(
+                f"invalid body name '{name}' ('ground' is reserved, no dots)", key=f"{k}.name"
+            )
         if name in seen:
             raise ConfigError(f"duplicate body name '{name}'", key=f"{k}.name")
         seen.add(name)
@@ -106,8 +115,9 @@ def _bodies(items: Any, key: str) -> list[Body]:
             raise ConfigError("expected a non-empty list of directions", key=f"{k}.dofs")
         for d in dofs:
             if d not in DIRECTIONS:
-                raise ConfigError(f"unknown direction '{d}'; {suggestion(str(d), DIRECTIONS)}",
-                                  key=f"{k}.dofs")  # fmt: skip
+                raise ConfigError(
+                    f"unknown direction '{d}'; {suggestion(str(d), DIRECTIONS)}", key=f"{k}.dofs"
+                )
         if len(set(dofs)) != len(dofs):
             raise ConfigError("repeated direction", key=f"{k}.dofs")
         inertia_in = b.get("inertia") or {}
@@ -180,8 +190,10 @@ def _springs(items: Any, key: str, bodies: list[Body], dofs: set[str]) -> list[S
                 if d != GROUND:
                     gauge[d] = gauge.get(d, 0.0) + as_float(coef, f"{k}.gauge.{dof}")
         if not any(c != 0.0 for c in gauge.values()):
-            raise ConfigError("the gauge is all zero (the spring would do nothing)",
-                              key=f"{k}.gauge" if "gauge" in s else f"{k}.between")  # fmt: skip
+            raise ConfigError(
+                "the gauge is all zero (the spring would do nothing)",
+                key=f"{k}.gauge" if "gauge" in s else f"{k}.between",
+            )
         kk = as_float(s["k"], f"{k}.k", nonnegative=True)
         c = as_float(s.get("c", 0.0), f"{k}.c", nonnegative=True)
         backlash = s.get("backlash")
@@ -198,12 +210,14 @@ def _mesh(m: Any, key: str) -> Mesh | None:
     check_keys(m, key, MESH_KEYS)
     eps = as_float(m.get("eps", 0.0), f"{key}.eps", nonnegative=True)
     if eps >= 1.0:
-        raise ConfigError(f"eps must be < 1 (stiffness stays positive), found {eps}",
-                          key=f"{key}.eps")  # fmt: skip
+        raise ConfigError(
+            f"eps must be < 1 (stiffness stays positive), found {eps}", key=f"{key}.eps"
+        )
     f = as_float(m.get("frequency_hz", 0.0), f"{key}.frequency_hz", nonnegative=True)
     if eps > 0 and f == 0:
-        raise ConfigError("a varying mesh stiffness needs frequency_hz > 0",
-                          key=f"{key}.frequency_hz")  # fmt: skip
+        raise ConfigError(
+            "a varying mesh stiffness needs frequency_hz > 0", key=f"{key}.frequency_hz"
+        )
     phase = as_float(m.get("phase_deg", 0.0), f"{key}.phase_deg")
     errors = []
     for i, e in enumerate(m.get("errors") or []):

@@ -118,10 +118,17 @@ class Solver:
         w, phi = undamped_modes(M, K)
         limit = stability_limit(beta, gamma)
         common = dict(
-            kind=kind, Dy=D, nl_k=nl.k, nl_eps=nl.eps, nl_omega=nl.omega, nl_phase=nl.phase,
-            nl_b=nl.backlash, limit_exceeded=bool(w.max() * dt > limit),
-            wdt=float(w.max() * dt), limit=limit,
-        )  # fmt: skip
+            kind=kind,
+            Dy=D,
+            nl_k=nl.k,
+            nl_eps=nl.eps,
+            nl_omega=nl.omega,
+            nl_phase=nl.phase,
+            nl_b=nl.backlash,
+            limit_exceeded=bool(w.max() * dt > limit),
+            wdt=float(w.max() * dt),
+            limit=limit,
+        )
         path = self.path
         if path != "dense":
             Cq = phi.T @ C @ phi
@@ -140,19 +147,34 @@ class Solver:
             ph = phi[:, keep]
             return _Arrays(
                 "modal",
-                dict(common, kq=w[keep] ** 2, cq=diag[keep], Bq=ph.T @ B, Cy=S @ ph,
-                     Gq=nl.gauges @ ph),
-            )  # fmt: skip
+                dict(
+                    common,
+                    kq=w[keep] ** 2,
+                    cq=diag[keep],
+                    Bq=ph.T @ B,
+                    Cy=S @ ph,
+                    Gq=nl.gauges @ ph,
+                ),
+            )
         Smat = M + gamma * dt * C + beta * dt * dt * K
         lu = np.linalg.inv(Smat)
         m = np.diag(M)
         W = lu @ nl.gauges.T
         return _Arrays(
             "dense",
-            dict(common, SK=lu @ K, SC=lu @ C, SB=lu @ B, MB=B / m[:, None],
-                 MG=nl.gauges.T / m[:, None], Cy=S, G=nl.gauges, W=W,
-                 H=beta * dt * dt * nl.gauges @ W),
-        )  # fmt: skip
+            dict(
+                common,
+                SK=lu @ K,
+                SC=lu @ C,
+                SB=lu @ B,
+                MB=B / m[:, None],
+                MG=nl.gauges.T / m[:, None],
+                Cy=S,
+                G=nl.gauges,
+                W=W,
+                H=beta * dt * dt * nl.gauges @ W,
+            ),
+        )
 
     def path_for(self, model: Model | None = None) -> str:
         """The path (``modal`` or ``dense``) this solver takes for ``model``."""
@@ -185,26 +207,71 @@ class Solver:
         names = (
             ("kq", "cq", "Bq", "Cy", "Dy", "Gq", "nl_k", "nl_eps", "nl_omega", "nl_phase", "nl_b")
             if path == "modal"
-            else ("SK", "SC", "SB", "MB", "MG", "Cy", "Dy", "G", "W", "H", "nl_k", "nl_eps",
-                  "nl_omega", "nl_phase", "nl_b")
-        )  # fmt: skip
+            else (
+                "SK",
+                "SC",
+                "SB",
+                "MB",
+                "MG",
+                "Cy",
+                "Dy",
+                "G",
+                "W",
+                "H",
+                "nl_k",
+                "nl_eps",
+                "nl_omega",
+                "nl_phase",
+                "nl_b",
+            )
+        )
         stacked = {k: np.ascontiguousarray(np.stack([a.args[k] for a in prepared])) for k in names}
         kind = prepared[0].args["kind"]
         scalars = (float(self.t[0]), model0.dt, model0.beta, model0.gamma)
         if path == "modal":
             nk.newmark_modal_batch(
-                stacked["kq"], stacked["cq"], stacked["Bq"], self.p, stacked["Cy"], kind,
-                stacked["Dy"], stacked["Gq"], stacked["nl_k"], stacked["nl_eps"],
-                stacked["nl_omega"], stacked["nl_phase"], stacked["nl_b"], self.nl_err,
-                *scalars, y, status,
-            )  # fmt: skip
+                stacked["kq"],
+                stacked["cq"],
+                stacked["Bq"],
+                self.p,
+                stacked["Cy"],
+                kind,
+                stacked["Dy"],
+                stacked["Gq"],
+                stacked["nl_k"],
+                stacked["nl_eps"],
+                stacked["nl_omega"],
+                stacked["nl_phase"],
+                stacked["nl_b"],
+                self.nl_err,
+                *scalars,
+                y,
+                status,
+            )
         else:
             nk.newmark_dense_batch(
-                stacked["SK"], stacked["SC"], stacked["SB"], stacked["MB"], stacked["MG"], self.p,
-                stacked["Cy"], kind, stacked["Dy"], stacked["G"], stacked["W"], stacked["H"],
-                stacked["nl_k"], stacked["nl_eps"], stacked["nl_omega"], stacked["nl_phase"],
-                stacked["nl_b"], self.nl_err, *scalars, y, status,
-            )  # fmt: skip
+                stacked["SK"],
+                stacked["SC"],
+                stacked["SB"],
+                stacked["MB"],
+                stacked["MG"],
+                self.p,
+                stacked["Cy"],
+                kind,
+                stacked["Dy"],
+                stacked["G"],
+                stacked["W"],
+                stacked["H"],
+                stacked["nl_k"],
+                stacked["nl_eps"],
+                stacked["nl_omega"],
+                stacked["nl_phase"],
+                stacked["nl_b"],
+                self.nl_err,
+                *scalars,
+                y,
+                status,
+            )
         names_out = tuple(s.name for s in self.sensors)
         results = []
         for i, a in enumerate(prepared):
