@@ -80,7 +80,7 @@ def scenario_for(
 def band_upper_hz(scenario: Scenario) -> float:
     """Upper edge of the analysis band: the low-pass of the measurement, else Nyquist."""
     m = scenario.measurement
-    lp = getattr(m, "lowpass_hz", None) if m is not None else None
+    lp = m.spec.filter.lowpass_hz if m is not None else None
     return float(lp) if lp else 0.5 / scenario.model.dt
 
 
@@ -111,8 +111,7 @@ def simulate(
         raise SimulationFailed(f"simulation failed: {res.message}")
     window = slice(None)
     if sc.measurement is not None:
-        i0, i1 = sc.measurement.window_indices(res.time)
-        window = slice(i0, i1)
+        window = res.time >= sc.measurement.segment_start_s - 1e-9
     rms = {n: float(np.sqrt(np.mean(res.outputs[i, window] ** 2))) for i, n in enumerate(res.names)}
     run_dir = cfg.run_dir(str(out) if out else None)
     frame = pd.DataFrame({"time_s": res.time, **dict(zip(res.names, res.outputs, strict=True))})
@@ -213,7 +212,9 @@ def check(config: str | Path | Config) -> CheckSummary:
         check_time_step(modes.frequencies_hz, sc.model.dt, band_upper_hz(sc))
         quality = None
         if sc.measurement is not None:
-            quality = sc.measurement.quality()
+            from .data import quality_table
+
+            quality = quality_table(sc.measurement.record)
     path = sc.solver().path_for()
     return CheckSummary(
         config=cfg.file or "<memory>",

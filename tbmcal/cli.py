@@ -37,6 +37,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--params", metavar="YAML", help="calibrated.yaml or {name: value} YAML")
     _common(p)
 
+    p = sub.add_parser("fit", help="calibrate: write calibrated.yaml, errors, history, fit.json")
+    p.add_argument("config")
+    p.add_argument("--optimizer", metavar="NAME", help="auto, hooke-jeeves, optuna, least-squares")
+    p.add_argument("--max-evals", type=int, metavar="N", help="evaluation budget")
+    p.add_argument("--workers", type=int, metavar="N", help="threads of the batch kernels")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted fit")
+    p.add_argument("--storage", metavar="URL", help="optuna storage (sqlite:///..., journal:PATH)")
+    _common(p)
+
     p = sub.add_parser("check", help="validate the config and data without running a fit")
     p.add_argument("config")
     p.add_argument(
@@ -139,6 +148,51 @@ def cmd_modal(args) -> int:
     return EXIT_OK
 
 
+def cmd_fit(args) -> int:
+    from .fitting import FitInterrupted, fit
+
+    try:
+        res = fit(
+            args.config,
+            out=args.out,
+            optimizer=args.optimizer,
+            max_evals=args.max_evals,
+            seed=args.seed,
+            resume=args.resume,
+            storage=args.storage,
+            workers=args.workers,
+            progress=None if not args.quiet else False,
+        )
+    except FitInterrupted as exc:
+        print(f"tbmcal: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    s = res.summary
+    lines = [
+        f"fit {s['status']}: objective {s['objective_before']:.6g} -> "
+        f"{s['objective_after']:.6g} in {s['nfev']} evaluations, {s['wall_time_s']:.1f} s"
+    ]
+    lines.append(res.errors.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    lines.append("parameters:")
+    for name, p in s["parameters"].items():
+        flag = ""
+        if p.get("at_bound"):
+            flag += "  [at a bound]"
+        if p.get("determined") is False:
+            flag += "  [not determined by the data]"
+        lines.append(
+            f"  {name:<20} {p['value']:.6g}  (bounds {p['bounds'][0]:.3g} .. "
+            f"{p['bounds'][1]:.3g}){flag}"
+        )
+    ident = s.get("identifiability") or {}
+    if ident.get("warning"):
+        lines.append(f"warning: {ident['warning']}")
+    lines.append(
+        f"wrote {res.run_dir}/calibrated.yaml, errors.csv, errors.md, history.csv, fit.json"
+    )
+    _emit(args, s, "\n".join(lines))
+    return EXIT_OK if s["status"] == "ok" else EXIT_FAILED
+
+
 def cmd_check(args) -> int:
     from .api import check
 
@@ -187,7 +241,7 @@ def _expand(args) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"simulate": cmd_simulate, "modal": cmd_modal, "check": cmd_check}
+COMMANDS = {"simulate": cmd_simulate, "modal": cmd_modal, "check": cmd_check, "fit": cmd_fit}
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -132,11 +132,7 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
 
     measurement = None
     if data.get("measurement") is not None:
-        from ..data import load_measurement
-
-        measurement = load_measurement(
-            data["measurement"], base_dir=cfg.base_dir, config_file=cfg.file
-        )
+        measurement = _measurement(cfg, data["measurement"])
     scenario.measurement = measurement
     entries = data.get("excitation") or []
     if not isinstance(entries, list):
@@ -149,7 +145,7 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
         _file_load(cfg, model, e, f"excitation[{i}]") for i, e in enumerate(entries) if "file" in e
     ]
     if measurement is not None:
-        t0, t1 = measurement.simulation_span()
+        t0, t1 = measurement.simulation_start_s, measurement.segment_end_s
     elif file_loads:
         t0 = max(float(ld.times[0]) for ld in file_loads)
         t1 = min(float(ld.times[-1]) for ld in file_loads)
@@ -197,6 +193,21 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     scenario.loads = loads
     scenario.sensors, scenario.channels = _sensors(model, data.get("sensors"), loads)
     return scenario
+
+
+def _measurement(cfg: Config, spec: Any) -> Any:
+    """Load the measurement, its file paths resolved as every config path is."""
+    from ..data import load_measurement
+
+    if not isinstance(spec, Mapping):
+        raise ConfigError("expected a mapping", key="measurement")
+    spec = dict(spec)
+    f = spec.get("file")
+    if isinstance(f, str):
+        spec["file"] = str(cfg.resolve(f, "measurement.file"))
+    elif isinstance(f, Mapping):
+        spec["file"] = {k: str(cfg.resolve(v, f"measurement.file.{k}")) for k, v in f.items()}
+    return load_measurement(spec, base_dir=cfg.base_dir, config_file=cfg.file)
 
 
 def _target(model: Model, e: Mapping[str, Any], key: str) -> dict[str, Any]:

@@ -81,17 +81,40 @@ def _solve_small(A, r, x):
 
 
 @njit(cache=True)
+def _phi_kt(d, kt, k, b, e, out, slope):
+    """φ(d) and dφ/dd with the step's mesh stiffness kt already evaluated."""
+    for j in range(d.size):
+        dj = d[j]
+        if dj > b[j]:
+            f = dj - b[j]
+            s = kt[j]
+        elif dj < -b[j]:
+            f = dj + b[j]
+            s = kt[j]
+        else:
+            f = 0.0
+            s = 0.0
+        out[j] = kt[j] * f - k[j] * (dj + e[j])
+        slope[j] = s - k[j]
+
+
+@njit(cache=True)
 def _nonlinear_solve(d, d_lin, H, t, k, eps, omega, phase, b, e, f, slope, work):
-    """Solve d + H φ(d) = d_lin for d (in place, started from the given d); φ(d) left in f."""
+    """Solve d + H φ(d) = d_lin for d (in place, started from the given d); φ(d) left in f.
+
+    ``work`` is (n_nl, n_nl + 3).
+    """
     n = d.size
     J = work[:, :n]
     r = work[:, n]
     dx = work[:, n + 1]
+    kt = work[:, n + 2]
     scale = 1e-300
     for j in range(n):
         scale = max(scale, abs(d_lin[j]), b[j])
+        kt[j] = k[j] * (1.0 + eps[j] * np.cos(omega[j] * t + phase[j]))
     for it in range(NEWTON_MAXITER):
-        _phi(d, t, k, eps, omega, phase, b, e, f, slope)
+        _phi_kt(d, kt, k, b, e, f, slope)
         res = 0.0
         for i in range(n):
             s = d[i] - d_lin[i]
@@ -114,15 +137,50 @@ def _nonlinear_solve(d, d_lin, H, t, k, eps, omega, phase, b, e, f, slope, work)
 
 
 @njit(cache=True)
-def _outputs(y_row, Cy, kind, Dy, a, v, u, p_row):
-    for r in range(Cy.shape[0]):
-        x = a if kind[r] == 0 else (v if kind[r] == 1 else u)
-        s = 0.0
-        for j in range(x.size):
-            s += Cy[r, j] * x[j]
-        for l in range(p_row.size):
-            s += Dy[r, l] * p_row[l]
-        y_row[r] = s
+def _output_order(kind):
+    """Permutation grouping the outputs by kind, and the start of each kind's group (4,)."""
+    order = np.argsort(kind, kind="mergesort")
+    starts = np.zeros(4, dtype=np.int64)
+    for q in range(3):
+        starts[q + 1] = starts[q] + np.sum(kind == q)
+    return order, starts
+
+
+@njit(cache=True)
+def _outputs(y_row, CyT, DyT, order, starts, a, v, u, p_row, buf):
+    """y = C_y x + D_y p for one step; CyT (m, n_out), DyT (n_loads, n_out) in kind order.
+
+    The loops run over contiguous output columns (vectorised, no reductions); each output is
+    still summed over the states and then the loads in index order.
+    """
+    n_out = buf.size
+    for o in range(n_out):
+        buf[o] = 0.0
+    for q in range(3):
+        o0, o1 = starts[q], starts[q + 1]
+        if o1 > o0:
+            x = a if q == 0 else (v if q == 1 else u)
+            for r in range(x.size):
+                xr = x[r]
+                for o in range(o0, o1):
+                    buf[o] += CyT[r, o] * xr
+    for l in range(p_row.size):
+        pl = p_row[l]
+        for o in range(n_out):
+            buf[o] += DyT[l, o] * pl
+    for o in range(n_out):
+        y_row[order[o]] = buf[o]
+
+
+@njit(cache=True)
+def _kind_sorted(Cy, Dy, order):
+    """CyT (m, n_out) and DyT (n_loads, n_out), columns in the order of ``order``."""
+    CyT = np.empty((Cy.shape[1], order.size))
+    DyT = np.empty((Dy.shape[1], order.size))
+    for o in range(order.size):
+        CyT[:, o] = Cy[order[o]]
+        DyT[:, o] = Dy[order[o]]
+    return CyT, DyT
 
 
 @njit(cache=True)
@@ -142,6 +200,9 @@ def newmark_modal(kq, cq, Bq, p, Cy, kind, Dy, Gq, nl_k, nl_eps, nl_omega, nl_ph
     s = 1.0 + gamma * dt * cq + beta * dt * dt * kq
     sinv = 1.0 / s
     bdt2 = beta * dt * dt
+    c1 = (0.5 - beta) * dt * dt
+    c2 = (1.0 - gamma) * dt
+    gdt = gamma * dt
     H = np.zeros((nn, nn))
     for i in range(nn):
         for j in range(nn):
@@ -149,60 +210,74 @@ def newmark_modal(kq, cq, Bq, p, Cy, kind, Dy, Gq, nl_k, nl_eps, nl_omega, nl_ph
             for r in range(m):
                 acc += Gq[i, r] * sinv[r] * Gq[j, r]
             H[i, j] = bdt2 * acc
+    BqT = np.ascontiguousarray(Bq.T)
+    GqT = np.ascontiguousarray(Gq.T)
+    order, starts = _output_order(kind)
+    CyT, DyT = _kind_sorted(Cy, Dy, order)
+    buf = np.zeros(order.size)
     q = np.zeros(m)
     qd = np.zeros(m)
     qa = np.zeros(m)
+    qt = np.zeros(m)
+    vt = np.zeros(m)
+    fq = np.zeros(m)
     d = np.zeros(nn)
     d_lin = np.zeros(nn)
     f = np.zeros(nn)
     slope = np.zeros(nn)
-    work = np.zeros((nn, nn + 2))
+    work = np.zeros((nn, nn + 3))
     # initial acceleration from equilibrium at rest: a0 = Bq p0 − Gqᵀ φ(−e0)
     if nn > 0:
         for j in range(nn):
             d[j] = -nl_err[0, j]
         _phi(d, t0, nl_k, nl_eps, nl_omega, nl_phase, nl_b, nl_err[0], f, slope)
-    for r in range(m):
-        acc = 0.0
-        for l in range(nlo):
-            acc += Bq[r, l] * p[0, l]
-        for j in range(nn):
-            acc -= Gq[j, r] * f[j]
-        qa[r] = acc
-    _outputs(y[0], Cy, kind, Dy, qa, qd, q, p[0])
-    qt = np.zeros(m)
+    for l in range(nlo):
+        pl = p[0, l]
+        for r in range(m):
+            qa[r] += BqT[l, r] * pl
+    for j in range(nn):
+        fj = f[j]
+        for r in range(m):
+            qa[r] -= Gq[j, r] * fj
+    _outputs(y[0], CyT, DyT, order, starts, qa, qd, q, p[0], buf)
     for i in range(1, nt):
         t = t0 + i * dt
-        norm = 0.0
         for r in range(m):
-            qt[r] = q[r] + dt * qd[r] + (0.5 - beta) * dt * dt * qa[r]
-            vt = qd[r] + (1.0 - gamma) * dt * qa[r]
-            acc = 0.0
-            for l in range(nlo):
-                acc += Bq[r, l] * p[i, l]
-            qa[r] = (acc - cq[r] * vt - kq[r] * qt[r]) * sinv[r]
-            qd[r] = vt
+            fq[r] = 0.0
+        for l in range(nlo):
+            pl = p[i, l]
+            for r in range(m):
+                fq[r] += BqT[l, r] * pl
+        for r in range(m):
+            qt[r] = q[r] + dt * qd[r] + c1 * qa[r]
+            vt[r] = qd[r] + c2 * qa[r]
+            qa[r] = (fq[r] - cq[r] * vt[r] - kq[r] * qt[r]) * sinv[r]
         if nn > 0:
             for j in range(nn):
-                acc = 0.0
-                for r in range(m):
-                    acc += Gq[j, r] * (qt[r] + bdt2 * qa[r])
-                d_lin[j] = acc - nl_err[i, j]
+                d_lin[j] = -nl_err[i, j]
+            for r in range(m):
+                xr = qt[r] + bdt2 * qa[r]
+                for j in range(nn):
+                    d_lin[j] += GqT[r, j] * xr
             if not _nonlinear_solve(d, d_lin, H, t, nl_k, nl_eps, nl_omega, nl_phase, nl_b,
                                     nl_err[i], f, slope, work):  # fmt: skip
                 return NONLINEAR_FAILED, i
             for r in range(m):
-                acc = 0.0
-                for j in range(nn):
-                    acc += Gq[j, r] * f[j]
-                qa[r] -= sinv[r] * acc
+                fq[r] = 0.0
+            for j in range(nn):
+                fj = f[j]
+                for r in range(m):
+                    fq[r] += Gq[j, r] * fj
+            for r in range(m):
+                qa[r] -= sinv[r] * fq[r]
+        norm = 0.0
         for r in range(m):
             q[r] = qt[r] + bdt2 * qa[r]
-            qd[r] += gamma * dt * qa[r]
+            qd[r] = vt[r] + gdt * qa[r]
             norm += abs(qa[r]) + abs(q[r])
         if not norm < BLOWUP:
             return DIVERGED, i
-        _outputs(y[i], Cy, kind, Dy, qa, qd, q, p[i])
+        _outputs(y[i], CyT, DyT, order, starts, qa, qd, q, p[i], buf)
     return OK, nt
 
 
@@ -220,6 +295,17 @@ def newmark_dense(SK, SC, SB, MB, MG, p, Cy, kind, Dy, G, W, H, nl_k, nl_eps, nl
     nn = G.shape[0]
     nlo = p.shape[1]
     bdt2 = beta * dt * dt
+    c1 = (0.5 - beta) * dt * dt
+    c2 = (1.0 - gamma) * dt
+    gdt = gamma * dt
+    SKT = np.ascontiguousarray(SK.T)
+    SCT = np.ascontiguousarray(SC.T)
+    SBT = np.ascontiguousarray(SB.T)
+    GT = np.ascontiguousarray(G.T)
+    WT = np.ascontiguousarray(W.T)
+    order, starts = _output_order(kind)
+    CyT, DyT = _kind_sorted(Cy, Dy, order)
+    buf = np.zeros(order.size)
     u = np.zeros(n)
     v = np.zeros(n)
     a = np.zeros(n)
@@ -229,7 +315,7 @@ def newmark_dense(SK, SC, SB, MB, MG, p, Cy, kind, Dy, G, W, H, nl_k, nl_eps, nl
     d_lin = np.zeros(nn)
     f = np.zeros(nn)
     slope = np.zeros(nn)
-    work = np.zeros((nn, nn + 2))
+    work = np.zeros((nn, nn + 3))
     if nn > 0:
         for j in range(nn):
             d[j] = -nl_err[0, j]
@@ -241,47 +327,50 @@ def newmark_dense(SK, SC, SB, MB, MG, p, Cy, kind, Dy, G, W, H, nl_k, nl_eps, nl
         for j in range(nn):
             acc -= MG[r, j] * f[j]
         a[r] = acc
-    _outputs(y[0], Cy, kind, Dy, a, v, u, p[0])
+    _outputs(y[0], CyT, DyT, order, starts, a, v, u, p[0], buf)
     for i in range(1, nt):
         t = t0 + i * dt
         for r in range(n):
-            ut[r] = u[r] + dt * v[r] + (0.5 - beta) * dt * dt * a[r]
-            vt[r] = v[r] + (1.0 - gamma) * dt * a[r]
-        norm = 0.0
-        for r in range(n):
-            acc = 0.0
-            for l in range(nlo):
-                acc += SB[r, l] * p[i, l]
-            for c in range(n):
-                acc -= SK[r, c] * ut[c] + SC[r, c] * vt[c]
-            a[r] = acc
+            ut[r] = u[r] + dt * v[r] + c1 * a[r]
+            vt[r] = v[r] + c2 * a[r]
+            a[r] = 0.0
+        for l in range(nlo):
+            pl = p[i, l]
+            for r in range(n):
+                a[r] += SBT[l, r] * pl
+        for c in range(n):
+            uc = ut[c]
+            vc = vt[c]
+            for r in range(n):
+                a[r] -= SKT[c, r] * uc + SCT[c, r] * vc
         if nn > 0:
             for j in range(nn):
-                acc = 0.0
-                for r in range(n):
-                    acc += G[j, r] * (ut[r] + bdt2 * a[r])
-                d_lin[j] = acc - nl_err[i, j]
+                d_lin[j] = -nl_err[i, j]
+            for r in range(n):
+                xr = ut[r] + bdt2 * a[r]
+                for j in range(nn):
+                    d_lin[j] += GT[r, j] * xr
             if not _nonlinear_solve(d, d_lin, H, t, nl_k, nl_eps, nl_omega, nl_phase, nl_b,
                                     nl_err[i], f, slope, work):  # fmt: skip
                 return NONLINEAR_FAILED, i
-            for r in range(n):
-                acc = 0.0
-                for j in range(nn):
-                    acc += W[r, j] * f[j]
-                a[r] -= acc
+            for j in range(nn):
+                fj = f[j]
+                for r in range(n):
+                    a[r] -= WT[j, r] * fj
+        norm = 0.0
         for r in range(n):
             u[r] = ut[r] + bdt2 * a[r]
-            v[r] = vt[r] + gamma * dt * a[r]
+            v[r] = vt[r] + gdt * a[r]
             norm += abs(a[r]) + abs(u[r])
         if not norm < BLOWUP:
             return DIVERGED, i
-        _outputs(y[i], Cy, kind, Dy, a, v, u, p[i])
+        _outputs(y[i], CyT, DyT, order, starts, a, v, u, p[i], buf)
     return OK, nt
 
 
 @njit(cache=True, parallel=True)
 def newmark_modal_batch(kq, cq, Bq, p, Cy, kind, Dy, Gq, nl_k, nl_eps, nl_omega, nl_phase,
-                        nl_b, nl_err, t0, dt, beta, gamma, y, status):  # fmt: skip
+                        nl_b, nl_err, t0, dt, beta, gamma, y, status):
     """:func:`newmark_modal` for n_sets parameter sets in parallel (leading axis = set).
 
     p and nl_err are shared by all sets; y (n_sets, n_steps, n_out) and status (n_sets, 2)
@@ -290,18 +379,18 @@ def newmark_modal_batch(kq, cq, Bq, p, Cy, kind, Dy, Gq, nl_k, nl_eps, nl_omega,
     for s in prange(kq.shape[0]):
         st, step = newmark_modal(kq[s], cq[s], Bq[s], p, Cy[s], kind, Dy[s], Gq[s], nl_k[s],
                                  nl_eps[s], nl_omega[s], nl_phase[s], nl_b[s], nl_err, t0, dt,
-                                 beta, gamma, y[s])  # fmt: skip
+                                 beta, gamma, y[s])
         status[s, 0] = st
         status[s, 1] = step
 
 
 @njit(cache=True, parallel=True)
 def newmark_dense_batch(SK, SC, SB, MB, MG, p, Cy, kind, Dy, G, W, H, nl_k, nl_eps, nl_omega,
-                        nl_phase, nl_b, nl_err, t0, dt, beta, gamma, y, status):  # fmt: skip
+                        nl_phase, nl_b, nl_err, t0, dt, beta, gamma, y, status):
     """:func:`newmark_dense` for n_sets parameter sets in parallel (leading axis = set)."""
     for s in prange(SK.shape[0]):
         st, step = newmark_dense(SK[s], SC[s], SB[s], MB[s], MG[s], p, Cy[s], kind, Dy[s], G[s],
                                  W[s], H[s], nl_k[s], nl_eps[s], nl_omega[s], nl_phase[s],
-                                 nl_b[s], nl_err, t0, dt, beta, gamma, y[s])  # fmt: skip
+                                 nl_b[s], nl_err, t0, dt, beta, gamma, y[s])
         status[s, 0] = st
         status[s, 1] = step

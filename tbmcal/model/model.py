@@ -203,7 +203,8 @@ class Model:
         return M, C, K
 
     def nonlinear_springs(self) -> NonlinearSprings:
-        nl = [s for s in self.springs if s.nonlinear]
+        """The springs the kernels treat implicitly: backlash, varying mesh k or a mesh error."""
+        nl = [s for s in self.springs if s.nonlinear or s.has_error]
         n = self.n_dofs
         G = np.zeros((len(nl), n))
         for j, s in enumerate(nl):

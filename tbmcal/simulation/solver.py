@@ -102,6 +102,14 @@ class Solver:
         self.loads = tuple(loads)
         self.sensors = tuple(sensors)
         self.t = np.asarray(t, dtype=float)
+        if self.t.ndim != 1 or self.t.size < 2:
+            raise ValueError("t must be a 1-D grid of at least two times")
+        steps = np.diff(self.t)
+        if not np.allclose(steps, model.dt, rtol=1e-6, atol=0.0):
+            raise ValueError(
+                f"t must be uniform with step model.dt = {model.dt:g} s, found steps "
+                f"{steps.min():g} to {steps.max():g} s (use time_grid(model.dt, …))"
+            )
         self.path = path
         self.max_mode_hz = max_mode_hz
         self.p = np.ascontiguousarray(load_series(self.loads, self.t))
@@ -191,6 +199,14 @@ class Solver:
         """Simulate many parameter sets of the same structure in one parallel kernel call."""
         if load_scales is None:
             load_scales = [1.0] * len(models)
+        model0 = models[0]
+        for i, m in enumerate(models):
+            if m.dt != self.model.dt or (m.beta, m.gamma) != (model0.beta, model0.gamma):
+                raise ValueError(
+                    f"every set of a batch needs the solver's dt = {self.model.dt} and one "
+                    f"beta, gamma; set {i} has dt={m.dt}, beta={m.beta}, gamma={m.gamma}, "
+                    f"set 0 beta={model0.beta}, gamma={model0.gamma}"
+                )
         prepared = [self._prepare(m, s) for m, s in zip(models, load_scales, strict=True)]
         paths = {a.path for a in prepared}
         if len(paths) > 1:  # mixed damping classes: dense for all, one kernel call
@@ -203,7 +219,8 @@ class Solver:
         n_sets, nt, ny = len(models), self.t.size, len(self.sensors)
         y = np.zeros((n_sets, nt, ny))
         status = np.zeros((n_sets, 2), dtype=np.int64)
-        model0 = models[0]
+        if path == "modal":
+            _pad_modes(prepared)
         names = (
             ("kq", "cq", "Bq", "Cy", "Dy", "Gq", "nl_k", "nl_eps", "nl_omega", "nl_phase", "nl_b")
             if path == "modal"
@@ -294,3 +311,21 @@ class Solver:
                 SimulationResult(self.t, names_out, y[i].T.copy(), st, msg, path, failed)
             )
         return results
+
+
+def _pad_modes(prepared: list[_Arrays]) -> None:
+    """Give every set the same number of modes (``max_mode_hz`` may keep different counts).
+
+    A padded mode has zero stiffness, damping, load, output and nonlinear gauge, so it stays
+    at rest and changes nothing.
+    """
+    n = max(a.args["kq"].size for a in prepared)
+    for a in prepared:
+        extra = n - a.args["kq"].size
+        if extra:
+            g = a.args
+            g["kq"] = np.concatenate([g["kq"], np.zeros(extra)])
+            g["cq"] = np.concatenate([g["cq"], np.zeros(extra)])
+            g["Bq"] = np.vstack([g["Bq"], np.zeros((extra, g["Bq"].shape[1]))])
+            g["Cy"] = np.hstack([g["Cy"], np.zeros((g["Cy"].shape[0], extra))])
+            g["Gq"] = np.hstack([g["Gq"], np.zeros((g["Gq"].shape[0], extra))])

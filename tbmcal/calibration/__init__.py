@@ -1,0 +1,1 @@
+"""Calibration: parameter space, objectives and metrics, optimizers, evaluation log, results."""

@@ -1,0 +1,276 @@
+"""The evaluation log: cache, ``history.csv`` and resume.
+
+``Evaluations`` turns a batch objective on physical parameters into an optimizer problem on the
+unit cube. Every evaluation becomes one row of ``history.csv``::
+
+    index, batch, <one column per calibrated parameter, config names>, objective, status,
+    best, elapsed_s, unit.<free parameter>..., residuals
+
+``index`` counts evaluations from 0 over the whole run (resumes included); ``status`` is
+``ok`` or ``failed`` (non-finite objective, or at least ``penalty``); ``best`` is 1 when the
+row improved the best objective so far; ``elapsed_s`` is wall time since the run started (s);
+``unit.*`` are the exact unit-cube coordinates (what resume reads back); ``residuals`` is the
+residual vector, space separated, when the problem has one and it is short (at most
+``HISTORY_RESIDUALS_MAX`` values; longer ones, such as waveform residuals, are kept in memory
+for the most recent points only). Rows are written whole and the file
+is flushed and fsynced after each batch, so a kill loses at most the batch in flight, and a
+KeyboardInterrupt in a batch leaves only complete rows (a torn last line from a hard kill is
+dropped on resume).
+
+Cache: a point is identified by its unit coordinates rounded to 12 decimals; it is evaluated at
+most once. ``resume=True`` loads an existing history.csv into the cache: replaying the same
+deterministic optimizer then reaches the state it was in without re-evaluating anything.
+"""
+
+from __future__ import annotations
+
+import collections
+import csv
+import io
+import math
+import os
+import time
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tbmcal._io import atomic_write_text
+from tbmcal.exceptions import ConfigError
+
+from .space import ParameterSpace
+
+__all__ = ["Evaluations", "atomic_write_text", "load_history", "point_key"]
+
+KEY_DECIMALS = 12
+#: residual vectors longer than this are not written to history.csv (a waveform residual holds
+#: every sample) and only the most recent RECENT_RESIDUALS of them stay in memory; a resumed
+#: least-squares step that needs such a vector again recomputes it
+HISTORY_RESIDUALS_MAX = 64
+RECENT_RESIDUALS = 256
+_FIXED_COLS = ("index", "batch", "objective", "status", "best", "elapsed_s", "residuals")
+
+
+def point_key(x: Any) -> bytes:
+    """Cache key of a unit-cube point: coordinates rounded to 12 decimals (-0.0 folded to 0)."""
+    r = np.round(np.asarray(x, dtype=float), KEY_DECIMALS) + 0.0
+    return r.tobytes()
+
+
+#: batch_fn(targets) -> objectives (k,) | (objectives (k,), residuals (k, m)) | an iterator
+#: yielding one objective (or (objective, residual vector)) per point, in order
+BatchFunction = Callable[[list[dict[str, float]]], Any]
+
+
+class Evaluations:
+    """Problem adapter with cache and history log (see the module docstring).
+
+    space: the ParameterSpace; batch_fn: called with one ``space.targets(x)`` dict per new point
+    (every driven model name -> value, fixed parameters included); path: history.csv to write
+    (None: no file); resume: load ``path`` first; residuals: batch_fn also returns residual
+    vectors (enables ``residuals_batch``); penalty: objectives >= penalty count as failed.
+    """
+
+    def __init__(
+        self,
+        space: ParameterSpace,
+        batch_fn: BatchFunction,
+        *,
+        path: str | os.PathLike | None = None,
+        resume: bool = False,
+        residuals: bool = False,
+        penalty: float | None = None,
+    ):
+        self.space = space
+        self.dim = space.dim
+        self.names = space.free_names
+        self._fn = batch_fn
+        self.path = Path(path) if path is not None else None
+        self.penalty = penalty
+        self.has_residuals = bool(residuals)
+        if residuals:
+            self.residuals_batch = self._residuals_batch
+        clash = set(space.names) & (set(_FIXED_COLS) | {f"unit.{n}" for n in space.free_names})
+        if clash:
+            raise ConfigError(f"parameter name(s) {sorted(clash)} clash with history.csv columns")
+        self.columns = [
+            "index", "batch", *space.names, "objective", "status", "best", "elapsed_s",
+            *(f"unit.{n}" for n in space.free_names), "residuals",
+        ]  # fmt: skip
+        self._cache: dict[bytes, tuple[float, np.ndarray | None]] = {}
+        self._long_residuals: collections.deque[bytes] = collections.deque()
+        self.count = 0  # rows in the log (loaded + new)
+        self.n_loaded = 0
+        self.n_evaluated = 0  # points evaluated by this process
+        self.n_batches = 0
+        self.best_objective = math.inf
+        self.best_x: np.ndarray | None = None
+        self._elapsed0 = 0.0
+        self._t0 = time.monotonic()
+        if self.path is not None:
+            if resume and self.path.exists():
+                self._load()
+            else:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                atomic_write_text(self.path, _csv_line(self.columns))
+
+    # -- problem interface -------------------------------------------------------------------
+    def evaluate_batch(self, X: np.ndarray) -> np.ndarray:
+        """Objective values (k,) at unit-cube points X (k, n); cached points are not re-run."""
+        X = self._prepare(X)
+        return np.array([self._cache[k][0] for k in self._ensure(X)])
+
+    def _residuals_batch(self, X: np.ndarray) -> np.ndarray:
+        X = self._prepare(X)
+        keys = self._ensure(X, need_residuals=True)
+        return np.array([self._cache[k][1] for k in keys])
+
+    def lookup(self, x: Any) -> float | None:
+        """The cached objective at x, or None."""
+        hit = self._cache.get(point_key(np.asarray(x, dtype=float)))
+        return None if hit is None else hit[0]
+
+    def __len__(self) -> int:
+        return len(self._cache)
+
+    # -- internals ---------------------------------------------------------------------------
+    def _prepare(self, X: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if X.shape[1] != self.dim:
+            raise ValueError(f"expected points of dimension {self.dim}, found {X.shape}")
+        return X
+
+    def _ensure(self, X: np.ndarray, need_residuals: bool = False) -> list[bytes]:
+        keys = [point_key(x) for x in X]
+        todo: dict[bytes, np.ndarray] = {}
+        for k, x in zip(keys, X, strict=True):
+            hit = self._cache.get(k)
+            if hit is None or (need_residuals and hit[1] is None):
+                todo.setdefault(k, x)
+        if todo:
+            self._run_batch(list(todo), np.array(list(todo.values())))
+        return keys
+
+    def _run_batch(self, keys: list[bytes], X: np.ndarray) -> None:
+        targets = [self.space.targets(x) for x in X]
+        rows: list[list[str]] = []
+        batch = self.n_batches
+        self.n_batches += 1
+        try:
+            out = self._fn(targets)
+            for i, (f, r) in enumerate(self._results(out, len(X))):
+                rows.append(self._record(keys[i], X[i], f, r, batch))
+        finally:
+            self._write(rows)
+
+    def _results(self, out: Any, k: int) -> Iterator[tuple[float, np.ndarray | None]]:
+        if isinstance(out, Iterator):
+            n = 0
+            for item in out:
+                if n == k:
+                    raise ValueError(f"batch function yielded more than {k} results")
+                yield self._split_item(item)
+                n += 1
+            if n != k:
+                raise ValueError(f"batch function yielded {n} results for {k} points")
+            return
+        if self.has_residuals:
+            F, R = out
+            F = np.asarray(F, dtype=float).reshape(-1)
+            R = np.atleast_2d(np.asarray(R, dtype=float))
+            if R.shape[0] != k:
+                raise ValueError(f"batch function returned {R.shape[0]} residual rows for {k}")
+        else:
+            F, R = np.asarray(out, dtype=float).reshape(-1), None
+        if F.shape[0] != k:
+            raise ValueError(f"batch function returned {F.shape[0]} objectives for {k} points")
+        for i in range(k):
+            yield float(F[i]), (None if R is None else R[i])
+
+    def _split_item(self, item: Any) -> tuple[float, np.ndarray | None]:
+        if self.has_residuals:
+            f, r = item
+            return float(f), np.asarray(r, dtype=float).reshape(-1)
+        return float(item), None
+
+    def _record(self, key: bytes, x: np.ndarray, f: float, r, batch: int) -> list[str]:
+        if math.isnan(f):
+            f = math.inf
+        ok = math.isfinite(f) and (self.penalty is None or f < self.penalty)
+        best = ok and f < self.best_objective
+        if best:
+            self.best_objective, self.best_x = f, x.copy()
+        self._cache[key] = (f, r)
+        long = r is not None and r.size > HISTORY_RESIDUALS_MAX
+        if long:
+            self._long_residuals.append(key)
+            if len(self._long_residuals) > RECENT_RESIDUALS:
+                old = self._long_residuals.popleft()
+                self._cache[old] = (self._cache[old][0], None)
+        row = [str(self.count), str(batch)]
+        row += [repr(v) for v in self.space.values(x).values()]
+        row += [repr(f), "ok" if ok else "failed", "1" if best else "0"]
+        row += [f"{self._elapsed0 + time.monotonic() - self._t0:.3f}"]
+        row += [repr(float(v)) for v in x]
+        row += ["" if r is None or long else " ".join(repr(float(v)) for v in r)]
+        self.count += 1
+        self.n_evaluated += 1
+        return row
+
+    def _write(self, rows: list[list[str]]) -> None:
+        if self.path is None or not rows:
+            return
+        text = "".join(_csv_line(r) for r in rows)
+        with open(self.path, "a", encoding="utf-8", newline="") as f:
+            f.write(text)  # one write: a KeyboardInterrupt lands before or after it
+            f.flush()
+            os.fsync(f.fileno())
+
+    def _load(self) -> None:
+        assert self.path is not None
+        raw = self.path.read_text(encoding="utf-8")
+        if raw and not raw.endswith("\n"):  # torn last row from a hard kill: drop it
+            raw = raw[: raw.rfind("\n") + 1]
+            atomic_write_text(self.path, raw)
+        lines = list(csv.reader(io.StringIO(raw)))
+        if not lines or lines[0] != self.columns:
+            found = lines[0] if lines else []
+            raise ConfigError(
+                f"cannot resume: history.csv has columns {found}, this run writes "
+                f"{self.columns} (different parameters?)",
+                file=str(self.path),
+            )
+        col = {c: i for i, c in enumerate(self.columns)}
+        ucols = [col[f"unit.{n}"] for n in self.space.free_names]
+        for line in lines[1:]:
+            if len(line) != len(self.columns):
+                continue
+            x = np.array([float(line[i]) for i in ucols])
+            f = float(line[col["objective"]])
+            r = line[col["residuals"]]
+            res = np.array([float(v) for v in r.split()]) if r else None
+            self._cache[point_key(x)] = (f, res)
+            ok = line[col["status"]] == "ok"
+            if ok and f < self.best_objective:
+                self.best_objective, self.best_x = f, x
+            self.count = int(line[col["index"]]) + 1
+            self.n_batches = int(line[col["batch"]]) + 1
+            self._elapsed0 = float(line[col["elapsed_s"]])
+        self.n_loaded = len(self._cache)
+
+
+def _csv_line(fields: Sequence[str]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(fields)
+    return buf.getvalue()
+
+
+def load_history(path: str | os.PathLike):
+    """history.csv as a pandas DataFrame (a torn last line is ignored)."""
+    import pandas as pd
+
+    raw = Path(path).read_text(encoding="utf-8")
+    if raw and not raw.endswith("\n"):
+        raw = raw[: raw.rfind("\n") + 1]
+    return pd.read_csv(io.StringIO(raw))

@@ -1,0 +1,253 @@
+"""The default strategy ``auto`` (alias ``global+refine``): screen globally, search locally, refine.
+
+1. Screening: one batch of ``n_screen`` space-filling points over the whole unit cube
+   (scrambled Sobol by default, or a Latin hypercube; seeded), plus the start point x0. With
+   ``screen: tpe`` the global phase is an optuna TPE study of ``n_screen`` trials instead.
+   Default ``n_screen``: the power of two >= max(16, 10·n).
+2. Starts: the best screened point, then further points in the order of their objective that
+   lie at least ``min_distance`` (unit cube, max-norm) from every start taken, up to
+   ``n_starts``. Starting from several separated good points is what keeps a multimodal
+   objective from trapping the search in the basin around the middle of the bounds.
+3. Hooke-Jeeves from each start, in order, sharing one cache and the budget: the starts share
+   half of the local budget (each an equal part of what is left; what one does not use passes
+   on); if the best of them ran out of its share before converging, Hooke-Jeeves continues
+   from its point and step with the other half. The initial step is ``step`` (default: half
+   the typical spacing of the screening points, n_screen^(-1/n) / 2).
+4. Refinement from the overall best (a fifth of the budget left after screening is kept for
+   it when there is a refiner): bounded least squares on the residuals when the problem
+   has them (``refine: auto`` or ``least-squares``), ``nelder-mead`` if asked, or ``none``.
+   Without residuals ``auto`` skips refinement: Hooke-Jeeves has already converged to ``tol``.
+
+The result is the best point of all phases; ``info`` records each phase (nfev, best objective).
+Deterministic for a given seed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.stats import qmc
+
+from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
+from .base import (
+    BudgetExhausted,
+    IterationState,
+    Optimizer,
+    StopRequested,
+    Tracker,
+    has_residuals,
+)
+from .hooke_jeeves import HookeJeeves
+from .least_squares import LeastSquares
+
+__all__ = ["GlobalRefine"]
+
+SCREENS = ("sobol", "lhs", "tpe")
+REFINES = ("auto", "least-squares", "nelder-mead", "none")
+
+
+class GlobalRefine(Optimizer):
+    """Screening batch -> multi-start Hooke-Jeeves -> least-squares refinement (module doc)."""
+
+    name = "auto"
+
+    def __init__(
+        self,
+        *,
+        max_evals: int = 2000,
+        screen: str = "sobol",
+        n_screen: int | None = None,
+        n_starts: int = 3,
+        min_distance: float = 0.2,
+        step: float | None = None,
+        shrink: float = 0.5,
+        tol: float = 1e-6,
+        stall: int = 50,
+        refine: str = "auto",
+        fd_step: float = 1e-6,
+        batch_size: int = 8,
+        seed: int | None = None,
+    ):
+        super().__init__(max_evals=max_evals, seed=seed)
+        if screen not in SCREENS:
+            raise ValueError(f"screen must be one of {SCREENS}, found {screen!r}")
+        if refine not in REFINES:
+            raise ValueError(f"refine must be one of {REFINES}, found {refine!r}")
+        if n_starts < 1:
+            raise ValueError(f"n_starts must be >= 1, found {n_starts}")
+        self.screen, self.n_screen, self.n_starts = screen, n_screen, int(n_starts)
+        self.min_distance, self.step = float(min_distance), step
+        self.shrink, self.tol, self.stall = float(shrink), float(tol), int(stall)
+        self.refine, self.fd_step, self.batch_size = refine, float(fd_step), int(batch_size)
+
+    def settings(self) -> dict[str, Any]:
+        return {
+            **super().settings(),
+            "screen": self.screen,
+            "n_screen": self.n_screen,
+            "n_starts": self.n_starts,
+            "min_distance": self.min_distance,
+            "step": self.step,
+            "shrink": self.shrink,
+            "tol": self.tol,
+            "stall": self.stall,
+            "refine": self.refine,
+            "fd_step": self.fd_step,
+            "batch_size": self.batch_size,
+        }
+
+    def screen_size(self, n: int) -> int:
+        if self.n_screen is not None:
+            return int(self.n_screen)
+        return 2 ** math.ceil(math.log2(max(16, 10 * n)))
+
+    def minimize(
+        self,
+        problem: Any,
+        *,
+        x0: np.ndarray | None = None,
+        max_evals: int | None = None,
+        seed: int | None = None,
+        callback: Callable[[IterationState], Any] | None = None,
+        checkpoint: str | Path | None = None,
+    ) -> OptimizeResult:
+        x0, budget, seed = self._start(problem, x0, max_evals, seed)
+        n = int(problem.dim)
+        tr = Tracker(problem, budget, callback=callback, phase="screen")
+        phases: list[dict[str, Any]] = []
+        status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
+        try:
+            m = min(self.screen_size(n), max(budget - 1, 0))
+            pts, vals = self._screen(tr, x0, m, seed)
+            phases.append({"phase": self.screen, "nfev": tr.nfev, "fun": tr.best_f})
+            step = self.step if self.step is not None else 0.5 * max(m, 1) ** (-1.0 / n)
+            hj = HookeJeeves(max_evals=budget, step=min(max(step, 1e-3), 1.0),
+                             shrink=self.shrink, tol=self.tol, stall=self.stall)  # fmt: skip
+            starts = self._starts(pts, vals)
+            refine = self._refiner(problem)
+            reserve = tr.remaining // 5 if refine is not None else 0
+            hj_end = tr.nfev + tr.remaining - reserve  # the local phases end here
+            explore = (hj_end - tr.nfev) // 2  # half for the starts, half to finish the best
+            explore_end = tr.nfev + explore
+            best_run: OptimizeResult | None = None
+            for i, s in enumerate(starts):
+                share = (explore_end - tr.nfev) // (len(starts) - i)
+                tr.phase = f"hooke-jeeves[{i}]"
+                with _limit(tr, max(share, 0)):
+                    run = hj.run(tr, s, checkpoint=checkpoint)
+                phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": run.fun,
+                               "status": run.status})  # fmt: skip
+                if run.status == STATUS_CALLBACK:
+                    raise StopRequested
+                if best_run is None or run.fun < best_run.fun:
+                    best_run = run
+            if best_run is not None and best_run.status == STATUS_MAX_EVALS:
+                # the best start ran out of its share: continue it with its current step
+                tr.phase = "hooke-jeeves[best]"
+                cont = HookeJeeves(max_evals=budget, step=min(best_run.info["step"], 1.0),
+                                   shrink=self.shrink, tol=self.tol, stall=self.stall)  # fmt: skip
+                with _limit(tr, max(hj_end - tr.nfev, 0)):
+                    run = cont.run(tr, best_run.x.copy(), checkpoint=checkpoint)
+                phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": run.fun,
+                               "status": run.status})  # fmt: skip
+                if run.status == STATUS_CALLBACK:
+                    raise StopRequested
+                best_run = run
+            if best_run is not None:
+                status, message = best_run.status, best_run.message
+                if status == STATUS_MAX_EVALS:
+                    message = f"evaluation budget spent (max_evals={budget})"
+            if refine is not None and tr.remaining > 0 and tr.best_x is not None:
+                tr.phase = "refine"
+                r = refine.run(tr, tr.best_x.copy())
+                phases.append({"phase": r.optimizer, "nfev": tr.nfev, "fun": r.fun,
+                               "status": r.status})  # fmt: skip
+                if r.status == STATUS_CALLBACK:
+                    raise StopRequested
+                if r.status != STATUS_MAX_EVALS:
+                    status, message = r.status, r.message
+        except BudgetExhausted:
+            status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
+        except StopRequested:
+            status, message = STATUS_CALLBACK, "stopped by the callback"
+        return tr.result(status, message, self.name, phases=phases)
+
+    # -- phases ------------------------------------------------------------------------------
+    def _screen(self, tr: Tracker, x0: np.ndarray, m: int, seed: int | None):
+        n = tr.dim
+        if m <= 0:
+            return x0[None], tr.evaluate(x0[None])
+        if self.screen == "tpe":
+            return self._tpe(tr, x0, m, seed)
+        if self.screen == "sobol":
+            eng = qmc.Sobol(n, scramble=True, seed=seed)
+            S = eng.random(m)
+        else:
+            S = qmc.LatinHypercube(n, seed=seed).random(m)
+        pts = np.vstack([x0[None], S])
+        return pts, tr.evaluate(pts)
+
+    def _tpe(self, tr: Tracker, x0: np.ndarray, m: int, seed: int | None):
+        import optuna
+        from optuna.trial import TrialState
+
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        names = [f"x{i}" for i in range(tr.dim)]
+        dist = {nm: optuna.distributions.FloatDistribution(0.0, 1.0) for nm in names}
+        sampler = optuna.samplers.TPESampler(
+            seed=seed, multivariate=True, constant_liar=self.batch_size > 1
+        )
+        study = optuna.create_study(sampler=sampler, direction="minimize")
+        study.enqueue_trial(dict(zip(names, (float(v) for v in x0), strict=True)))
+        pts: list[np.ndarray] = []
+        vals: list[float] = []
+        while len(pts) < m + 1:
+            k = min(self.batch_size, m + 1 - len(pts))
+            asked = [study.ask(dist) for _ in range(k)]
+            X = np.array([[t.params[nm] for nm in names] for t in asked])
+            F = tr.evaluate(X)
+            for t, f in zip(asked, F, strict=True):
+                if np.isfinite(f):
+                    study.tell(t, float(f))
+                else:
+                    study.tell(t, state=TrialState.FAIL)
+            pts.extend(X)
+            vals.extend(F)
+            tr.iteration()
+        return np.array(pts), np.array(vals)
+
+    def _starts(self, pts: np.ndarray, vals: np.ndarray) -> list[np.ndarray]:
+        order = np.argsort(vals, kind="stable")
+        starts: list[np.ndarray] = []
+        for i in order:
+            if not np.isfinite(vals[i]) and starts:
+                break
+            p = pts[i]
+            if all(np.max(np.abs(p - s)) >= self.min_distance for s in starts):
+                starts.append(p.copy())
+            if len(starts) == self.n_starts:
+                break
+        return starts
+
+    def _refiner(self, problem: Any) -> LeastSquares | None:
+        if self.refine == "none":
+            return None
+        if self.refine == "auto" and not has_residuals(problem):
+            return None
+        return LeastSquares(fd_step=self.fd_step, fallback="nelder-mead")
+
+
+@contextmanager
+def _limit(tr: Tracker, budget: int) -> Iterator[None]:
+    """Temporarily lower the tracker's budget to ``budget`` more evaluations."""
+    saved = tr.max_evals
+    tr.max_evals = min(saved, tr.nfev + int(budget))
+    try:
+        yield
+    finally:
+        tr.max_evals = saved

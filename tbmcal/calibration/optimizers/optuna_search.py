@@ -1,0 +1,220 @@
+"""optuna search over the unit cube: samplers by name, persistent studies, batched ask/tell.
+
+Storage: None keeps the study in memory; ``sqlite:///path/study.db`` (or any optuna/SQLAlchemy
+URL) and ``journal:PATH`` (optuna's JournalStorage on a file, safe for several local processes)
+persist it. A study is created with ``load_if_exists``: resuming counts the finished trials
+(complete or failed) toward ``max_evals`` and continues. Each round asks ``batch_size`` trials,
+evaluates them in one ``evaluate_batch`` call and tells the results; a non-finite objective is
+told as a FAIL trial (samplers skip it), a finite penalty is told as its value. The start point
+is enqueued as the first trial of a new study.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import warnings
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tbmcal.exceptions import ConfigError
+
+from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
+from .base import IterationState, Optimizer, StopRequested, Tracker
+
+__all__ = ["SAMPLERS", "OptunaSearch", "make_storage"]
+
+#: sampler name -> (optuna class name, package it needs beyond optuna or None)
+SAMPLERS: dict[str, tuple[str, str | None]] = {
+    "tpe": ("TPESampler", None),
+    "cmaes": ("CmaEsSampler", "cmaes"),
+    "random": ("RandomSampler", None),
+    "qmc": ("QMCSampler", None),
+    "gp": ("GPSampler", "torch"),
+    "nsgaii": ("NSGAIISampler", None),
+    "nsgaiii": ("NSGAIIISampler", None),
+}
+
+
+def check_sampler(name: str, key: str = "calibrate.optimizer.sampler") -> None:
+    """ConfigError for an unknown sampler or one whose extra package is missing."""
+    from tbmcal._validate import suggestion
+
+    if name not in SAMPLERS:
+        raise ConfigError(f"unknown sampler '{name}'; {suggestion(name, SAMPLERS)}", key=key)
+    need = SAMPLERS[name][1]
+    if need and importlib.util.find_spec(need) is None:
+        raise ConfigError(
+            f"sampler '{name}' needs the '{need}' package: pip install {need}", key=key
+        )
+
+
+def make_storage(url: str | None):
+    """An optuna storage from a URL: None (in memory), ``journal:PATH``, or an RDB URL."""
+    import optuna
+
+    if url is None:
+        return None
+    if url.startswith("journal:"):
+        from optuna.storages.journal import JournalFileBackend, JournalStorage
+
+        path = Path(url[len("journal:") :])
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return JournalStorage(JournalFileBackend(str(path)))
+    if url.startswith("sqlite:///"):
+        Path(url[len("sqlite:///") :]).parent.mkdir(parents=True, exist_ok=True)
+    return optuna.storages.RDBStorage(url)
+
+
+class OptunaSearch(Optimizer):
+    """optuna study minimising over [0, 1]^n.
+
+    sampler: a SAMPLERS name; sampler_options: extra keyword arguments for the sampler class;
+    storage: see the module docstring; study_name: the study in the storage; batch_size: trials
+    asked and evaluated together.
+    """
+
+    name = "optuna"
+
+    def __init__(
+        self,
+        *,
+        max_evals: int = 500,
+        sampler: str = "tpe",
+        sampler_options: Mapping[str, Any] | None = None,
+        storage: str | None = None,
+        study_name: str = "tbmcal",
+        batch_size: int = 8,
+        seed: int | None = None,
+    ):
+        super().__init__(max_evals=max_evals, seed=seed)
+        check_sampler(sampler)
+        if batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, found {batch_size}")
+        self.sampler = sampler
+        self.sampler_options = dict(sampler_options or {})
+        self.storage = storage
+        self.study_name = study_name
+        self.batch_size = int(batch_size)
+
+    def settings(self) -> dict[str, Any]:
+        d = {
+            **super().settings(),
+            "sampler": self.sampler,
+            "storage": self.storage,
+            "study_name": self.study_name,
+            "batch_size": self.batch_size,
+        }
+        if self.sampler_options:
+            d["sampler_options"] = dict(self.sampler_options)
+        return d
+
+    def make_sampler(self, seed: int | None):
+        """The optuna sampler, seeded."""
+        import optuna
+
+        cls = getattr(optuna.samplers, SAMPLERS[self.sampler][0])
+        opts = dict(self.sampler_options)
+        if self.sampler == "tpe":
+            opts.setdefault("multivariate", True)
+            if self.batch_size > 1:
+                opts.setdefault("constant_liar", True)
+        if self.sampler == "qmc":
+            opts.setdefault("scramble", True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            return cls(seed=seed, **opts)
+
+    def minimize(
+        self,
+        problem: Any,
+        *,
+        x0: np.ndarray | None = None,
+        max_evals: int | None = None,
+        seed: int | None = None,
+        callback: Callable[[IterationState], Any] | None = None,
+        checkpoint: str | Path | None = None,
+    ) -> OptimizeResult:
+        import optuna
+        import optuna.logging
+        from optuna.trial import TrialState
+
+        x, budget, seed = self._start(problem, x0, max_evals, seed)
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        n = int(problem.dim)
+        names = _param_names(problem, n)
+        dist = {nm: optuna.distributions.FloatDistribution(0.0, 1.0) for nm in names}
+        study = optuna.create_study(
+            study_name=self.study_name,
+            storage=make_storage(self.storage),
+            sampler=self.make_sampler(seed),
+            direction="minimize",
+            load_if_exists=True,
+        )
+        finished = (TrialState.COMPLETE, TrialState.FAIL)
+        trials = study.get_trials(deepcopy=False)
+        done = sum(t.state in finished for t in trials)
+        if not trials:
+            study.enqueue_trial(dict(zip(names, (float(v) for v in x), strict=True)))
+        tr = Tracker(problem, budget, callback=callback, nfev0=done, phase=self.name)
+        _seed_tracker(tr, study, names, finished)
+        status, message = STATUS_MAX_EVALS, f"max_evals={budget} trials finished"
+        try:
+            while tr.nfev < budget:
+                k = min(self.batch_size, budget - tr.nfev)
+                asked = [study.ask(dist) for _ in range(k)]
+                X = np.array([[t.params[nm] for nm in names] for t in asked])
+                F = tr.evaluate(X)  # k <= remaining: never exhausts the budget
+                for t, f in zip(asked, F, strict=True):
+                    if np.isfinite(f):
+                        study.tell(t, float(f))
+                    else:
+                        study.tell(t, state=TrialState.FAIL)
+                tr.nfev = _count(study, finished)  # trials, not distinct points, count
+                tr.iteration()
+        except StopRequested:
+            status, message = STATUS_CALLBACK, "stopped by the callback"
+        tr.nfev = _count(study, finished)
+        return tr.result(
+            status,
+            message,
+            self.name,
+            success=status != STATUS_CALLBACK,
+            sampler=self.sampler,
+            study_name=self.study_name,
+            resumed_trials=done,
+        )
+
+
+def _key(x):
+    from ..evaluations import point_key
+
+    return point_key(x)
+
+
+def _count(study, finished) -> int:
+    return sum(t.state in finished for t in study.get_trials(deepcopy=False))
+
+
+def _param_names(problem: Any, n: int) -> list[str]:
+    names = getattr(problem, "names", None)
+    if names is not None and len(names) == n and len(set(names)) == n:
+        return [str(v) for v in names]
+    return [f"x{i}" for i in range(n)]
+
+
+def _seed_tracker(tr: Tracker, study, names: list[str], finished) -> None:
+    """Best point of a resumed study, so the result covers the earlier trials too."""
+    from optuna.trial import TrialState
+
+    for t in study.get_trials(deepcopy=False):
+        if t.state not in finished or not all(nm in t.params for nm in names):
+            continue
+        x = np.array([t.params[nm] for nm in names])
+        f = float(t.value) if t.state == TrialState.COMPLETE else np.inf
+        tr.cache[_key(x)] = f
+        if f < tr.best_f or tr.best_x is None:
+            tr.best_f = min(f, tr.best_f)
+            tr.best_x = x

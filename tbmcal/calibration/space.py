@@ -1,0 +1,333 @@
+"""The calibrated parameters: bounds, scale, ties, and the map to the optimizer's unit cube.
+
+A config's ``calibrate.parameters`` section is a mapping ``name -> spec``::
+
+    k_hdl1: {bounds: [3.0e8, 2.5e9], scale: log}
+    k_adl1: {bounds: [3.0e9, 2.0e10], scale: log,
+             drives: [k_adl1_1, k_adl1_2, k_adl1_3, k_adl1_4], split: equal}
+    load_scale: {bounds: [0.5, 2.0], initial: 1.0}
+    c_mesh: {value: 2.0e5, fixed: true}
+
+Optimizers see only the *free* (non-fixed) parameters, as a point ``x`` in the unit cube
+``[0, 1]^n`` (``n = len(space.free_names)``, config order). ``u = (v - lo) / (hi - lo)`` for
+``scale: linear`` and ``u = (ln v - ln lo) / (ln hi - ln lo)`` for ``scale: log``. Values are in
+the units of the model quantity they set (SI: N/m, kg, ...).
+
+Ties: ``drives`` lists the model names one calibrated value sets. ``split: equal`` gives each
+driven name ``value / len(drives)`` (the bounds hold for the total), ``split: same`` gives each
+the value itself. Without ``drives`` a parameter drives the model name it is called by.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Collection, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tbmcal._validate import as_float, as_str, check_keys, suggestion
+from tbmcal.exceptions import ConfigError
+
+__all__ = ["Parameter", "ParameterSpace"]
+
+_SCALES = ("linear", "log")
+_SPLITS = ("equal", "same")
+_KEYS = ("bounds", "scale", "initial", "value", "fixed", "drives", "split")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One calibrated quantity: bounds ``lo <= value <= hi``, scale, start value, ties."""
+
+    name: str
+    lo: float
+    hi: float
+    scale: str = "linear"
+    initial: float = math.nan
+    fixed: bool = False
+    drives: tuple[str, ...] = ()
+    split: str = "same"
+
+    @property
+    def targets_names(self) -> tuple[str, ...]:
+        """The model names this parameter sets."""
+        return self.drives or (self.name,)
+
+    def to_unit(self, value: Any) -> np.ndarray:
+        """Physical value(s) -> unit coordinate(s) (not clipped)."""
+        v = np.asarray(value, dtype=float)
+        if self.hi == self.lo:
+            return np.zeros_like(v)
+        if self.scale == "log":
+            return (np.log(v) - math.log(self.lo)) / (math.log(self.hi) - math.log(self.lo))
+        return (v - self.lo) / (self.hi - self.lo)
+
+    def from_unit(self, u: Any) -> np.ndarray:
+        """Unit coordinate(s) -> physical value(s); u = 0 gives exactly lo, u = 1 exactly hi."""
+        u = np.asarray(u, dtype=float)
+        if self.scale == "log":
+            v = np.exp(math.log(self.lo) + u * (math.log(self.hi) - math.log(self.lo)))
+        else:
+            v = self.lo + u * (self.hi - self.lo)
+        v = np.where(u == 0.0, self.lo, v)
+        return np.where(u == 1.0, self.hi, v)
+
+    def split_value(self, value: float) -> dict[str, float]:
+        """The value each driven model name gets."""
+        names = self.targets_names
+        share = value / len(names) if self.split == "equal" else value
+        return {t: float(share) for t in names}
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict in config form (``from_config`` reads it back)."""
+        d: dict[str, Any] = {"bounds": [self.lo, self.hi], "scale": self.scale}
+        d["initial"] = self.initial
+        if self.fixed:
+            d["fixed"] = True
+        if self.drives:
+            d["drives"] = list(self.drives)
+            d["split"] = self.split
+        return d
+
+
+class ParameterSpace:
+    """An ordered set of Parameters and the map between the unit cube and physical values."""
+
+    def __init__(self, parameters: Sequence[Parameter]):
+        self.parameters: tuple[Parameter, ...] = tuple(parameters)
+        self._free = tuple(p for p in self.parameters if not p.fixed)
+
+    # -- construction -------------------------------------------------------------------
+    @classmethod
+    def from_config(
+        cls,
+        parameters: Mapping[str, Any],
+        *,
+        key: str = "calibrate.parameters",
+        known_names: Collection[str] | None = None,
+    ) -> ParameterSpace:
+        """Validate a ``calibrate.parameters`` mapping; ConfigError names the key path.
+
+        ``known_names``: the model names a parameter may drive (springs, body properties,
+        template parameters); an unknown one is an error suggesting the nearest.
+        """
+        if not isinstance(parameters, Mapping):
+            raise ConfigError(
+                f"expected a mapping of parameter name -> spec, found "
+                f"{type(parameters).__name__} {parameters!r}",
+                key=key,
+            )
+        if not parameters:
+            raise ConfigError("no parameters to calibrate", key=key)
+        known = set(known_names) if known_names is not None else None
+        out: list[Parameter] = []
+        driven_by: dict[str, str] = {}
+        for name, spec in parameters.items():
+            pkey = f"{key}.{name}"
+            name = as_str(name, pkey)
+            p = _parse_parameter(name, spec, pkey)
+            for i, t in enumerate(p.targets_names):
+                tkey = f"{pkey}.drives[{i}]" if p.drives else pkey
+                if known is not None and t not in known:
+                    raise ConfigError(
+                        f"'{t}' is not a parameter of the model; {suggestion(t, known)}",
+                        key=tkey,
+                    )
+                if t in driven_by:
+                    other = driven_by[t]
+                    where = "twice in this list" if other == name else f"also by '{other}'"
+                    raise ConfigError(f"'{t}' is driven {where}", key=tkey)
+                driven_by[t] = name
+            out.append(p)
+        return cls(out)
+
+    from_dict = from_config
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Plain dict in config form; ``ParameterSpace.from_config(space.to_dict())`` equals it."""
+        return {p.name: p.to_dict() for p in self.parameters}
+
+    # -- names ----------------------------------------------------------------------------
+    @property
+    def names(self) -> list[str]:
+        """Every calibrated name (fixed ones included), config order."""
+        return [p.name for p in self.parameters]
+
+    @property
+    def free_names(self) -> list[str]:
+        """Names of the free parameters: the coordinates of x, in order."""
+        return [p.name for p in self._free]
+
+    @property
+    def target_names(self) -> list[str]:
+        """Every model name the space sets."""
+        return [t for p in self.parameters for t in p.targets_names]
+
+    @property
+    def dim(self) -> int:
+        """Number of free parameters (the optimizer's dimension)."""
+        return len(self._free)
+
+    def __len__(self) -> int:
+        return self.dim
+
+    def __getitem__(self, name: str) -> Parameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, ParameterSpace) and self.parameters == other.parameters
+
+    def __repr__(self) -> str:
+        return f"ParameterSpace({', '.join(self.names)}; {self.dim} free)"
+
+    # -- mapping --------------------------------------------------------------------------
+    def x0(self) -> np.ndarray:
+        """The unit-cube point of the initial values."""
+        return np.array([float(p.to_unit(p.initial)) for p in self._free])
+
+    def to_unit(self, values: Mapping[str, float] | Sequence[float] | np.ndarray) -> np.ndarray:
+        """Physical values of the free parameters -> unit cube.
+
+        ``values``: a mapping by name (extra names such as fixed ones are ignored) or an array
+        ``(..., n)`` in ``free_names`` order.
+        """
+        if isinstance(values, Mapping):
+            missing = [n for n in self.free_names if n not in values]
+            if missing:
+                raise KeyError(f"values lack free parameter(s) {missing}")
+            arr = np.array([float(values[n]) for n in self.free_names])
+        else:
+            arr = np.asarray(values, dtype=float)
+        self._check_shape(arr)
+        cols = [p.to_unit(arr[..., i]) for i, p in enumerate(self._free)]
+        return np.stack(cols, axis=-1) if cols else np.zeros(arr.shape)
+
+    def from_unit(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Unit cube -> physical values of the free parameters, same shape ``(..., n)``."""
+        arr = np.asarray(x, dtype=float)
+        self._check_shape(arr)
+        cols = [p.from_unit(arr[..., i]) for i, p in enumerate(self._free)]
+        return np.stack(cols, axis=-1) if cols else np.zeros(arr.shape)
+
+    def clip(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Project onto the unit cube (NaN is an error, not clipped)."""
+        arr = np.asarray(x, dtype=float)
+        if np.isnan(arr).any():
+            raise ValueError("x contains NaN")
+        return np.clip(arr, 0.0, 1.0)
+
+    def values(self, x: Sequence[float] | np.ndarray) -> dict[str, float]:
+        """Every calibrated name -> physical value at the unit point x (fixed at their value)."""
+        phys = self.from_unit(np.asarray(x, dtype=float).reshape(-1))
+        it = iter(phys)
+        return {p.name: float(p.initial if p.fixed else next(it)) for p in self.parameters}
+
+    def targets(self, x: Sequence[float] | np.ndarray) -> dict[str, float]:
+        """Every driven model name -> value after ties (split) at the unit point x."""
+        out: dict[str, float] = {}
+        vals = self.values(x)
+        for p in self.parameters:
+            out.update(p.split_value(vals[p.name]))
+        return out
+
+    def at_bounds(self, x: Sequence[float] | np.ndarray, tol: float = 1e-6) -> list[str]:
+        """Free names whose unit coordinate is within tol of 0 or 1."""
+        arr = np.asarray(x, dtype=float).reshape(-1)
+        self._check_shape(arr)
+        return [n for n, u in zip(self.free_names, arr, strict=True) if u <= tol or u >= 1 - tol]
+
+    def _check_shape(self, arr: np.ndarray) -> None:
+        if arr.ndim == 0 or arr.shape[-1] != self.dim:
+            raise ValueError(f"expected shape (..., {self.dim}), found {arr.shape}")
+
+
+def _parse_parameter(name: str, spec: Any, key: str) -> Parameter:
+    check_keys(spec, key, _KEYS)
+    fixed = spec.get("fixed", False)
+    if not isinstance(fixed, bool):
+        raise ConfigError(f"expected true or false, found {fixed!r}", key=f"{key}.fixed")
+    scale = spec.get("scale", "linear")
+    if scale not in _SCALES:
+        raise ConfigError(
+            f"expected one of {', '.join(_SCALES)}, found {scale!r}; "
+            f"{suggestion(str(scale), _SCALES)}",
+            key=f"{key}.scale",
+        )
+    if "initial" in spec and "value" in spec:
+        raise ConfigError("give 'initial' or 'value', not both", key=f"{key}.value")
+    start_key = "value" if "value" in spec else "initial"
+    initial = as_float(spec[start_key], f"{key}.{start_key}") if start_key in spec else None
+
+    if "bounds" in spec:
+        lo, hi = _parse_bounds(spec["bounds"], f"{key}.bounds", scale, fixed)
+    elif fixed and initial is not None:
+        lo = hi = initial
+    else:
+        need = "'bounds: [lo, hi]'" + (" or 'value'" if fixed else "")
+        raise ConfigError(f"missing required key {need}", key=key)
+    if scale == "log" and initial is not None and initial <= 0:
+        raise ConfigError(
+            f"must be > 0 with scale: log, found {initial!r}", key=f"{key}.{start_key}"
+        )
+
+    if initial is None:
+        initial = math.sqrt(lo * hi) if scale == "log" else 0.5 * (lo + hi)
+        initial = min(max(initial, lo), hi)
+    elif not lo <= initial <= hi:
+        raise ConfigError(
+            f"{initial!r} is outside the bounds [{lo!r}, {hi!r}]", key=f"{key}.{start_key}"
+        )
+
+    drives: tuple[str, ...] = ()
+    if "drives" in spec:
+        raw = spec["drives"]
+        if isinstance(raw, str) or not isinstance(raw, Sequence) or not raw:
+            raise ConfigError(
+                f"expected a non-empty list of model names, found {raw!r}", key=f"{key}.drives"
+            )
+        drives = tuple(as_str(t, f"{key}.drives[{i}]") for i, t in enumerate(raw))
+    split = spec.get("split")
+    if split is not None:
+        if split not in _SPLITS:
+            raise ConfigError(
+                f"expected one of {', '.join(_SPLITS)}, found {split!r}; "
+                f"{suggestion(str(split), _SPLITS)}",
+                key=f"{key}.split",
+            )
+        if not drives:
+            raise ConfigError("'split' needs 'drives'", key=f"{key}.split")
+    elif len(drives) > 1:
+        raise ConfigError(
+            "a parameter that drives several names needs 'split: equal' (each gets an equal "
+            "share of the total) or 'split: same' (each gets the value)",
+            key=f"{key}.split",
+        )
+    return Parameter(
+        name=name,
+        lo=lo,
+        hi=hi,
+        scale=scale,
+        initial=float(initial),
+        fixed=fixed,
+        drives=drives,
+        split=split or "same",
+    )
+
+
+def _parse_bounds(raw: Any, key: str, scale: str, fixed: bool) -> tuple[float, float]:
+    if isinstance(raw, str) or not isinstance(raw, Sequence) or len(raw) != 2:
+        raise ConfigError(f"expected [lo, hi], found {raw!r}", key=key)
+    lo = as_float(raw[0], f"{key}[0]")
+    hi = as_float(raw[1], f"{key}[1]")
+    if lo > hi:
+        raise ConfigError(f"inverted bounds: lo {lo!r} > hi {hi!r}", key=key)
+    if lo == hi and not fixed:
+        raise ConfigError(f"empty bounds [{lo!r}, {hi!r}]: give lo < hi, or 'fixed: true'", key=key)
+    if scale == "log" and lo <= 0:
+        raise ConfigError(f"scale: log needs bounds > 0, found [{lo!r}, {hi!r}]", key=key)
+    return lo, hi

@@ -1,0 +1,628 @@
+"""``tbmcal fit``: from a config to calibrated.yaml, errors.csv/.md, history.csv and fit.json.
+
+The run directory is always consistent: every file is written atomically, history.csv grows by
+whole batches, and ``resume=True`` replays the (deterministic) optimizer through the evaluation
+cache loaded from history.csv, so no finished evaluation is repeated (optuna resumes from its
+study storage). An interruption writes fit.json with ``status: interrupted`` and the best point
+so far, then raises :class:`FitInterrupted`.
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import __version__
+from ._io import atomic_write_text
+from ._validate import check_keys, suggestion
+from .calibration.evaluations import Evaluations
+from .calibration.identifiability import Identifiability, analyse, jacobian
+from .calibration.objective import PENALTY, Condition, Objective, Targets, parse_targets
+from .calibration.optimizers import get_optimizer
+from .calibration.space import ParameterSpace
+from .config import Config, Scenario, build_scenario, dump_yaml, load_config
+from .exceptions import ConfigError, DataError, TbmcalError
+
+CALIBRATE_KEYS = ("parameters", "optimizer", "seed")
+G0 = 9.80665
+
+
+class FitInterrupted(TbmcalError):
+    """The fit was interrupted; what was finished is on disk and ``resume`` continues it."""
+
+
+@dataclass(frozen=True)
+class FitOutput:
+    """What a fit produced (the same as fit.json, as Python objects)."""
+
+    run_dir: Path
+    summary: dict[str, Any]
+    errors: pd.DataFrame
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        return {k: v["value"] for k, v in self.summary["parameters"].items()}
+
+
+# -- building the problem ----------------------------------------------------------------------
+def conditions_of(cfg: Config) -> list[Config]:
+    """One config per operating condition: ``measurement`` may be a list of entries, each with
+    its own ``excitation`` (default: the top-level one)."""
+    m = cfg.data.get("measurement")
+    if not isinstance(m, list):
+        return [cfg]
+    if not m:
+        raise ConfigError("expected at least one measurement", key="measurement", file=cfg.file)
+    out = []
+    for i, item in enumerate(m):
+        if not isinstance(item, Mapping):
+            raise ConfigError("expected a mapping", key=f"measurement[{i}]", file=cfg.file)
+        item = dict(item)
+        data = dict(cfg.data)
+        data["excitation"] = item.pop("excitation", cfg.data.get("excitation"))
+        data["measurement"] = item
+        out.append(cfg.with_data(data))
+    return out
+
+
+def _units_factor(cfg: Config) -> tuple[str, float]:
+    """The acceleration unit the user reads (measurement.units, or targets.units) and its SI
+    factor."""
+    m = cfg.data.get("measurement")
+    m = m[0] if isinstance(m, list) and m else m
+    unit = (m or {}).get("units") if isinstance(m, Mapping) else None
+    unit = unit or (cfg.data.get("targets") or {}).get("units") or "m/s2"
+    if unit not in ("g", "m/s2"):
+        raise ConfigError(
+            f"unknown unit '{unit}'; valid: g, m/s2", key="targets.units", file=cfg.file
+        )
+    return unit, (G0 if unit == "g" else 1.0)
+
+
+def _condition(sc: Scenario, targets: Targets, label: str) -> Condition:
+    sensor_cfg = {s["name"]: s for s in sc.config.data.get("sensors") or []}
+    m = sc.measurement
+    if m is None:
+        if not targets.published:
+            raise ConfigError(
+                "nothing to compare: give a measurement (with sensor channels) "
+                "or published values in targets.rms",
+                key="targets",
+            )
+        names = [s.name for s in sc.sensors if s.name in targets.published]
+        dt = sc.model.dt
+        start, dur = targets.segment
+        i0 = int(round(start / dt))
+        i1 = sc.t.size if dur is None else min(sc.t.size, i0 + int(round(dur / dt)) + 1)
+        if i1 - i0 < 2:
+            raise ConfigError(
+                f"targets.segment {start:g} s (+{dur}) leaves no samples of the "
+                f"{sc.t[-1]:.6g} s simulation",
+                key="targets.segment",
+            )
+        meas = np.array([[targets.published[n]] for n in names])
+        return Condition(
+            label, sc.solver(), sc.model_for, names, lambda y: y[:, i0:i1], 1.0 / dt, None, meas
+        )
+    names = [s.name for s in sc.sensors if sc.channels.get(s.name)]
+    if not names:
+        raise ConfigError("no sensor has a 'channel' to compare with the log", key="sensors")
+    fs = m.fs
+    sim_sl, seg_sl = m.simulation, m.segment
+    n_sim = sim_sl.stop - sim_sl.start
+    seg = slice(seg_sl.start - sim_sl.start, seg_sl.stop - sim_sl.start)
+    measured = []
+    for i, s in enumerate(sc.config.data.get("sensors") or []):
+        if s["name"] not in names:
+            continue
+        x = m.channel(
+            s["channel"],
+            quantity="acceleration",
+            units=s.get("units"),
+            key=f"sensors[{i}].channel",
+            window="simulation",
+        )
+        measured.append(x * float(s.get("sign", 1.0)))
+    measured = m.bandpass(np.array(measured), fs)[:, seg]
+    fs_model = 1.0 / sc.model.dt
+    same_rate = abs(fs_model - fs) <= 1e-9 * fs
+
+    def to_signals(y: np.ndarray) -> np.ndarray:
+        if not same_rate:
+            y = m.resample(y, fs_model, fs)
+        if y.shape[1] < n_sim:
+            raise DataError(
+                f"simulated {y.shape[1]} samples for a window of {n_sim}", key="model.dt"
+            )
+        return m.bandpass(y[:, :n_sim], fs)[:, seg]
+
+    _ = sensor_cfg
+    return Condition(
+        label,
+        sc.solver(),
+        sc.model_for,
+        names,
+        to_signals,
+        fs,
+        measured,
+        targets.features(measured, fs),
+    )
+
+
+@dataclass
+class Problem:
+    """Everything a fit needs, built (and validated) from a config."""
+
+    config: Config
+    scenarios: list[Scenario]
+    objective: Objective
+    space: ParameterSpace
+    unit: str
+    unit_factor: float
+
+
+def build_problem(cfg: Config) -> Problem:
+    """Build the scenarios, objective and parameter space; every error names file and key."""
+    try:
+        check_keys(cfg.data.get("calibrate") or {}, "calibrate", CALIBRATE_KEYS)
+        params = (cfg.data.get("calibrate") or {}).get("parameters")
+        if not params:
+            raise ConfigError(
+                "nothing to calibrate: add calibrate.parameters", key="calibrate.parameters"
+            )
+        unit, factor = _units_factor(cfg)
+    except (ConfigError, DataError) as exc:
+        raise exc.located(file=cfg.file) from None
+    scenarios = [build_scenario(c) for c in conditions_of(cfg)]
+    try:
+        sensors = [s.name for s in scenarios[0].sensors]
+        targets = parse_targets(cfg.data.get("targets"), sensors, acc_factor=factor)
+        names = scenarios[0].value_names()
+        if scenarios[0].model.template:
+            _check_template_names(scenarios[0], params)
+        space = ParameterSpace.from_config(params, known_names=names)
+        labels = [f"run{i + 1}" for i in range(len(scenarios))]
+        conds = [_condition(sc, targets, lab) for sc, lab in zip(scenarios, labels, strict=True)]
+        objective = Objective(conds, targets)
+    except (ConfigError, DataError) as exc:
+        raise exc.located(file=cfg.file) from None
+    return Problem(cfg, scenarios, objective, space, unit, factor)
+
+
+def _check_template_names(sc: Scenario, params: Mapping[str, Any]) -> None:
+    from .model import templates
+
+    allowed = set(templates.defaults(sc.model.template)) | {
+        "load_scale",
+        "modal_zeta",
+        "rayleigh.alpha",
+        "rayleigh.beta",
+    }
+    for name, spec in params.items():
+        for target in (spec or {}).get("drives", [name]) if isinstance(spec, Mapping) else [name]:
+            if target not in allowed:
+                raise ConfigError(
+                    f"'{target}' is not a parameter of template '{sc.model.template}' (a "
+                    f"calibrated.yaml must be able to hold it); {suggestion(target, allowed)}",
+                    key=f"calibrate.parameters.{name}",
+                )
+
+
+# -- progress ----------------------------------------------------------------------------------
+class Progress:
+    """Evaluations, best objective and ETA on a terminal (stderr); silent in pipes or quiet."""
+
+    def __init__(self, total: int, enabled: bool | None = None):
+        self.total = max(int(total), 1)
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.t0 = time.monotonic()
+        self.last = 0.0
+
+    def update(self, done: int, best: float, new: int) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if now - self.last < 0.2 and done < self.total:
+            return
+        self.last = now
+        rate = new / max(now - self.t0, 1e-9)
+        eta = (self.total - done) / rate if rate > 0 else float("nan")
+        sys.stderr.write(
+            f"\rfit: {done}/{self.total} evaluations, best {best:.6g}, "
+            f"{rate:.1f}/s, ETA {eta:.0f} s   "
+        )
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+# -- the fit ---------------------------------------------------------------------------------------
+def fit(
+    config: str | Path | Config,
+    *,
+    out: str | Path | None = None,
+    optimizer: str | None = None,
+    max_evals: int | None = None,
+    seed: int | None = None,
+    resume: bool = False,
+    storage: str | None = None,
+    workers: int | None = None,
+    progress: bool | None = None,
+) -> FitOutput:
+    """Calibrate the config's ``calibrate.parameters`` and write the run directory.
+
+    optimizer/max_evals/seed/storage override ``calibrate.optimizer``; workers sets the number
+    of threads of the batch kernels (default: all cores); progress: None = on a terminal only.
+    """
+    started = datetime.now(UTC)
+    t0 = time.monotonic()
+    cfg = config if isinstance(config, Config) else load_config(config)
+    problem = build_problem(cfg)
+    run_dir = cfg.run_dir(str(out) if out else None)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if workers:
+        import numba
+
+        numba.set_num_threads(max(1, min(int(workers), numba.config.NUMBA_NUM_THREADS)))
+    cal = cfg.data.get("calibrate") or {}
+    opt_spec = dict(cal.get("optimizer") or {"name": "auto"})
+    if optimizer:
+        opt_spec = {"name": optimizer}
+    if max_evals is not None:
+        opt_spec[
+            "n_trials"
+            if opt_spec.get("name") == "optuna" and "n_trials" in opt_spec
+            else "max_evals"
+        ] = int(max_evals)
+    seed = seed if seed is not None else cal.get("seed")
+    if opt_spec.get("name") == "optuna":
+        opt_spec["storage"] = (
+            storage or opt_spec.get("storage") or (f"sqlite:///{(run_dir / 'study.db').resolve()}")
+        )
+    try:
+        opt = get_optimizer(opt_spec)
+    except ConfigError as exc:
+        raise exc.located(file=cfg.file) from None
+
+    _check_resume(run_dir, cfg, resume)
+    meas_sha = [sc.measurement.sha256 for sc in problem.scenarios if sc.measurement is not None]
+    state = {
+        "config_sha256": cfg.sha256,
+        "measurement_sha256": meas_sha,
+        "started_utc": started.isoformat(timespec="seconds"),
+        "status": "running",
+        "tbmcal_version": __version__,
+    }
+    if not resume or not (run_dir / "fit.json").exists():
+        atomic_write_text(run_dir / "fit.json", json.dumps(state, indent=2))
+
+    space, objective = problem.space, problem.objective
+    total = opt.max_evals
+    bar = Progress(total, progress)
+    evals: Evaluations | None = None
+
+    def batch_fn(values: list[dict[str, float]]):
+        res = objective.batch_fn(values)
+        if evals is not None:
+            bar.update(
+                evals.count + len(values),
+                min(evals.best_objective, float(np.min(res[0]))),
+                evals.n_evaluated + len(values),
+            )
+        return res
+
+    evals = Evaluations(
+        space,
+        batch_fn,
+        path=run_dir / "history.csv",
+        resume=resume,
+        residuals=True,
+        penalty=PENALTY,
+    )
+    status, message = "ok", ""
+    result = None
+    try:
+        result = opt.minimize(
+            evals, x0=space.x0(), seed=seed, checkpoint=run_dir / "optimizer_state.json"
+        )
+    except KeyboardInterrupt:
+        status, message = "interrupted", "interrupted; rerun with --resume to continue"
+    finally:
+        bar.close()
+    if result is not None:
+        x_best = np.asarray(result.x)
+        message = result.message
+    elif evals.best_x is not None:
+        x_best = np.asarray(evals.best_x)
+    else:
+        x_best = space.x0()
+    summary, errors = _summarise(
+        problem, x_best, result, evals, status, message, opt, started, t0, seed
+    )
+    _write_outputs(problem, run_dir, summary, errors)
+    if status == "interrupted":
+        raise FitInterrupted(
+            f"fit interrupted after {evals.count} evaluations; what is done "
+            f"is in {run_dir}; rerun with --resume to continue"
+        )
+    return FitOutput(run_dir, summary, errors)
+
+
+def _check_resume(run_dir: Path, cfg: Config, resume: bool) -> None:
+    state_file = run_dir / "fit.json"
+    if resume and state_file.exists():
+        try:
+            old = json.loads(state_file.read_text())
+        except (OSError, ValueError):
+            return
+        if old.get("config_sha256") and cfg.sha256 and old["config_sha256"] != cfg.sha256:
+            raise ConfigError(
+                "the config changed since this run started (sha256 differs): --resume would mix "
+                f"two problems; run without --resume or use another --out than {run_dir}",
+                file=cfg.file,
+            )
+
+
+def _summarise(
+    problem: Problem,
+    x_best: np.ndarray,
+    result: Any,
+    evals: Evaluations,
+    status: str,
+    message: str,
+    opt: Any,
+    started: datetime,
+    t0: float,
+    seed: Any,
+) -> tuple[dict, pd.DataFrame]:
+    space, objective = problem.space, problem.objective
+    before, after = objective.evaluate([{}, space.targets(x_best)])
+
+    def residuals_batch(X: np.ndarray) -> np.ndarray:
+        return np.stack([e.residuals for e in objective.evaluate([space.targets(x) for x in X])])
+
+    ident: Identifiability | None = None
+    if after.ok and space.dim:
+        J = jacobian(residuals_batch, x_best)
+        ident = analyse(space.free_names, x_best, J, after.residuals)
+    values = space.values(x_best)
+    params = {}
+    for p in space.names:
+        spec = space[p]
+        params[p] = {
+            "value": float(values[p]),
+            "initial": float(spec.initial),
+            "bounds": [float(spec.lo), float(spec.hi)],
+            "scale": spec.scale,
+            "fixed": bool(spec.fixed),
+            "drives": list(spec.targets_names),
+        }
+        if ident is not None and p in ident.names:
+            params[p]["at_bound"] = p in ident.at_bound
+            params[p]["determined"] = p in ident.determined
+    errors = _error_table(problem, before, after)
+    ok = status == "ok" and after.ok
+    summary = {
+        "status": status if status != "ok" or after.ok else "failed",
+        "message": message if after.ok else after.message,
+        "success": bool(result.success) if result is not None else False,
+        "objective_before": before.objective,
+        "objective_after": after.objective,
+        "metric": objective.targets.metric,
+        "error": objective.targets.error,
+        "units": problem.unit,
+        "parameters": params,
+        "errors": errors.to_dict(orient="records"),
+        "optimizer": opt.settings(),
+        "seed": seed,
+        "nfev": int(evals.count),
+        "nit": int(result.nit) if result is not None else 0,
+        "evaluations_this_run": int(evals.n_evaluated),
+        "wall_time_s": round(time.monotonic() - t0, 3),
+        "started_utc": started.isoformat(timespec="seconds"),
+        "finished_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "tbmcal_version": __version__,
+        "config": problem.config.file,
+        "config_sha256": problem.config.sha256,
+        "measurement": [
+            {
+                "file": sc.measurement.record.source,
+                "sha256": sc.measurement.sha256,
+                "sample_rate_hz": sc.measurement.fs,
+                "segment_s": [sc.measurement.segment_start_s, sc.measurement.segment_end_s],
+            }
+            for sc in problem.scenarios
+            if sc.measurement is not None
+        ],
+        "model": {
+            "template": problem.scenarios[0].model.template,
+            "dofs": problem.scenarios[0].model.n_dofs,
+            "dt": problem.scenarios[0].model.dt,
+        },
+        "identifiability": ident.to_dict() if ident is not None else None,
+        "ok": ok,
+    }
+    return summary, errors
+
+
+def _error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
+    obj = problem.objective
+    metric = obj.targets.metric
+    scale = problem.unit_factor if metric in ("rms", "waveform", "psd_bands", "rainflow") else 1
+    rows = []
+    for i, label in enumerate(obj.labels):
+        sensor, _, feature = label.partition("[")
+        row = {"sensor": sensor}
+        if feature:
+            row["band" if metric == "psd_bands" else "feature"] = feature.rstrip("]")
+        meas = obj.measured[i] / scale
+        sb = before.simulated[i] / scale
+        sa = after.simulated[i] / scale
+        row.update(
+            {
+                "measured": meas,
+                "simulated_before": sb,
+                "simulated_after": sa,
+                "error_before_pct": 100 * before.errors[i],
+                "error_after_pct": 100 * after.errors[i],
+                "units": problem.unit,
+            }
+        )
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _markdown(df: pd.DataFrame, title: str) -> str:
+    cols = list(df.columns)
+    lines = [
+        f"# {title}",
+        "",
+        "| " + " | ".join(cols) + " |",
+        "|" + "|".join("---" for _ in cols) + "|",
+    ]
+    for _, r in df.iterrows():
+        cells = []
+        for c in cols:
+            v = r[c]
+            if isinstance(v, float):
+                cells.append(f"{v:.2f}" if c.endswith("_pct") else f"{v:.6g}")
+            else:
+                cells.append(str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def calibrated_config(
+    problem: Problem, values: Mapping[str, float], run_dir: Path, calibration: Mapping[str, Any]
+) -> dict:
+    """The config with the calibrated values in place (and file paths valid from run_dir)."""
+    cfg = problem.config
+    data = copy.deepcopy(dict(cfg.data))
+    model = data["model"]
+    targets = problem.space.targets(problem.space.to_unit(values))
+    load_scale = targets.pop("load_scale", None)
+    for name, value in targets.items():
+        _set_value(model, name, float(value))
+    if load_scale is not None:
+        for e in data.get("excitation") or []:
+            if "base" in e:
+                continue
+            key = "load_scale" if "generator" in e else "scale"
+            e[key] = float(e.get(key, 1.0)) * float(load_scale)
+    _rebase_paths(data, cfg, run_dir)
+    data["calibration"] = dict(calibration)
+    return data
+
+
+def _set_value(model: dict, name: str, value: float) -> None:
+    if name in ("modal_zeta", "rayleigh.alpha", "rayleigh.beta"):
+        damping = model.setdefault("damping", {}) or {}
+        model["damping"] = damping
+        if name == "modal_zeta":
+            damping["modal_zeta"] = value
+        else:
+            damping.setdefault("rayleigh", {})[name.split(".")[1]] = value
+        return
+    if model.get("template"):
+        model.setdefault("parameters", {})[name] = value
+        return
+    head, _, rest = name.partition(".")
+    for s in model.get("springs") or []:
+        if s["name"] == head and rest in ("", "k", "c", "backlash"):
+            s[rest or "k"] = value
+            return
+    for b in model.get("bodies") or []:
+        if b["name"] == head and rest == "mass":
+            b["mass"] = value
+            return
+        if b["name"] == head and rest.startswith("inertia."):
+            b.setdefault("inertia", {})[rest.split(".", 1)[1]] = value
+            return
+    raise KeyError(name)
+
+
+def _rebase_paths(data: dict, cfg: Config, run_dir: Path) -> None:
+    def rel(value: str, key: str) -> str:
+        return os.path.relpath(cfg.resolve(value, key).resolve(), run_dir.resolve())
+
+    for i, e in enumerate(data.get("excitation") or []):
+        if "file" in e:
+            e["file"] = rel(e["file"], f"excitation[{i}].file")
+    ms = data.get("measurement")
+    for j, m in enumerate(ms if isinstance(ms, list) else [ms] if ms else []):
+        f = m.get("file")
+        if isinstance(f, str):
+            m["file"] = rel(f, "measurement.file")
+        elif isinstance(f, Mapping):
+            m["file"] = {k: rel(v, f"measurement.file.{k}") for k, v in f.items()}
+        for i, e in enumerate(m.get("excitation") or []):
+            if "file" in e:
+                e["file"] = rel(e["file"], f"measurement[{j}].excitation[{i}].file")
+    data.pop("output", None)
+
+
+def _write_outputs(problem: Problem, run_dir: Path, summary: dict, errors: pd.DataFrame) -> None:
+    values = {k: v["value"] for k, v in summary["parameters"].items()}
+    calibration = {
+        "status": summary["status"],
+        "objective_before": summary["objective_before"],
+        "objective_after": summary["objective_after"],
+        "parameters": values,
+        "errors_pct": {
+            r["sensor"]
+            + (
+                f"[{r.get('band') or r.get('feature')}]"
+                if r.get("band") or r.get("feature")
+                else ""
+            ): {"before": r["error_before_pct"], "after": r["error_after_pct"]}
+            for r in summary["errors"]
+        },
+        "optimizer": summary["optimizer"],
+        "evaluations": summary["nfev"],
+        "wall_time_s": summary["wall_time_s"],
+        "tbmcal_version": summary["tbmcal_version"],
+        "config_sha256": summary["config_sha256"],
+        "measurement_sha256": [m["sha256"] for m in summary["measurement"]],
+        "started_utc": summary["started_utc"],
+        "finished_utc": summary["finished_utc"],
+    }
+    calibration = json.loads(json.dumps(calibration, default=_plain))
+    cal = calibrated_config(problem, values, run_dir, calibration)
+    buf = io.StringIO()
+    errors.to_csv(buf, index=False, float_format="%.6g")
+    atomic_write_text(run_dir / "errors.csv", buf.getvalue())
+    atomic_write_text(run_dir / "errors.md", _markdown(errors, f"Errors: {problem.config.name}"))
+    atomic_write_text(run_dir / "calibrated.yaml", dump_yaml(cal))
+    atomic_write_text(
+        run_dir / "fit.json", json.dumps(summary, indent=2, default=_plain, allow_nan=True)
+    )
+
+
+def _plain(o: Any) -> Any:
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    raise TypeError(type(o).__name__)
+
+
+ProgressFn = Callable[[int, float], None]
