@@ -35,6 +35,7 @@ from .calibration.optimizers import get_optimizer
 from .calibration.space import ParameterSpace
 from .config import Config, Scenario, build_scenario, dump_yaml, load_config
 from .exceptions import ConfigError, DataError, TbmcalError
+from .model import modal_analysis
 
 CALIBRATE_KEYS = ("parameters", "optimizer", "seed")
 G0 = 9.80665
@@ -115,7 +116,15 @@ def _condition(sc: Scenario, targets: Targets, label: str) -> Condition:
             )
         meas = np.array([[targets.published[n]] for n in names])
         return Condition(
-            label, sc.solver(), sc.model_for, names, lambda y: y[:, i0:i1], 1.0 / dt, None, meas
+            label,
+            sc.solver(),
+            sc.model_for,
+            names,
+            lambda y: y[:, i0:i1],
+            1.0 / dt,
+            None,
+            meas,
+            sc.t[i0:i1],
         )
     names = [s.name for s in sc.sensors if sc.channels.get(s.name)]
     if not names:
@@ -159,6 +168,7 @@ def _condition(sc: Scenario, targets: Targets, label: str) -> Condition:
         fs,
         measured,
         targets.features(measured, fs),
+        m.time[seg_sl],
     )
 
 
@@ -354,7 +364,7 @@ def fit(
     summary, errors = _summarise(
         problem, x_best, result, evals, status, message, opt, started, t0, seed
     )
-    _write_outputs(problem, run_dir, summary, errors)
+    _write_outputs(problem, run_dir, summary, errors, x_best)
     if status == "interrupted":
         raise FitInterrupted(
             f"fit interrupted after {evals.count} evaluations; what is done "
@@ -417,6 +427,8 @@ def _summarise(
             params[p]["determined"] = p in ident.determined
     errors = _error_table(problem, before, after)
     ok = status == "ok" and after.ok
+    model_after, _ = problem.scenarios[0].model_for(space.targets(x_best))
+    freqs = modal_analysis(model_after).frequencies_hz
     summary = {
         "status": status if status != "ok" or after.ok else "failed",
         "message": message if after.ok else after.message,
@@ -455,6 +467,7 @@ def _summarise(
             "dt": problem.scenarios[0].model.dt,
         },
         "identifiability": ident.to_dict() if ident is not None else None,
+        "natural_frequencies_hz": [round(float(f), 6) for f in freqs[:30]],
         "ok": ok,
     }
     return summary, errors
@@ -485,6 +498,25 @@ def _error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
         )
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def signals_frame(problem: Problem, x_best: np.ndarray) -> pd.DataFrame:
+    """The compared signals (SI) before and after: time_s, then per sensor ``<sensor>.measured``
+    (absent for published values), ``<sensor>.before`` and ``<sensor>.after``; with several
+    conditions, one block of rows per condition with a ``condition`` column."""
+    obj, space = problem.objective, problem.space
+    frames = []
+    for c in obj.conditions:
+        before, after = obj.signals(c, [{}, space.targets(x_best)])
+        cols: dict[str, Any] = {"condition": c.label, "time_s": c.time}
+        for i, name in enumerate(c.sensors):
+            if c.measured is not None:
+                cols[f"{name}.measured"] = c.measured[i]
+            for tag, sig in (("before", before), ("after", after)):
+                cols[f"{name}.{tag}"] = sig[i] if not isinstance(sig, str) else np.nan
+        frames.append(pd.DataFrame(cols))
+    df = pd.concat(frames, ignore_index=True)
+    return df if len(obj.conditions) > 1 else df.drop(columns="condition")
 
 
 def _markdown(df: pd.DataFrame, title: str) -> str:
@@ -576,7 +608,9 @@ def _rebase_paths(data: dict, cfg: Config, run_dir: Path) -> None:
     data.pop("output", None)
 
 
-def _write_outputs(problem: Problem, run_dir: Path, summary: dict, errors: pd.DataFrame) -> None:
+def _write_outputs(
+    problem: Problem, run_dir: Path, summary: dict, errors: pd.DataFrame, x_best: np.ndarray
+) -> None:
     values = {k: v["value"] for k, v in summary["parameters"].items()}
     calibration = {
         "status": summary["status"],
@@ -608,6 +642,9 @@ def _write_outputs(problem: Problem, run_dir: Path, summary: dict, errors: pd.Da
     atomic_write_text(run_dir / "errors.csv", buf.getvalue())
     atomic_write_text(run_dir / "errors.md", _markdown(errors, f"Errors: {problem.config.name}"))
     atomic_write_text(run_dir / "calibrated.yaml", dump_yaml(cal))
+    buf = io.StringIO()
+    signals_frame(problem, x_best).to_csv(buf, index=False, float_format="%.7g")
+    atomic_write_text(run_dir / "signals.csv", buf.getvalue())
     atomic_write_text(
         run_dir / "fit.json", json.dumps(summary, indent=2, default=_plain, allow_nan=True)
     )

@@ -146,7 +146,7 @@ class Condition:
     ``to_signals`` turns the solver's outputs (n_out, n_steps) into the compared signals
     (n_sensors, n) at ``fs`` Hz (resampled to the log's rate, filtered, cut to the segment);
     ``measured`` holds the measured signals (or None for published values) and
-    ``measured_features`` (n_sensors, n_features).
+    ``measured_features`` (n_sensors, n_features); ``time`` the compared window (s).
     """
 
     label: str
@@ -157,6 +157,7 @@ class Condition:
     fs: float
     measured: np.ndarray | None
     measured_features: np.ndarray
+    time: np.ndarray | None = None  # (n,) s, the compared window
 
 
 @dataclass(frozen=True)
@@ -227,19 +228,11 @@ class Objective:
         failed: dict[int, str] = {}
         col = 0
         for c in self.conditions:
-            built = [c.make_model(v) for v in values]
-            results = c.solver.run_batch([m for m, _ in built], load_scales=[s for _, s in built])
-            names = list(results[0].names)
-            idx = [names.index(s) for s in c.sensors]
             nf = c.measured_features.shape[1]
             width = len(c.sensors) * nf
-            for i, r in enumerate(results):
-                if not r.ok:
-                    failed.setdefault(i, f"{c.label}: {r.message}")
-                    continue
-                x = c.to_signals(r.outputs[idx])
-                if not np.all(np.isfinite(x)):
-                    failed.setdefault(i, f"{c.label}: non-finite simulated signal")
+            for i, x in enumerate(self.signals(c, values)):
+                if isinstance(x, str):
+                    failed.setdefault(i, f"{c.label}: {x}")
                     continue
                 feats = self.targets.features(x, c.fs)
                 sim[i, col : col + width] = feats.ravel()
@@ -272,6 +265,23 @@ class Objective:
             else:
                 r = np.sqrt(self.weights) * errors[i]
             out.append(Evaluation(self.combine(errors[i]), r, errors[i], sim[i]))
+        return out
+
+    @staticmethod
+    def signals(c: Condition, values: Sequence[Mapping[str, float]]) -> list[np.ndarray | str]:
+        """The compared simulated signals (n_sensors, n) of each parameter set under condition
+        c, or the failure message of its simulation."""
+        built = [c.make_model(v) for v in values]
+        results = c.solver.run_batch([m for m, _ in built], load_scales=[s for _, s in built])
+        names = list(results[0].names)
+        idx = [names.index(s) for s in c.sensors]
+        out: list[np.ndarray | str] = []
+        for r in results:
+            if not r.ok:
+                out.append(r.message)
+                continue
+            x = c.to_signals(r.outputs[idx])
+            out.append(x if np.all(np.isfinite(x)) else "non-finite simulated signal")
         return out
 
     def batch_fn(self, values: list[dict[str, float]]) -> tuple[np.ndarray, np.ndarray]:
