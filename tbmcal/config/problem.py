@@ -138,7 +138,8 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     if not isinstance(entries, list):
         raise ConfigError("expected a list of excitation entries", key="excitation")
     for i, e in enumerate(entries):
-        check_keys(e, f"excitation[{i}]", EXCITATION_KEYS)
+        if not isinstance(e, Mapping) or "generator" not in e:  # generators check their own
+            check_keys(e, f"excitation[{i}]", EXCITATION_KEYS)
 
     # the time grid: the log (from its start or warm-up) or the file loads, else duration_s
     file_loads = [
