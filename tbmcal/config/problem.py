@@ -253,7 +253,8 @@ def _file_load(cfg: Config, model: Model, e: Mapping[str, Any], key: str) -> Loa
     target = _target(model, e, key)
     path = cfg.resolve(e["file"], f"{key}.file")
     column = as_str(e.get("column"), f"{key}.column")
-    rec = read_record(path, ReadOptions(time_column=e.get("time_column")))
+    time_column = e.get("time_column") or _first_column(path, f"{key}.file")
+    rec = read_record(path, ReadOptions(time_column=time_column))
     if column not in rec.channels:
         raise DataError(
             f"no column '{column}'; {suggestion(column, rec.channels)} (columns: "
@@ -280,6 +281,18 @@ def _file_load(cfg: Config, model: Model, e: Mapping[str, Any], key: str) -> Loa
     )
 
 
+def _first_column(path: Any, key: str) -> str:
+    """The first column's name of a CSV load file (its time column unless one is named)."""
+    import pandas as pd
+
+    try:
+        return str(pd.read_csv(path, nrows=0, sep=None, engine="python").columns[0])
+    except (ValueError, UnicodeDecodeError, pd.errors.ParserError) as exc:
+        raise DataError(
+            f"cannot read the header of the load file: {exc}", key=key, file=str(path)
+        ) from None
+
+
 def _channel_load(model: Model, e: Mapping[str, Any], measurement: Any, key: str) -> Load:
     target = _target(model, e, key)
     if measurement is None:
@@ -288,12 +301,16 @@ def _channel_load(model: Model, e: Mapping[str, Any], measurement: Any, key: str
         )
     quantity = "acceleration" if "base" in target else _force_quantity(model, target["gauge"])
     values = measurement.channel(
-        e["channel"], quantity=quantity, units=e.get("units"), key=f"{key}.channel"
+        e["channel"],
+        quantity=quantity,
+        units=e.get("units"),
+        key=f"{key}.channel",
+        window="simulation",
     )
     values = values * as_float(e.get("scale", 1.0), f"{key}.scale")
     return Load(
         f"{e.get('dof') or e.get('base') or 'gauge'}:{e['channel']}",
-        measurement.time,
+        measurement.time[measurement.simulation],
         values,
         gauge=target.get("gauge"),
         base=target.get("base"),

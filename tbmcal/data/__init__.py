@@ -1,0 +1,62 @@
+"""Measurements: readers to one Record type, the ``measurement:`` section, preprocessing."""
+
+from .measurement import (
+    AlignSpec,
+    ChannelOptions,
+    Measurement,
+    MeasurementSpec,
+    clip_fraction,
+    load_measurement,
+    parse_measurement_spec,
+)
+from .quality import quality_table
+from .readers import (
+    PublishedValues,
+    ReadOptions,
+    file_sha256,
+    merge_records,
+    read_csv,
+    read_mat,
+    read_parquet,
+    read_published,
+    read_record,
+    read_tdms,
+)
+from .record import Record, TimeBase, make_record, time_stats
+from .signal import FilterSpec, bandpass, estimate_lag, resample, resample_length, shift_signal
+from .units import G0, check_unit, normalize_unit, si_factor
+
+__all__ = [
+    "G0",
+    "AlignSpec",
+    "ChannelOptions",
+    "FilterSpec",
+    "Measurement",
+    "MeasurementSpec",
+    "PublishedValues",
+    "ReadOptions",
+    "Record",
+    "TimeBase",
+    "bandpass",
+    "check_unit",
+    "clip_fraction",
+    "estimate_lag",
+    "file_sha256",
+    "load_measurement",
+    "make_record",
+    "merge_records",
+    "normalize_unit",
+    "parse_measurement_spec",
+    "quality_table",
+    "read_csv",
+    "read_mat",
+    "read_parquet",
+    "read_published",
+    "read_record",
+    "read_tdms",
+    "resample",
+    "resample_length",
+    "shift_signal",
+    "si_factor",
+    "time_stats",
+]

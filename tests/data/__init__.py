@@ -1,0 +1,1 @@
+"""Tests of the measurements layer (a package so its conftest does not shadow others)."""
