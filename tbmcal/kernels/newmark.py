@@ -369,28 +369,112 @@ def newmark_dense(SK, SC, SB, MB, MG, p, Cy, kind, Dy, G, W, H, nl_k, nl_eps, nl
 
 
 @njit(cache=True, parallel=True)
-def newmark_modal_batch(kq, cq, Bq, p, Cy, kind, Dy, Gq, nl_k, nl_eps, nl_omega, nl_phase,
-                        nl_b, nl_err, t0, dt, beta, gamma, y, status):
+def newmark_modal_batch(
+    kq,
+    cq,
+    Bq,
+    p,
+    Cy,
+    kind,
+    Dy,
+    Gq,
+    nl_k,
+    nl_eps,
+    nl_omega,
+    nl_phase,
+    nl_b,
+    nl_err,
+    t0,
+    dt,
+    beta,
+    gamma,
+    y,
+    status,
+):
     """:func:`newmark_modal` for n_sets parameter sets in parallel (leading axis = set).
 
     p and nl_err are shared by all sets; y (n_sets, n_steps, n_out) and status (n_sets, 2)
     are written.
     """
     for s in prange(kq.shape[0]):
-        st, step = newmark_modal(kq[s], cq[s], Bq[s], p, Cy[s], kind, Dy[s], Gq[s], nl_k[s],
-                                 nl_eps[s], nl_omega[s], nl_phase[s], nl_b[s], nl_err, t0, dt,
-                                 beta, gamma, y[s])
+        st, step = newmark_modal(
+            kq[s],
+            cq[s],
+            Bq[s],
+            p,
+            Cy[s],
+            kind,
+            Dy[s],
+            Gq[s],
+            nl_k[s],
+            nl_eps[s],
+            nl_omega[s],
+            nl_phase[s],
+            nl_b[s],
+            nl_err,
+            t0,
+            dt,
+            beta,
+            gamma,
+            y[s],
+        )
         status[s, 0] = st
         status[s, 1] = step
 
 
 @njit(cache=True, parallel=True)
-def newmark_dense_batch(SK, SC, SB, MB, MG, p, Cy, kind, Dy, G, W, H, nl_k, nl_eps, nl_omega,
-                        nl_phase, nl_b, nl_err, t0, dt, beta, gamma, y, status):
+def newmark_dense_batch(
+    SK,
+    SC,
+    SB,
+    MB,
+    MG,
+    p,
+    Cy,
+    kind,
+    Dy,
+    G,
+    W,
+    H,
+    nl_k,
+    nl_eps,
+    nl_omega,
+    nl_phase,
+    nl_b,
+    nl_err,
+    t0,
+    dt,
+    beta,
+    gamma,
+    y,
+    status,
+):
     """:func:`newmark_dense` for n_sets parameter sets in parallel (leading axis = set)."""
     for s in prange(SK.shape[0]):
-        st, step = newmark_dense(SK[s], SC[s], SB[s], MB[s], MG[s], p, Cy[s], kind, Dy[s], G[s],
-                                 W[s], H[s], nl_k[s], nl_eps[s], nl_omega[s], nl_phase[s],
-                                 nl_b[s], nl_err, t0, dt, beta, gamma, y[s])
+        st, step = newmark_dense(
+            SK[s],
+            SC[s],
+            SB[s],
+            MB[s],
+            MG[s],
+            p,
+            Cy[s],
+            kind,
+            Dy[s],
+            G[s],
+            W[s],
+            H[s],
+            nl_k[s],
+            nl_eps[s],
+            nl_omega[s],
+            nl_phase[s],
+            nl_b[s],
+            nl_err,
+            t0,
+            dt,
+            beta,
+            gamma,
+            y[s],
+        )
         status[s, 0] = st
         status[s, 1] = step

@@ -37,17 +37,79 @@ def _outputs(Cy, kind, Dy, a, v, u, p_row):
     return np.sum(Cy * x, axis=1) + Dy @ p_row
 
 
-def newmark_modal_numpy(kq, cq, Bq, p, Cy, kind, Dy, Gq, nl_k, nl_eps, nl_omega, nl_phase,
-                        nl_b, nl_err, t0, dt, beta, gamma, y):
+def newmark_modal_numpy(
+    kq,
+    cq,
+    Bq,
+    p,
+    Cy,
+    kind,
+    Dy,
+    Gq,
+    nl_k,
+    nl_eps,
+    nl_omega,
+    nl_phase,
+    nl_b,
+    nl_err,
+    t0,
+    dt,
+    beta,
+    gamma,
+    y,
+):
     """Twin of :func:`tbmcal.kernels.newmark.newmark_modal`."""
     Sinv = np.diag(1.0 / (1.0 + gamma * dt * cq + beta * dt**2 * kq))
-    return _newmark_numpy(np.diag(kq), np.diag(cq), np.eye(kq.size), Sinv, Bq, p, Cy, kind, Dy,
-                          Gq, nl_k, nl_eps, nl_omega, nl_phase, nl_b, nl_err, t0, dt, beta,
-                          gamma, y)
+    return _newmark_numpy(
+        np.diag(kq),
+        np.diag(cq),
+        np.eye(kq.size),
+        Sinv,
+        Bq,
+        p,
+        Cy,
+        kind,
+        Dy,
+        Gq,
+        nl_k,
+        nl_eps,
+        nl_omega,
+        nl_phase,
+        nl_b,
+        nl_err,
+        t0,
+        dt,
+        beta,
+        gamma,
+        y,
+    )
 
 
-def newmark_dense_numpy(SK, SC, SB, MB, MG, p, Cy, kind, Dy, G, W, H, nl_k, nl_eps, nl_omega,
-                        nl_phase, nl_b, nl_err, t0, dt, beta, gamma, y):
+def newmark_dense_numpy(
+    SK,
+    SC,
+    SB,
+    MB,
+    MG,
+    p,
+    Cy,
+    kind,
+    Dy,
+    G,
+    W,
+    H,
+    nl_k,
+    nl_eps,
+    nl_omega,
+    nl_phase,
+    nl_b,
+    nl_err,
+    t0,
+    dt,
+    beta,
+    gamma,
+    y,
+):
     """Twin of :func:`tbmcal.kernels.newmark.newmark_dense` (takes the same products)."""
     n = SK.shape[0]
     nt = p.shape[0]
@@ -66,8 +128,9 @@ def newmark_dense_numpy(SK, SC, SB, MB, MG, p, Cy, kind, Dy, G, W, H, nl_k, nl_e
         a = SB @ p[i] - SK @ ut - SC @ vt
         if G.shape[0]:
             d_lin = G @ (ut + bdt2 * a) - nl_err[i]
-            d, f, ok = nonlinear_solve_numpy(d, d_lin, H, t, nl_k, nl_eps, nl_omega, nl_phase,
-                                             nl_b, nl_err[i])
+            d, f, ok = nonlinear_solve_numpy(
+                d, d_lin, H, t, nl_k, nl_eps, nl_omega, nl_phase, nl_b, nl_err[i]
+            )
             if not ok:
                 return NONLINEAR_FAILED, i
             a = a - W @ f
@@ -79,31 +142,156 @@ def newmark_dense_numpy(SK, SC, SB, MB, MG, p, Cy, kind, Dy, G, W, H, nl_k, nl_e
     return OK, nt
 
 
-def _newmark_numpy(Kq, Cq, Mq, Sinv, Bq, p, Cy, kind, Dy, Gq, nl_k, nl_eps, nl_omega, nl_phase,
-                   nl_b, nl_err, t0, dt, beta, gamma, y):
+def _newmark_numpy(
+    Kq,
+    Cq,
+    Mq,
+    Sinv,
+    Bq,
+    p,
+    Cy,
+    kind,
+    Dy,
+    Gq,
+    nl_k,
+    nl_eps,
+    nl_omega,
+    nl_phase,
+    nl_b,
+    nl_err,
+    t0,
+    dt,
+    beta,
+    gamma,
+    y,
+):
     W = Sinv @ Gq.T
     H = beta * dt**2 * Gq @ W
     Minv = np.linalg.inv(Mq)
-    return newmark_dense_numpy(Sinv @ Kq, Sinv @ Cq, Sinv @ Bq, Minv @ Bq, Minv @ Gq.T, p, Cy,
-                               kind, Dy, Gq, W, H, nl_k, nl_eps, nl_omega, nl_phase, nl_b, nl_err,
-                               t0, dt, beta, gamma, y)
+    return newmark_dense_numpy(
+        Sinv @ Kq,
+        Sinv @ Cq,
+        Sinv @ Bq,
+        Minv @ Bq,
+        Minv @ Gq.T,
+        p,
+        Cy,
+        kind,
+        Dy,
+        Gq,
+        W,
+        H,
+        nl_k,
+        nl_eps,
+        nl_omega,
+        nl_phase,
+        nl_b,
+        nl_err,
+        t0,
+        dt,
+        beta,
+        gamma,
+        y,
+    )
 
 
-def newmark_modal_batch_numpy(kq, cq, Bq, p, Cy, kind, Dy, Gq, nl_k, nl_eps, nl_omega, nl_phase,
-                              nl_b, nl_err, t0, dt, beta, gamma, y, status):
+def newmark_modal_batch_numpy(
+    kq,
+    cq,
+    Bq,
+    p,
+    Cy,
+    kind,
+    Dy,
+    Gq,
+    nl_k,
+    nl_eps,
+    nl_omega,
+    nl_phase,
+    nl_b,
+    nl_err,
+    t0,
+    dt,
+    beta,
+    gamma,
+    y,
+    status,
+):
     """Twin of :func:`tbmcal.kernels.newmark.newmark_modal_batch` (a plain loop over sets)."""
     for s in range(kq.shape[0]):
-        status[s] = newmark_modal_numpy(kq[s], cq[s], Bq[s], p, Cy[s], kind, Dy[s], Gq[s],
-                                        nl_k[s], nl_eps[s], nl_omega[s], nl_phase[s], nl_b[s],
-                                        nl_err, t0, dt, beta, gamma, y[s])
+        status[s] = newmark_modal_numpy(
+            kq[s],
+            cq[s],
+            Bq[s],
+            p,
+            Cy[s],
+            kind,
+            Dy[s],
+            Gq[s],
+            nl_k[s],
+            nl_eps[s],
+            nl_omega[s],
+            nl_phase[s],
+            nl_b[s],
+            nl_err,
+            t0,
+            dt,
+            beta,
+            gamma,
+            y[s],
+        )
 
 
-def newmark_dense_batch_numpy(SK, SC, SB, MB, MG, p, Cy, kind, Dy, G, W, H, nl_k, nl_eps,
-                              nl_omega, nl_phase, nl_b, nl_err, t0, dt, beta, gamma, y,
-                              status):
+def newmark_dense_batch_numpy(
+    SK,
+    SC,
+    SB,
+    MB,
+    MG,
+    p,
+    Cy,
+    kind,
+    Dy,
+    G,
+    W,
+    H,
+    nl_k,
+    nl_eps,
+    nl_omega,
+    nl_phase,
+    nl_b,
+    nl_err,
+    t0,
+    dt,
+    beta,
+    gamma,
+    y,
+    status,
+):
     """Twin of :func:`tbmcal.kernels.newmark.newmark_dense_batch`."""
     for s in range(SK.shape[0]):
-        status[s] = newmark_dense_numpy(SK[s], SC[s], SB[s], MB[s], MG[s], p, Cy[s], kind, Dy[s],
-                                        G[s], W[s], H[s], nl_k[s], nl_eps[s], nl_omega[s],
-                                        nl_phase[s], nl_b[s], nl_err, t0, dt, beta, gamma,
-                                        y[s])
+        status[s] = newmark_dense_numpy(
+            SK[s],
+            SC[s],
+            SB[s],
+            MB[s],
+            MG[s],
+            p,
+            Cy[s],
+            kind,
+            Dy[s],
+            G[s],
+            W[s],
+            H[s],
+            nl_k[s],
+            nl_eps[s],
+            nl_omega[s],
+            nl_phase[s],
+            nl_b[s],
+            nl_err,
+            t0,
+            dt,
+            beta,
+            gamma,
+            y[s],
+        )

@@ -145,8 +145,10 @@ class Model:
 
     def gauge_vector(self, gauge: Mapping[str, float]) -> np.ndarray:
         """The row vector g (n,) of a gauge {dof: coefficient}; ground terms drop out."""
-        idx = self.dof_index()
-        g = np.zeros(self.n_dofs)
+        return self._gauge_row(gauge, self.dof_index())
+
+    def _gauge_row(self, gauge: Mapping[str, float], idx: Mapping[str, int]) -> np.ndarray:
+        g = np.zeros(len(idx))
         for dof, coef in gauge.items():
             if dof != GROUND:
                 g[idx[dof]] += coef
@@ -171,9 +173,10 @@ class Model:
 
     def gauge_matrix(self) -> np.ndarray:
         """G (n_springs, n): one gauge row per spring."""
+        idx = self.dof_index()
         G = np.zeros((len(self.springs), self.n_dofs))
         for i, s in enumerate(self.springs):
-            G[i] = self.gauge_vector(s.gauge)
+            G[i] = self._gauge_row(s.gauge, idx)
         return G
 
     def stiffness_damping(self) -> tuple[np.ndarray, np.ndarray]:
@@ -207,8 +210,9 @@ class Model:
         nl = [s for s in self.springs if s.nonlinear or s.has_error]
         n = self.n_dofs
         G = np.zeros((len(nl), n))
+        idx = self.dof_index()
         for j, s in enumerate(nl):
-            G[j] = self.gauge_vector(s.gauge)
+            G[j] = self._gauge_row(s.gauge, idx)
         mesh = [s.mesh or Mesh() for s in nl]
         return NonlinearSprings(
             names=tuple(s.name for s in nl),
