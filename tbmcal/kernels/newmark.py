@@ -478,3 +478,74 @@ def newmark_dense_batch(
         )
         status[s, 0] = st
         status[s, 1] = step
+
+
+@njit(cache=True)
+def newmark_modal_linear(kq, cq, Bq, p, Cy, kind, Dy, dt, beta, gamma, y):
+    """Linear Newmark in modal coordinates (no nonlinear springs), all modes per step.
+
+    The modal forces F = p Bqᵀ and the outputs y = (a | v | q) C_yᵀ + p D_yᵀ are block
+    products; in between, the independent modal recurrences advance together, step by step
+    (the inner loop over modes has no dependence, so it vectorises). The same recurrence and
+    result as :func:`newmark_modal` without nonlinear springs. p (n_steps, n_loads),
+    y (n_steps, n_out) is written. Returns (status, step).
+    """
+    m = kq.size
+    nt = p.shape[0]
+    F = np.dot(p, np.ascontiguousarray(Bq.T))  # (nt, m)
+    need_v = False
+    need_u = False
+    for r in range(kind.size):
+        need_v = need_v or kind[r] == 1
+        need_u = need_u or kind[r] == 2
+    A = F  # accelerations overwrite the forces row by row
+    V = np.zeros((nt, m)) if need_v else np.zeros((1, m))
+    U = np.zeros((nt, m)) if need_u else np.zeros((1, m))
+    bdt2 = beta * dt * dt
+    c1 = (0.5 - beta) * dt * dt
+    c2 = (1.0 - gamma) * dt
+    c3 = gamma * dt
+    sinv = 1.0 / (1.0 + c3 * cq + bdt2 * kq)
+    q = np.zeros(m)
+    v = np.zeros(m)
+    for i in range(1, nt):
+        a0 = A[i - 1]
+        a1 = A[i]
+        for r in range(m):
+            qt = q[r] + dt * v[r] + c1 * a0[r]
+            vt = v[r] + c2 * a0[r]
+            a = (a1[r] - cq[r] * vt - kq[r] * qt) * sinv[r]
+            a1[r] = a
+            q[r] = qt + bdt2 * a
+            v[r] = vt + c3 * a
+        if need_v:
+            V[i] = v
+        if need_u:
+            U[i] = q
+    for i in range(nt):  # divergence: the first step with a non-finite or huge value
+        s = 0.0
+        for r in range(m):
+            s += abs(A[i, r])
+        if not s < BLOWUP:
+            return DIVERGED, i
+    CyT = np.ascontiguousarray(Cy.T)
+    Ya = np.dot(A, CyT)
+    Yv = np.dot(V, CyT) if need_v else Ya
+    Yu = np.dot(U, CyT) if need_u else Ya
+    Yp = np.dot(p, np.ascontiguousarray(Dy.T))
+    for i in range(nt):
+        for r in range(kind.size):
+            k = kind[r]
+            y[i, r] = (Ya[i, r] if k == 0 else (Yv[i, r] if k == 1 else Yu[i, r])) + Yp[i, r]
+    return OK, nt
+
+
+@njit(cache=True, parallel=True)
+def newmark_modal_linear_batch(kq, cq, Bq, p, Cy, kind, Dy, dt, beta, gamma, y, status):
+    """:func:`newmark_modal_linear` for n_sets parameter sets in parallel (leading axis)."""
+    for s in prange(kq.shape[0]):
+        st, step = newmark_modal_linear(
+            kq[s], cq[s], Bq[s], p, Cy[s], kind, Dy[s], dt, beta, gamma, y[s]
+        )
+        status[s, 0] = st
+        status[s, 1] = step

@@ -295,3 +295,36 @@ def newmark_dense_batch_numpy(
             gamma,
             y[s],
         )
+
+
+def newmark_modal_linear_numpy(kq, cq, Bq, p, Cy, kind, Dy, dt, beta, gamma, y):
+    """Twin of :func:`tbmcal.kernels.newmark.newmark_modal_linear`: one mode at a time."""
+    m, nt = kq.size, p.shape[0]
+    F = Bq @ p.T  # (m, nt)
+    X = np.zeros((3, m, nt))
+    for r in range(m):
+        sinv = 1.0 / (1.0 + gamma * dt * cq[r] + beta * dt**2 * kq[r])
+        q = v = 0.0
+        a = F[r, 0]
+        X[0, r, 0] = a
+        for i in range(1, nt):
+            qt = q + dt * v + (0.5 - beta) * dt**2 * a
+            vt = v + (1 - gamma) * dt * a
+            a = (F[r, i] - cq[r] * vt - kq[r] * qt) * sinv
+            q = qt + beta * dt**2 * a
+            v = vt + gamma * dt * a
+            X[:, r, i] = a, v, q
+    bad = ~(np.sum(np.abs(X[0]), axis=0) < BLOWUP)
+    if bad.any():
+        return DIVERGED, int(np.argmax(bad))
+    for r in range(Cy.shape[0]):
+        y[:, r] = Cy[r] @ X[kind[r]] + Dy[r] @ p.T
+    return OK, nt
+
+
+def newmark_modal_linear_batch_numpy(kq, cq, Bq, p, Cy, kind, Dy, dt, beta, gamma, y, status):
+    """Twin of :func:`tbmcal.kernels.newmark.newmark_modal_linear_batch`."""
+    for s in range(kq.shape[0]):
+        status[s] = newmark_modal_linear_numpy(
+            kq[s], cq[s], Bq[s], p, Cy[s], kind, Dy[s], dt, beta, gamma, y[s]
+        )

@@ -113,6 +113,7 @@ class Solver:
         self.path = path
         self.max_mode_hz = max_mode_hz
         self.p = np.ascontiguousarray(load_series(self.loads, self.t))
+        self.n_nonlinear = model.nonlinear_springs().count
         nl = model.nonlinear_springs()
         self.nl_err = np.ascontiguousarray(nl.error_series(self.t).T)  # (n_steps, n_nl)
 
@@ -245,7 +246,22 @@ class Solver:
         stacked = {k: np.ascontiguousarray(np.stack([a.args[k] for a in prepared])) for k in names}
         kind = prepared[0].args["kind"]
         scalars = (float(self.t[0]), model0.dt, model0.beta, model0.gamma)
-        if path == "modal":
+        if path == "modal" and self.n_nonlinear == 0:
+            nk.newmark_modal_linear_batch(
+                stacked["kq"],
+                stacked["cq"],
+                stacked["Bq"],
+                self.p,
+                stacked["Cy"],
+                kind,
+                stacked["Dy"],
+                model0.dt,
+                model0.beta,
+                model0.gamma,
+                y,
+                status,
+            )
+        elif path == "modal":
             nk.newmark_modal_batch(
                 stacked["kq"],
                 stacked["cq"],

@@ -184,3 +184,39 @@ def test_phi_and_newton_match_twin():
     np.testing.assert_allclose(x, x2, rtol=1e-12, atol=1e-16)
     # the solution satisfies d + H φ(d) = d_lin
     np.testing.assert_allclose(x + H @ f3, d_lin, rtol=0, atol=1e-13)
+
+
+def _linear_args(seed):
+    a = modal_args(seed, nonlinear=False)
+    return [a[k] for k in ("kq", "cq", "Bq", "p", "Cy", "kind", "Dy")]
+
+
+@pytest.mark.parametrize("seed", [7, 8])
+def test_newmark_modal_linear_matches_twin_and_general_kernel(seed):
+    """The decoupled linear kernel equals its twin and the general modal kernel."""
+    args = _linear_args(seed)
+    y1, y2, y3 = (np.zeros((NT, NOUT)) for _ in range(3))
+    st1 = nk.newmark_modal_linear(*args, DT, BETA, GAMMA, y1)
+    st2 = ref.newmark_modal_linear_numpy(*args, DT, BETA, GAMMA, y2)
+    assert tuple(st1) == tuple(st2) == (nk.OK, NT)
+    _close(y1, y2)
+    full = modal_args(seed, nonlinear=False)
+    nk.newmark_modal(*full.values(), T0, DT, BETA, GAMMA, y3)
+    _close(y1, y3)
+
+
+def test_newmark_modal_linear_batch_matches_twin_and_divergence():
+    sets = [_linear_args(s) for s in (9, 10, 11)]
+    sets[1][0] = -np.abs(sets[1][0]) * 50  # negative stiffness: exponential growth
+    stacked = [np.ascontiguousarray(np.stack([s[i] for s in sets])) for i in (0, 1, 2, 4, 6)]
+    kq, cq, Bq, Cy, Dy = stacked
+    p, kind = sets[0][3], sets[0][5]
+    y1, y2 = np.zeros((3, NT, NOUT)), np.zeros((3, NT, NOUT))
+    s1, s2 = np.zeros((3, 2), dtype=np.int64), np.zeros((3, 2), dtype=np.int64)
+    nk.newmark_modal_linear_batch(kq, cq, Bq, p, Cy, kind, Dy, DT, BETA, GAMMA, y1, s1)
+    ref.newmark_modal_linear_batch_numpy(kq, cq, Bq, p, Cy, kind, Dy, DT, BETA, GAMMA, y2, s2)
+    assert s1.tolist() == s2.tolist()
+    assert s1[0].tolist() == s1[2].tolist() == [nk.OK, NT]
+    assert s1[1, 0] == nk.DIVERGED and 0 < s1[1, 1] < NT
+    _close(y1[0], y2[0])
+    _close(y1[2], y2[2])
