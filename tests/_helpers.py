@@ -13,7 +13,9 @@ SHARED = ROOT.parent / "shared"
 REAL_DATA = SHARED / "data" / "real" / "berkeley_shake_table"
 
 
-def run_cli(*args: str, cwd: Path | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
+def run_cli(
+    *args: str, cwd: Path | None = None, timeout: float = 600
+) -> subprocess.CompletedProcess:
     """Run ``python -m tbmcal.cli ARGS`` in a subprocess; returns the completed process."""
     return subprocess.run(
         [sys.executable, "-m", "tbmcal.cli", *map(str, args)],

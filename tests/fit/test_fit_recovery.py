@@ -9,11 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from _helpers import CONFIGS, ROOT
 
 from tbmcal.config import load_config
 from tbmcal.fitting import fit
-
-from _helpers import CONFIGS, ROOT
 
 TRUTH = {"k1": 4.0e6, "k2": 3.0e6, "k3": 2.5e6, "k4": 2.0e6}  # measurements/make_synthetic.py
 
@@ -42,8 +41,14 @@ def test_waveform_fit_recovers_four_stiffnesses_within_2_percent(recovery):
 def test_outputs_follow_the_contract(recovery):
     run = recovery.run_dir
     errors = pd.read_csv(run / "errors.csv")
-    assert list(errors.columns[:6]) == ["sensor", "measured", "simulated_before",
-                                        "simulated_after", "error_before_pct", "error_after_pct"]
+    assert list(errors.columns[:6]) == [
+        "sensor",
+        "measured",
+        "simulated_before",
+        "simulated_after",
+        "error_before_pct",
+        "error_after_pct",
+    ]
     assert list(errors["sensor"]) == ["a1", "a2", "a3", "a4"]
     hist = pd.read_csv(run / "history.csv")
     assert len(hist) == recovery.summary["nfev"]
@@ -58,9 +63,19 @@ def test_outputs_follow_the_contract(recovery):
     springs = {s["name"]: s["k"] for s in cal["model"]["springs"]}
     assert springs == pytest.approx(recovery.parameters)
     block = cal["calibration"]
-    for key in ("objective_before", "objective_after", "errors_pct", "optimizer", "evaluations",
-                "wall_time_s", "tbmcal_version", "config_sha256", "measurement_sha256",
-                "started_utc", "finished_utc"):
+    for key in (
+        "objective_before",
+        "objective_after",
+        "errors_pct",
+        "optimizer",
+        "evaluations",
+        "wall_time_s",
+        "tbmcal_version",
+        "config_sha256",
+        "measurement_sha256",
+        "started_utc",
+        "finished_utc",
+    ):
         assert key in block
 
 
@@ -96,8 +111,13 @@ def test_template_fit_writes_parameters_in_place(tmp_path):
     # load_scale is a load parameter: it lands on the generator entry
     assert cal["excitation"][0]["load_scale"] == pytest.approx(res.parameters["load_scale"])
     # and the calibrated config reproduces the calibrated errors
-    again = fit(load_config(tmp_path / "calibrated.yaml"), out=tmp_path / "again", max_evals=1,
-                optimizer="hooke-jeeves", progress=False)
+    again = fit(
+        load_config(tmp_path / "calibrated.yaml"),
+        out=tmp_path / "again",
+        max_evals=1,
+        optimizer="hooke-jeeves",
+        progress=False,
+    )
     before = np.array([r["simulated_before"] for r in again.summary["errors"]])
     after = np.array([r["simulated_after"] for r in res.summary["errors"]])
     assert before == pytest.approx(after, rel=1e-6)
