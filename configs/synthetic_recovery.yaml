@@ -23,6 +23,7 @@ measurement:
   time_column: time_s
   units: m/s2
   segment: {start_s: 2.0, duration_s: 18.0}
+  filter: {lowpass_hz: 50.0}     # applied identically to the simulated signals
 sensors:
   - {name: a1, channel: A1, dof: m1.x}
   - {name: a2, channel: A2, dof: m2.x}

@@ -78,10 +78,13 @@ def scenario_for(
 
 
 def band_upper_hz(scenario: Scenario) -> float:
-    """Upper edge of the analysis band: the low-pass of the measurement, else Nyquist."""
+    """Upper edge of the analysis band (Hz): the measurement's low-pass or Nyquist frequency,
+    else the model's Nyquist frequency."""
     m = scenario.measurement
-    lp = m.spec.filter.lowpass_hz if m is not None else None
-    return float(lp) if lp else 0.5 / scenario.model.dt
+    upper = 0.5 / scenario.model.dt
+    if m is not None:
+        upper = min(upper, 0.5 * m.fs, m.spec.filter.lowpass_hz or np.inf)
+    return float(upper)
 
 
 @dataclass(frozen=True)
@@ -198,7 +201,7 @@ class CheckSummary:
     def as_dict(self) -> dict[str, Any]:
         d = {k: v for k, v in self.__dict__.items() if k != "quality"}
         if self.quality is not None:
-            d["quality"] = self.quality.to_dict(orient="records")
+            d["quality"] = self.quality.reset_index().to_dict(orient="records")
         return d
 
 

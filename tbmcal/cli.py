@@ -212,7 +212,7 @@ def cmd_check(args) -> int:
         "modes [Hz]  " + ", ".join(f"{f:.4g}" for f in s.first_frequencies_hz),
     ]
     if s.quality is not None:
-        lines += ["", "data quality:", s.quality.to_string(index=False)]
+        lines += ["", "data quality:", s.quality.to_string()]
     lines += [f"warning: {w}" for w in s.warnings]
     lines.append("ok: the config and its data are valid")
     _emit(args, s.as_dict(), "\n".join(lines))

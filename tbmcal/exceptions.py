@@ -17,26 +17,41 @@ class _LocatedError(TbmcalError, ValueError):
     ``str(err)`` is ``"<file>: <key>: <message>"`` with the parts that are known.
     """
 
-    def __init__(self, message: str, *, key: str | None = None, file: str | None = None):
+    def __init__(
+        self,
+        message: str,
+        *,
+        key: str | None = None,
+        file: str | None = None,
+        source: str | None = None,
+    ):
         self.message = message
         self.key = key
         self.file = file
+        self.source = source
         super().__init__(self._compose())
 
     def _compose(self) -> str:
         parts = [p for p in (self.file, self.key) if p]
-        return ": ".join([*parts, self.message])
+        text = ": ".join([*parts, self.message])
+        return f"{text} (in {self.source})" if self.source else text
 
     def __str__(self) -> str:
         return self._compose()
 
     def located(self, *, file: str | None = None, prefix: str | None = None):
-        """Return the same error with a file and/or a key prefix filled in."""
+        """The same error with the config file and/or a key prefix filled in.
+
+        An error that already names another file (a log) keeps it as its ``source``, so the
+        message names both: ``config.yaml: sensors[0].channel: ... (in log.csv)``.
+        """
         key = self.key
         if prefix:
             key = f"{prefix}.{key}" if key else prefix
-        err = type(self)(self.message, key=key, file=self.file or file)
-        return err
+        own, source = self.file, self.source
+        if file and own and own != file and key:
+            own, source = file, source or self.file
+        return type(self)(self.message, key=key, file=own or file, source=source)
 
 
 class ConfigError(_LocatedError):
