@@ -94,7 +94,7 @@ def analyse(
     if not finite:
         J = np.nan_to_num(J, nan=0.0, posinf=0.0, neginf=0.0)
     sens = np.linalg.norm(J, axis=0)
-    _, s, vt = np.linalg.svd(J, full_matrices=True)
+    _, s, vt = np.linalg.svd(J, full_matrices=m < n)  # Vᵀ is n × n either way
     sv = np.zeros(n)
     sv[: s.size] = s
     V = vt.T
