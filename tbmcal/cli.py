@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -66,6 +67,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tbmcal: interrupted", file=sys.stderr)
         return EXIT_FAILED
+    except BrokenPipeError:  # stdout closed early (`tbmcal ... | head`): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except Exception as exc:  # noqa: BLE001 - one place turns errors into exit codes
         from .api import SimulationFailed
         from .exceptions import TbmcalError
