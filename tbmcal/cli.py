@@ -55,6 +55,26 @@ def parser() -> argparse.ArgumentParser:
         help="print the explicit model (bodies, springs, ...) of a template",
     )
     _common(p)
+
+    p = sub.add_parser("report", help="render report.html and report.md for a run directory")
+    p.add_argument("run_dir")
+    p.add_argument("--out", metavar="DIR", help="where to write (default: RUN_DIR)")
+    p.add_argument("--quiet", action="store_true", help="no output, only errors")
+    p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+
+    p = sub.add_parser("batch", help="recalibrate on every log in DATA_DIR; summary and drift")
+    p.add_argument("config")
+    p.add_argument("data_dir")
+    p.add_argument("--pattern", metavar="GLOB", help="which logs (default: batch.pattern, *.csv)")
+    p.add_argument("--workers", type=int, default=1, metavar="N", help="logs in parallel")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, tcp://HOST:PORT")
+    p.add_argument("--max-evals", type=int, metavar="N", help="evaluation budget per cold fit")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted batch")
+    p.add_argument("--force", action="store_true", help="recalibrate logs already done")
+    p.add_argument("--watch", action="store_true", help="keep polling DATA_DIR for new logs")
+    p.add_argument("--no-report", action="store_true", help="do not render the batch report")
+    _common(p)
     return ap
 
 
@@ -245,7 +265,62 @@ def _expand(args) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"simulate": cmd_simulate, "modal": cmd_modal, "check": cmd_check, "fit": cmd_fit}
+def cmd_report(args) -> int:
+    from .report import render_report
+
+    res = render_report(args.run_dir, out=args.out)
+    for w in res.warnings:
+        print(f"tbmcal: warning: {w}", file=sys.stderr)
+    payload = {
+        "status": res.status,
+        "html": str(res.html),
+        "markdown": str(res.markdown),
+        "images": [str(i) for i in res.images],
+        "warnings": list(res.warnings),
+    }
+    _emit(args, payload, f"wrote {res.html} and {res.markdown} (run status: {res.status})")
+    return EXIT_OK
+
+
+def cmd_batch(args) -> int:
+    from .batch import BatchInterrupted, run_batch
+
+    try:
+        res = run_batch(
+            args.config,
+            args.data_dir,
+            out=args.out,
+            pattern=args.pattern,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            force=args.force,
+            seed=args.seed,
+            max_evals=args.max_evals,
+            progress=None if not args.quiet else False,
+            watch=args.watch,
+        )
+    except BatchInterrupted as exc:
+        print(f"tbmcal: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    text = res.text()
+    if not args.no_report:
+        from .report import render_report
+
+        rep = render_report(res.out)
+        text += f"\nwrote {rep.html}"
+    _emit(args, res.to_dict(), text)
+    return res.exit_code
+
+
+COMMANDS = {
+    "simulate": cmd_simulate,
+    "modal": cmd_modal,
+    "check": cmd_check,
+    "fit": cmd_fit,
+    "report": cmd_report,
+    "batch": cmd_batch,
+}
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -22,6 +22,7 @@ TOP_KEYS = (
     "calibrate",
     "output",
     "calibration",
+    "batch",
 )
 
 

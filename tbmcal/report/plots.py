@@ -1,0 +1,431 @@
+"""Report plots: matplotlib (Agg, object-oriented API, no pyplot state) → PNG bytes.
+
+Every function takes plain arrays or DataFrames and returns the PNG; none reads files. Axes are
+labelled with units; accelerations are in the report's unit (the fit's ``units``, g or m/s²).
+"""
+
+from __future__ import annotations
+
+import functools
+import io
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import ParamSpec
+
+import matplotlib
+
+matplotlib.use("Agg")  # no display: headless rendering only (before anything imports pyplot)
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from .format import bound_position, fmt_num, fmt_unit  # noqa: E402
+
+P = ParamSpec("P")
+
+DPI = 100
+WIDTH = 11.0  # in: 1100 px, the report's content width
+C_MEAS, C_BEFORE, C_AFTER, C_TARGET = "#24292f", "#8c959f", "#d1242f", "#0969da"
+_RC = {
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "axes.labelsize": 9,
+    "legend.fontsize": 8,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+}
+
+
+def _png(fig: Figure) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    return buf.getvalue()
+
+
+def _figure(w: float, h: float) -> Figure:
+    return Figure(figsize=(w, h), dpi=DPI, layout="constrained")
+
+
+def _styled(fn: Callable[P, bytes]) -> Callable[P, bytes]:
+    """Run a plot function under the report's rc style (artists read rcParams when made)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> bytes:
+        with matplotlib.rc_context(_RC):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+def _grid(n: int, ncols: int) -> tuple[int, int]:
+    ncols = max(1, min(ncols, n))
+    return math.ceil(n / ncols), ncols
+
+
+def sample_rate(t: np.ndarray) -> float:
+    """Sample rate (Hz) of a uniformly sampled time vector."""
+    d = np.diff(np.asarray(t, dtype=float))
+    d = d[np.isfinite(d) & (d > 0)]
+    return float(1.0 / np.median(d)) if d.size else 1.0
+
+
+def moving_rms(t: np.ndarray, x: np.ndarray, window_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """RMS over consecutive windows of window_s seconds: (window centres, RMS)."""
+    x = np.asarray(x, dtype=float)
+    n = max(1, int(round(window_s * sample_rate(t))))
+    m = x.size // n
+    if m == 0:
+        return np.asarray(t[:1], float), np.array([np.sqrt(np.nanmean(x**2))])
+    xs = x[: m * n].reshape(m, n)
+    ts = np.asarray(t[: m * n], float).reshape(m, n)
+    return ts.mean(axis=1), np.sqrt(np.nanmean(xs**2, axis=1))
+
+
+def zoom_window(t: np.ndarray, width_s: float) -> tuple[float, float]:
+    """A window of width_s seconds centred in the record (the whole record if shorter)."""
+    t0, t1 = float(np.nanmin(t)), float(np.nanmax(t))
+    if t1 - t0 <= width_s:
+        return t0, t1
+    mid = 0.5 * (t0 + t1)
+    return mid - width_s / 2, mid + width_s / 2
+
+
+# -- signals -------------------------------------------------------------------------------------
+
+
+@_styled
+def time_series(
+    t: np.ndarray,
+    channels: Sequence[tuple[str, np.ndarray | None, np.ndarray | None, np.ndarray | None]],
+    *,
+    unit: str,
+    zoom_s: float = 2.0,
+) -> bytes:
+    """Per channel (label, measured, before, after): a zoom window and the full-length moving
+    RMS envelope. measured may be None (published targets): only simulated signals are drawn."""
+    unit = fmt_unit(unit)
+    n = len(channels)
+    fig = _figure(WIDTH, 0.4 + 2.1 * n)
+    gs = fig.add_gridspec(n, 2, width_ratios=[1.0, 1.35])
+    t = np.asarray(t, dtype=float)
+    a, b = zoom_window(t, zoom_s)
+    zm = (t >= a) & (t <= b)
+    dur = float(t[-1] - t[0]) if t.size > 1 else 1.0
+    win = max(dur / 120.0, 4.0 / sample_rate(t))
+    for i, (label, meas, before, after) in enumerate(channels):
+        az = fig.add_subplot(gs[i, 0])
+        ae = fig.add_subplot(gs[i, 1])
+        for ax, kind in ((az, "zoom"), (ae, "env")):
+            for sig, name, style in (
+                (meas, "measured", {"color": C_MEAS, "lw": 1.1}),
+                (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": "--"}),
+                (after, "after", {"color": C_AFTER, "lw": 1.1}),
+            ):
+                if sig is None:
+                    continue
+                sig = np.asarray(sig, dtype=float)
+                if not np.isfinite(sig).any():
+                    continue
+                if kind == "zoom":
+                    ax.plot(t[zm], sig[zm], label=name, **style)
+                else:
+                    tc, r = moving_rms(t, sig, win)
+                    ax.plot(tc, r, label=name, **style)
+        az.set_title(f"{label}: {b - a:.3g} s window")
+        ae.set_title(f"{label}: moving RMS, {win:.2g} s windows, whole record")
+        az.set_ylabel(f"acceleration ({unit})")
+        ae.set_ylabel(f"RMS ({unit})")
+        ae.set_ylim(bottom=0)
+        if i == n - 1:
+            az.set_xlabel("time (s)")
+            ae.set_xlabel("time (s)")
+        if i == 0:
+            az.legend(loc="upper right", ncols=3, frameon=False)
+    return _png(fig)
+
+
+@_styled
+def psd_overlay(
+    t: np.ndarray,
+    channels: Sequence[tuple[str, np.ndarray | None, np.ndarray | None, np.ndarray | None]],
+    *,
+    unit: str,
+    natural_hz: Sequence[float] = (),
+    ncols: int = 2,
+) -> bytes:
+    """Welch PSD per channel (label, measured, before, after), log y, with the model's natural
+    frequencies (after calibration) as dotted vertical lines."""
+    from scipy.signal import welch
+
+    unit = fmt_unit(unit)
+    fs = sample_rate(t)
+    n = len(channels)
+    rows, cols = _grid(n, ncols)
+    fig = _figure(WIDTH, 0.5 + 2.9 * rows)
+    axes = fig.subplots(rows, cols, squeeze=False)
+    nper = int(min(len(t), 2 ** int(np.ceil(np.log2(max(fs * 4.0, 256))))))
+    fmax = fs / 2
+    nat = [f for f in natural_hz if f is not None and 0 < f < fmax]
+    for k, (label, meas, before, after) in enumerate(channels):
+        ax = axes[k // cols][k % cols]
+        for sig, name, style in (
+            (meas, "measured", {"color": C_MEAS, "lw": 1.1}),
+            (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": "--"}),
+            (after, "after", {"color": C_AFTER, "lw": 1.1}),
+        ):
+            if sig is None:
+                continue
+            x = np.asarray(sig, dtype=float)
+            if not np.isfinite(x).all() or not np.any(x):
+                continue
+            f, p = welch(x, fs=fs, nperseg=nper)
+            ax.semilogy(f[1:], p[1:], label=name, **style)
+        for j, fn in enumerate(nat):
+            ax.axvline(
+                fn, color=C_TARGET, lw=0.8, ls=":", label="natural frequencies" if j == 0 else None
+            )
+        ax.set_xlim(0, fmax)
+        ax.set_title(label)
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel(f"PSD (({unit})²/Hz)")
+        if k == 0:
+            ax.legend(loc="upper right", frameon=False)
+    for k in range(n, rows * cols):
+        axes[k // cols][k % cols].set_visible(False)
+    return _png(fig)
+
+
+@_styled
+def target_bars(
+    labels: Sequence[str],
+    target: Sequence[float],
+    before: Sequence[float],
+    after: Sequence[float],
+    *,
+    ylabel: str,
+    target_label: str = "target",
+) -> bytes:
+    """Grouped bars per item: target (measured or published), simulated before and after."""
+    n = len(labels)
+    fig = _figure(min(WIDTH, 2.5 + 0.9 * n), 3.4)
+    ax = fig.add_subplot()
+    x = np.arange(n)
+    w = 0.27
+    ax.bar(x - w, target, w, label=target_label, color=C_TARGET)
+    ax.bar(x, before, w, label="before", color=C_BEFORE)
+    ax.bar(x + w, after, w, label="after", color=C_AFTER)
+    ax.set_xticks(x, labels, rotation=30 if n > 6 else 0, ha="right" if n > 6 else "center")
+    ax.set_ylabel(ylabel)
+    ax.grid(axis="x", visible=False)
+    ax.legend(frameon=False, ncols=3, loc="upper center", bbox_to_anchor=(0.5, 1.15))
+    return _png(fig)
+
+
+# -- the search ----------------------------------------------------------------------------------
+
+
+@_styled
+def convergence(
+    index: np.ndarray,
+    objective: np.ndarray,
+    ok: np.ndarray,
+    *,
+    objective_before: float | None = None,
+    metric: str = "",
+) -> bytes:
+    """Objective per evaluation (points), best so far (line), log y; failed ones as ticks."""
+    index = np.asarray(index, dtype=float)
+    obj = np.asarray(objective, dtype=float)
+    ok = np.asarray(ok, dtype=bool) & np.isfinite(obj) & (obj > 0)
+    fig = _figure(WIDTH, 3.6)
+    ax = fig.add_subplot()
+    if ok.any():
+        ax.scatter(index[ok], obj[ok], s=9, color=C_BEFORE, alpha=0.7, label="evaluation", lw=0)
+        best = np.minimum.accumulate(np.where(ok, obj, np.inf))
+        good = np.isfinite(best)
+        ax.step(index[good], best[good], where="post", color=C_AFTER, lw=1.6, label="best so far")
+        ax.set_yscale("log")
+    if (~ok).any():
+        lo = ax.get_ylim()[0] if ok.any() else 0.0
+        ax.plot(
+            index[~ok],
+            np.full((~ok).sum(), lo),
+            "x",
+            color="#cf222e",
+            ms=4,
+            label="failed evaluation",
+            clip_on=False,
+        )
+    if objective_before is not None and np.isfinite(objective_before) and objective_before > 0:
+        ax.axhline(objective_before, color=C_TARGET, lw=0.9, ls="--", label="initial config")
+    ax.set_xlabel("evaluation index")
+    ax.set_ylabel(f"objective ({metric})" if metric else "objective")
+    ax.legend(frameon=False, loc="upper right")
+    return _png(fig)
+
+
+@_styled
+def parameter_traces(
+    index: np.ndarray,
+    values: Mapping[str, np.ndarray],
+    *,
+    scales: Mapping[str, str],
+    bounds: Mapping[str, tuple[float, float]] = {},  # noqa: B006 - read only
+    best: Mapping[str, float] = {},  # noqa: B006 - read only
+    ncols: int = 2,
+) -> bytes:
+    """Each parameter's value per evaluation (log y for log-scale ones), bounds dashed."""
+    names = list(values)
+    rows, cols = _grid(len(names), ncols)
+    fig = _figure(WIDTH, 0.4 + 2.3 * rows)
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
+    for k, name in enumerate(names):
+        ax = axes[k // cols][k % cols]
+        v = np.asarray(values[name], dtype=float)
+        ax.plot(index, v, ".", ms=3, color=C_BEFORE, alpha=0.8)
+        if name in best and best[name] is not None:
+            ax.axhline(best[name], color=C_AFTER, lw=1.2, label="calibrated")
+        for bnd in bounds.get(name, ()):
+            ax.axhline(bnd, color="#57606a", lw=0.8, ls="--")
+        if scales.get(name) == "log" and np.nanmin(v) > 0:
+            ax.set_yscale("log")
+        ax.set_title(name)
+        ax.set_ylabel("value (SI)")
+        if k // cols == rows - 1 or k + cols >= len(names):
+            ax.set_xlabel("evaluation index")
+            ax.tick_params(labelbottom=True)
+        if k == 0 and best:
+            ax.legend(frameon=False, loc="upper right")
+    for k in range(len(names), rows * cols):
+        axes[k // cols][k % cols].set_visible(False)
+    return _png(fig)
+
+
+@_styled
+def parameter_positions(
+    names: Sequence[str],
+    value: Sequence[float],
+    initial: Sequence[float],
+    bounds: Sequence[tuple[float, float]],
+    scales: Sequence[str],
+    flagged: Sequence[bool],
+) -> bytes:
+    """Each parameter's calibrated (and initial) value as a position within its bounds."""
+    n = len(names)
+    fig = _figure(WIDTH * 0.8, 0.8 + 0.42 * n)
+    ax = fig.add_subplot()
+    y = np.arange(n)[::-1]
+    for yi, v, v0, (lo, hi), sc, fl in zip(y, value, initial, bounds, scales, flagged, strict=True):
+        ax.barh(yi, 1.0, height=0.5, color="#eaeef2", edgecolor="#d0d7de")
+        p = bound_position(v, lo, hi, sc)
+        p0 = bound_position(v0, lo, hi, sc)
+        if p0 is not None:
+            ax.plot(p0, yi, "o", mfc="white", mec="#57606a", ms=6)
+        if p is not None:
+            ax.plot(p, yi, "D", color="#cf222e" if fl else C_TARGET, ms=7)
+        ax.text(-0.01, yi, fmt_num(lo, 3), ha="right", va="center", fontsize=8)
+        ax.text(
+            1.01,
+            yi,
+            fmt_num(hi, 3) + ("  (log)" if sc == "log" else ""),
+            ha="left",
+            va="center",
+            fontsize=8,
+        )
+    ax.set_yticks(y, [f"{nm} = {fmt_num(v)}" for nm, v in zip(names, value, strict=True)])
+    ax.tick_params(axis="y", length=0, pad=48)
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_ylim(-0.7, n - 0.3)
+    ax.set_xticks([0, 0.25, 0.5, 0.75, 1.0], ["lower", "", "middle", "", "upper"])
+    ax.set_xlabel("position within bounds (◇ calibrated, ○ initial; red: flagged)")
+    ax.grid(axis="y", visible=False)
+    for s in ("left", "bottom"):
+        ax.spines[s].set_visible(False)
+    return _png(fig)
+
+
+_CORR = LinearSegmentedColormap.from_list("corr", ["#0550ae", "#f6f8fa", "#cf222e"])
+
+
+@_styled
+def correlation_heatmap(names: Sequence[str], corr: np.ndarray) -> bytes:
+    """The parameter correlation matrix, annotated; undefined entries grey."""
+    c = np.asarray(corr, dtype=float)
+    n = len(names)
+    side = min(7.5, 1.8 + 0.62 * n)
+    fig = _figure(side + 1.2, side)
+    ax = fig.add_subplot()
+    cmap = _CORR.with_extremes(bad="#d0d7de")
+    im = ax.imshow(np.ma.masked_invalid(c), cmap=cmap, vmin=-1, vmax=1)
+    if n <= 16:
+        for i in range(n):
+            for j in range(n):
+                v = c[i, j]
+                txt = "–" if not np.isfinite(v) else f"{v:.2f}"
+                ax.text(
+                    j,
+                    i,
+                    txt,
+                    ha="center",
+                    va="center",
+                    fontsize=8 if n < 10 else 6,
+                    color="white" if np.isfinite(v) and abs(v) > 0.6 else "#1f2328",
+                )
+    ax.set_xticks(range(n), names, rotation=45, ha="right")
+    ax.set_yticks(range(n), names)
+    ax.grid(False)
+    fig.colorbar(im, ax=ax, shrink=0.8, label="correlation")
+    ax.set_title("parameter correlation (Gauss-Newton covariance at the optimum)")
+    return _png(fig)
+
+
+# -- batch ---------------------------------------------------------------------------------------
+
+
+@_styled
+def drift(df: pd.DataFrame, *, ncols: int = 2) -> bytes:
+    """Each parameter's calibrated value over the logs (with lower/upper when given);
+    flagged logs in red. df: log, [log_time], parameter, value, [lower, upper], [flagged]."""
+    params = list(dict.fromkeys(df["parameter"].astype(str)))
+    rows, cols = _grid(len(params), ncols)
+    fig = _figure(WIDTH, 0.6 + 2.6 * rows)
+    axes = fig.subplots(rows, cols, squeeze=False)
+    use_time = False
+    if "log_time" in df:
+        tt = pd.to_datetime(df["log_time"], errors="coerce", utc=True)
+        use_time = bool(tt.notna().all())
+    for k, p in enumerate(params):
+        ax = axes[k // cols][k % cols]
+        d = df[df["parameter"].astype(str) == p]
+        if use_time:
+            x = pd.to_datetime(d["log_time"], utc=True).dt.tz_localize(None).to_numpy()
+        else:
+            x = np.arange(len(d))
+        v = pd.to_numeric(d["value"], errors="coerce").to_numpy(float)
+        ax.plot(x, v, "-o", color=C_TARGET, ms=4, lw=1)
+        if {"lower", "upper"} <= set(d.columns):
+            lo = pd.to_numeric(d["lower"], errors="coerce").to_numpy(float)
+            hi = pd.to_numeric(d["upper"], errors="coerce").to_numpy(float)
+            if np.isfinite(lo).any() and np.isfinite(hi).any():
+                ax.fill_between(x, lo, hi, color=C_TARGET, alpha=0.15, lw=0, label="range")
+        if "flagged" in d:
+            fl = d["flagged"].astype(str).str.lower().isin(["1", "true", "yes"]).to_numpy()
+            if fl.any():
+                ax.plot(x[fl], v[fl], "o", color="#cf222e", ms=7, label="flagged")
+                ax.legend(frameon=False)
+        if not use_time:
+            labels = d["log"].astype(str).tolist() if "log" in d else [str(i) for i in x]
+            ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=7)
+            ax.set_xlabel("log")
+        else:
+            ax.set_xlabel("log time")
+            ax.tick_params(axis="x", rotation=30)
+        ax.set_title(p)
+        ax.set_ylabel("value (SI)")
+    for k in range(len(params), rows * cols):
+        axes[k // cols][k % cols].set_visible(False)
+    return _png(fig)
