@@ -118,6 +118,14 @@ class Bar:
 
 
 @dataclass(frozen=True)
+class Link:
+    """A relative link (to another report) in a table cell."""
+
+    text: str
+    href: str
+
+
+@dataclass(frozen=True)
 class Table:
     """columns: titles; align: 'l' or 'r' per column; rows: cells (str or Bar)."""
 
@@ -163,7 +171,8 @@ font-size:13px;vertical-align:middle;margin-left:8px;color:#fff;background:#5760
 .notice.progress{border-color:#d4a72c;background:#fff8c5}
 .notice.warning{border-color:#d4a72c;background:#fff8c5}
 .notice.error{border-color:#ff8182;background:#ffebe9}
-table{border-collapse:collapse;margin:8px 0 14px;font-size:14px}
+table{border-collapse:collapse;margin:8px 0 14px;font-size:14px;display:block;max-width:100%;
+overflow-x:auto}
 th,td{border:1px solid #d0d7de;padding:4px 9px}
 th{background:#f6f8fa;text-align:left;font-weight:600}
 td.r,th.r{text-align:right;font-variant-numeric:tabular-nums}
@@ -210,6 +219,8 @@ def _cell_html(c: Any) -> str:
         return bar_html(c)
     if isinstance(c, RawHTML):
         return c.html
+    if isinstance(c, Link):
+        return f'<a href="{_esc(c.href)}">{_esc(c.text)}</a>'
     return _esc(c)
 
 
@@ -326,6 +337,8 @@ def _md_cell(c: Any) -> str:
         return "`" + "─" * k + "●" + "─" * (n - k) + "`" + (" ⚑" if c.flagged else "")
     if isinstance(c, RawHTML):
         return c.text
+    if isinstance(c, Link):
+        return f"[{c.text}]({c.href.replace(' ', '%20')})"
     return str(c).replace("|", "\\|").replace("\n", " ")
 
 

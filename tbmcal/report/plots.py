@@ -85,6 +85,24 @@ def moving_rms(t: np.ndarray, x: np.ndarray, window_s: float) -> tuple[np.ndarra
     return ts.mean(axis=1), np.sqrt(np.nanmean(xs**2, axis=1))
 
 
+def readable_zoom(
+    t: np.ndarray, signals: Sequence[np.ndarray | None], periods: float = 12.0
+) -> float:
+    """A zoom width (s) showing about ``periods`` cycles of the signals' dominant frequency,
+    within 0.25–2 s."""
+    fs = sample_rate(t)
+    spec = None
+    for x in signals:
+        if x is None or not np.isfinite(x).all():
+            continue
+        p = np.abs(np.fft.rfft(np.asarray(x, float) - np.mean(x))) ** 2
+        spec = p if spec is None else spec + p
+    if spec is None or spec.size < 3 or not spec[1:].any():
+        return 2.0
+    f_peak = (1 + int(np.argmax(spec[1:]))) * fs / (2 * (spec.size - 1))
+    return float(np.clip(periods / f_peak, 0.25, 2.0))
+
+
 def zoom_window(t: np.ndarray, width_s: float) -> tuple[float, float]:
     """A window of width_s seconds centred in the record (the whole record if shorter)."""
     t0, t1 = float(np.nanmin(t)), float(np.nanmax(t))
@@ -103,15 +121,18 @@ def time_series(
     channels: Sequence[tuple[str, np.ndarray | None, np.ndarray | None, np.ndarray | None]],
     *,
     unit: str,
-    zoom_s: float = 2.0,
+    zoom_s: float | None = None,
 ) -> bytes:
     """Per channel (label, measured, before, after): a zoom window and the full-length moving
-    RMS envelope. measured may be None (published targets): only simulated signals are drawn."""
+    RMS envelope. measured may be None (published targets): only simulated signals are drawn.
+    zoom_s: the window's width in s (default: about 12 periods of the dominant frequency)."""
     unit = fmt_unit(unit)
     n = len(channels)
     fig = _figure(WIDTH, 0.4 + 2.1 * n)
     gs = fig.add_gridspec(n, 2, width_ratios=[1.0, 1.35])
     t = np.asarray(t, dtype=float)
+    if zoom_s is None:
+        zoom_s = readable_zoom(t, [c[1] if c[1] is not None else c[3] for c in channels])
     a, b = zoom_window(t, zoom_s)
     zm = (t >= a) & (t <= b)
     dur = float(t[-1] - t[0]) if t.size > 1 else 1.0
@@ -121,7 +142,8 @@ def time_series(
         ae = fig.add_subplot(gs[i, 1])
         for ax, kind in ((az, "zoom"), (ae, "env")):
             for sig, name, style in (
-                (meas, "measured", {"color": C_MEAS, "lw": 1.1}),
+                # measured wide and underneath, so a close fit still shows both lines
+                (meas, "measured", {"color": C_MEAS, "lw": 2.2, "alpha": 0.55}),
                 (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": "--"}),
                 (after, "after", {"color": C_AFTER, "lw": 1.1}),
             ):

@@ -619,6 +619,9 @@ def _batch(b: _Builder, run: RunData, render_runs: bool) -> None:
     s = run.summary
     if s is not None and len(s):
         b.section("Summary per log", "logs")
+        s = s.drop(columns=[c for c in _SUMMARY_HIDDEN if c in s.columns])
+        if "sha256" in s.columns:
+            s = s.assign(sha256=[_short_sha(v) for v in s["sha256"]])
         b.add(
             fm.Table(
                 tuple(map(str, s.columns)),
@@ -637,12 +640,17 @@ def _batch(b: _Builder, run: RunData, render_runs: bool) -> None:
             try:
                 sub = render_report(rd) if render_runs else None
                 status = sub.status if sub else load_run(rd).status
-                link = os.path.relpath(rd / "report.html", run.path) if render_runs else "–"
+                rel = os.path.relpath(rd / "report.html", run.path)
+                link = fm.Link(rel, rel) if render_runs else "–"
             except Exception as exc:  # noqa: BLE001 - a broken run is listed, not fatal
                 b.warnings.append(f"run {rd.name}: report failed: {exc}")
                 link = "–"
             rows.append((rd.name, status, link))
         b.add(fm.Table(("run", "status", "report"), tuple(rows), "lll"))
+
+
+# summary.csv columns the batch report leaves to the CSV (bookkeeping, not results)
+_SUMMARY_HIDDEN = ("result", "log_time_source", "run_dir")
 
 
 def _plots():
