@@ -12,6 +12,16 @@ ring gear – 4 pinions, shield, gripper), springs along every DOF of each tree 
 Rayleigh damping; 6 harmonic-plus-noise loads on the cutterhead, 9 acceleration sensors,
 6000 steps of 0.005 s. The nonlinear case adds 8 backlash springs with time-varying mesh
 stiffness (ring–pinion rotations).
+
+The template figures (``template_*``) time the model of ``configs/tbm_main_drive.yaml``
+(template tbm_main_drive, 56 DOFs, its own loads and 9 sensors) over 30 s at dt = 0.005 s
+(6001 steps): ``template_linear_ms`` with ``backlash_m: 0``, ``mesh_eps: 0`` and zero mesh
+errors (a linear model; per-spring damping is not classical, so the dense path),
+``template_linear_modal_ms`` the same with ``modal_zeta: 0.02`` (the modal fast path) and
+``template_nonlinear_ms`` the config as it is (8 meshes with backlash and k(t)). The linear
+case is compared with the same numpy loop and scipy lsim; OpenSeesPy is not run on it (its
+general-gauge springs, four-point couplings and mesh lines of action, have no zeroLength
+equivalent without rigid-link offset nodes; ``template_openseespy_note`` says so).
 """
 
 from __future__ import annotations
@@ -123,6 +133,40 @@ def problem(nonlinear: bool):
         loads.append(Load(f"p_{dof}", t, v, gauge={dof: 1.0}))
     sensors = [Sensor(f"s_{d}", {d: 1.0}) for d in SENSED]
     return model, loads, sensors, t
+
+
+TEMPLATE_CONFIG = os.path.join(os.path.dirname(HERE), "configs", "tbm_main_drive.yaml")
+LINEAR_MESH = {
+    "backlash_m": 0.0,
+    "mesh_eps": 0.0,
+    "mesh_error_pinion_m": 0.0,
+    "mesh_error_ring_m": 0.0,
+    "mesh_error_profile_m": 0.0,
+}
+
+
+def template_scenario(case: str):
+    """configs/tbm_main_drive.yaml over 30 s at dt = 0.005 s; ``case`` is ``linear`` (no
+    backlash, no mesh variation or errors), ``linear_modal`` (that with modal_zeta 0.02) or
+    ``nonlinear`` (the config's own backlash and mesh variation)."""
+    import copy
+    import warnings
+
+    from tbmcal.config import build_scenario, load_config
+
+    cfg = load_config(TEMPLATE_CONFIG)
+    data = copy.deepcopy(dict(cfg.data))
+    model = data["model"]
+    model["dt"], model["duration_s"] = DT, 30.0
+    params = dict(model.get("parameters") or {})
+    if case != "nonlinear":
+        params.update(LINEAR_MESH)
+    if case == "linear_modal":
+        params["modal_zeta"] = 0.02
+    model["parameters"] = params
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the config's dt warning: the timing is the point
+        return build_scenario(cfg.with_data(data))
 
 
 def median_ms(fn, repeat):
@@ -351,6 +395,64 @@ def worker_single(repeat):
         out["openseespy_ms"] = None
         out["max_rel_diff_openseespy"] = None
         out["openseespy_error"] = f"{type(exc).__name__}: {exc}"
+    out.update(_template_timings(repeat))
+    return out
+
+
+def _template_timings(repeat):
+    """The template model (configs/tbm_main_drive.yaml) linear, linear modal and nonlinear,
+    with the numpy loop and lsim on the linear case."""
+    from tbmcal.simulation import load_series
+
+    out = {}
+    ref = None
+    for case in ("linear", "linear_modal", "nonlinear"):
+        sc = template_scenario(case)
+        solver = sc.solver()
+        r = solver.run()
+        if not r.ok:
+            raise RuntimeError(f"template {case}: {r.status}: {r.message}")
+        out[f"template_{case}_ms"] = median_ms(solver.run, repeat)
+        out[f"template_{case}_path"] = r.path
+        out[f"template_{case}_nonlinear_springs"] = sc.model.nonlinear_springs().count
+        if case == "linear":
+            ref = (sc, r.outputs)
+    sc, y_ref = ref
+    out["template_dofs"], out["template_steps"] = sc.model.n_dofs, int(sc.t.size)
+    out["template_loads"], out["template_sensors"] = len(sc.loads), len(sc.sensors)
+    M, C, K, B, S = _matrices(sc.model, sc.loads, sc.sensors)
+    p = load_series(sc.loads, sc.t)
+    dt = sc.model.dt
+    y = numpy_newmark(M, C, K, B, p, S, dt)
+    out["template_max_rel_diff_numpy"] = rel_diff(y, y_ref)
+    out["template_numpy_loop_ms"] = median_ms(lambda: numpy_newmark(M, C, K, B, p, S, dt), repeat)
+    y = lsim_response(M, C, K, B, p, S, sc.t)
+    out["template_max_rel_diff_lsim"] = rel_diff(y_ref, y)
+    out["template_scipy_lsim_ms"] = median_ms(lambda: lsim_response(M, C, K, B, p, S, sc.t), repeat)
+    # the difference is Newmark's period error of the stiff modes: it shrinks as dt² on a finer
+    # grid (same loads, same lsim reference)
+    from dataclasses import replace
+
+    from tbmcal.model import modal_analysis
+    from tbmcal.simulation import Solver, time_grid
+
+    for f in (8, 32):
+        fine = replace(sc.model, dt=dt / f)
+        tf = time_grid(dt / f, float(sc.t[-1] - sc.t[0]), float(sc.t[0]))
+        rf = Solver(fine, sc.loads, sc.sensors, tf).run()
+        out[f"template_max_rel_diff_lsim_dt_over_{f}"] = rel_diff(rf.outputs[:, ::f], y)
+    f_max = float(modal_analysis(sc.model).frequencies_hz.max())
+    out["template_openseespy_ms"] = None
+    out["template_openseespy_note"] = (
+        "not run: the template's general-gauge springs (four-point couplings, mesh lines of "
+        "action, inclined cylinders) have no zeroLength equivalent without rigid-link offset "
+        "nodes"
+    )
+    out["template_lsim_note"] = (
+        f"the template's modes reach {f_max:.0f} Hz (omega*dt = {2 * 3.14159 * f_max * dt:.0f} "
+        "at dt = 0.005 s): template_max_rel_diff_lsim is Newmark's period error of those "
+        "modes; it falls as dt² (template_max_rel_diff_lsim_dt_over_8, _32)"
+    )
     return out
 
 
@@ -451,6 +553,10 @@ def main(argv=None):
     res["speedup_vs_lsim"] = res["scipy_lsim_ms"] / lin
     res["speedup_vs_openseespy"] = res["openseespy_ms"] / lin if res["openseespy_ms"] else None
     res["batch16_over_linear"] = res["tbmcal_batch16_ms"] / lin
+    tlin = res["template_linear_ms"]
+    res["template_speedup_vs_numpy"] = res["template_numpy_loop_ms"] / tlin
+    res["template_speedup_vs_lsim"] = res["template_scipy_lsim_ms"] / tlin
+    res["template_nonlinear_over_linear"] = res["template_nonlinear_ms"] / tlin
     res["repeat"] = repeat
     res["threads_note"] = (
         "single runs: worker with NUMBA_NUM_THREADS=1 and "
@@ -469,6 +575,17 @@ def main(argv=None):
         "speedup_vs_lsim",
         "speedup_vs_openseespy",
         "batch16_over_linear",
+        "template_dofs",
+        "template_steps",
+        "template_linear_ms",
+        "template_linear_modal_ms",
+        "template_nonlinear_ms",
+        "template_numpy_loop_ms",
+        "template_scipy_lsim_ms",
+        "template_openseespy_ms",
+        "template_speedup_vs_numpy",
+        "template_speedup_vs_lsim",
+        "template_nonlinear_over_linear",
         "compile_s",
         "cache_load_s",
     ]

@@ -75,6 +75,26 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--watch", action="store_true", help="keep polling DATA_DIR for new logs")
     p.add_argument("--no-report", action="store_true", help="do not render the batch report")
     _common(p)
+
+    p = sub.add_parser("sweep", help="RMS per sensor over values of one parameter; sweep.csv/png")
+    p.add_argument("config")
+    p.add_argument(
+        "--param",
+        required=True,
+        metavar="NAME",
+        help="a model value or template parameter (k_adl1, cutterhead.mass), a generator key "
+        "(penetration_mm, soft_share) or excitation[i].KEY",
+    )
+    p.add_argument(
+        "--values",
+        required=True,
+        metavar="V1,V2,...",
+        help="comma-separated values in the parameter's unit (negative first: --values=-1,2)",
+    )
+    p.add_argument("--out", metavar="DIR", help="where to write (default: reports/<name>/sweep/)")
+    p.add_argument("--quiet", action="store_true", help="no progress or table, only errors")
+    p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
     return ap
 
 
@@ -313,6 +333,23 @@ def cmd_batch(args) -> int:
     return res.exit_code
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import sweep
+
+    res = sweep(
+        args.config,
+        args.param,
+        args.values,
+        out=args.out,
+        progress=None if not args.quiet else False,
+    )
+    text = res.text() + "\nwrote " + ", ".join(str(f) for f in res.files)
+    if res.n_failed:
+        text += f"\n{res.n_failed} of {len(res.values)} values failed (status in sweep.csv)"
+    _emit(args, res.as_dict(), text)
+    return EXIT_FAILED if res.n_failed == len(res.values) else EXIT_OK
+
+
 COMMANDS = {
     "simulate": cmd_simulate,
     "modal": cmd_modal,
@@ -320,6 +357,7 @@ COMMANDS = {
     "fit": cmd_fit,
     "report": cmd_report,
     "batch": cmd_batch,
+    "sweep": cmd_sweep,
 }
 
 if __name__ == "__main__":

@@ -1,0 +1,733 @@
+"""Parameter sweeps: the sensor RMS of a config as one model or load parameter varies.
+
+``sweep(config, "k_adl1", [1e9, 3e9])`` runs the config once per value and writes
+``sweep.csv`` (the parameter, the RMS of every sensor in SI (m/s² for acceleration), status,
+message) and ``sweep.png`` (RMS per sensor against the value) into the run directory
+(``<run dir>/sweep/`` by default).
+
+Names (``--param``), looked up in this order:
+
+1. model values, as ``tbmcal simulate --params`` and calibration take them: a spring (its k)
+   or ``spring.k`` / ``spring.c`` / ``spring.backlash``, ``body.mass``, ``body.inertia.rx``,
+   ``modal_zeta``, ``rayleigh.alpha`` / ``rayleigh.beta``, ``load_scale`` and, for a template,
+   every numeric template parameter (``k_adl1``, ``cutterhead.mass``, ``backlash_m`` ...);
+2. a key of the config's one generator entry (``penetration_mm``, ``rpm``, ``seed``, or a
+   nested one by its last part or its path: ``soft_share`` = ``composite.soft_share``);
+3. explicitly ``excitation[i].KEY`` (any numeric key of entry i, e.g. ``excitation[0].rpm``,
+   ``excitation[1].scale``, ``excitation[2].sine.amplitude``).
+
+A model value changes only the model, so the values run together through the solver's batch
+evaluation (one kernel call for a chunk of values) when the structure stays the same; a load
+parameter changes the excitation, so every value builds its own scenario. A value whose
+simulation diverges is a row with status ``failed``; a value the model or generator rejects
+(a negative stiffness, a penetration above the cutter radius) is a ConfigError naming
+``--values``.
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import math
+import re
+import sys
+import time
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._io import atomic_write_bytes, atomic_write_text
+from ._validate import nearest
+from .api import band_upper_hz
+from .config import Config, Scenario, build_scenario, load_config
+from .exceptions import ConfigError, DataError, TbmcalWarning
+from .model import Model, modal_analysis
+from .simulation import SimulationResult, check_time_step
+
+UNITS = {"acceleration": "m/s2", "velocity": "m/s", "displacement": "m"}
+PLOT_UNITS = {"m/s2": "m/s²", "m/s": "m/s", "m": "m"}
+
+#: numeric keys of the cutterhead_loads generator (docs/templates.md), by mode
+GENERATOR_COMMON = (
+    "penetration_mm",
+    "rpm",
+    "seed",
+    "motors",
+    "ring_teeth",
+    "pinion_teeth",
+    "reducer_ratio",
+    "gear_efficiency",
+    "motor_ripple",
+    "load_scale",
+    "ramp_s",
+)
+GENERATOR_MODE = {
+    "cutters": (
+        "fluctuation",
+        "face_offset_m",
+        "rock.ucs_mpa",
+        "rock.tensile_mpa",
+        "cutter.radius_m",
+        "cutter.tip_width_m",
+        "cutter.spacing_m",
+        "cutter.c",
+        "cutter.psi",
+        "layout.count",
+        "layout.face_radius_m",
+        "layout.arms",
+        "layout.twist_deg",
+        "impacts.rate_hz",
+        "impacts.factor",
+        "impacts.duration_s",
+        "composite.interface_m",
+        "composite.soft_share",
+        "composite.direction_deg",
+        "composite.soft_ucs_mpa",
+        "composite.soft_tensile_mpa",
+        "composite.hard_coefficient",
+    ),
+    "statistical": (
+        "periodic_share",
+        "fluctuation.torque",
+        "fluctuation.axial",
+        "torque_law.a_knm",
+        "torque_law.b_knm",
+        "rms.torque_knm",
+        "rms.axial_kn",
+        "rms.lateral_kn",
+        "rms.vertical_kn",
+        "rms.overturning_y_knm",
+        "rms.overturning_x_knm",
+    ),
+}
+INTEGER_KEYS = {"seed", "motors", "ring_teeth", "pinion_teeth", "count", "arms"}
+_EXPLICIT = re.compile(r"^excitation\[(\d+)\]\.(.+)$")
+
+
+# -- naming ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SweepParam:
+    """A resolved ``--param``: what it sets and its unit.
+
+    ``kind`` is ``"model"`` (a model value or template parameter, set like ``--params``) or
+    ``"load"`` (key ``path`` of excitation entry ``entry``); ``key`` is its config key path.
+    """
+
+    name: str
+    kind: str
+    key: str
+    unit: str
+    entry: int | None = None
+    path: tuple[str, ...] = ()
+    integer: bool = False
+
+
+def parse_values(text: str | Sequence[float]) -> list[float]:
+    """``"V1,V2,..."`` → floats; ConfigError naming ``--values`` for an empty list, an empty
+    item or a non-numeric / non-finite one."""
+    if not isinstance(text, str):
+        items = list(text)
+    else:
+        items = [s.strip() for s in text.split(",")]
+        if not text.strip():
+            raise ConfigError(
+                "expected a comma-separated list of numbers, found ''", key="--values"
+            )
+    if not items:
+        raise ConfigError("expected at least one value", key="--values")
+    out = []
+    for i, s in enumerate(items):
+        if isinstance(s, str) and not s:
+            raise ConfigError(f"item {i + 1} of {text!r} is empty", key="--values")
+        try:
+            x = float(s)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"expected a number, found {s!r} (item {i + 1})", key="--values"
+            ) from None
+        if not math.isfinite(x):
+            raise ConfigError(f"expected a finite number, found {s!r}", key="--values")
+        out.append(x)
+    return out
+
+
+def _entries(cfg: Config) -> list[Mapping[str, Any]]:
+    entries = cfg.data.get("excitation") or []
+    return [e for e in entries if isinstance(e, Mapping)] if isinstance(entries, list) else []
+
+
+def _numeric_leaves(d: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
+    out = []
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            out += _numeric_leaves(v, (*prefix, str(k)))
+        elif isinstance(v, int | float) and not isinstance(v, bool):
+            out.append((*prefix, str(k)))
+    return out
+
+
+def _entry_keys(e: Mapping[str, Any]) -> list[tuple[str, ...]]:
+    """The numeric keys of an excitation entry: its own, plus the generator's known ones."""
+    keys = _numeric_leaves({k: v for k, v in e.items() if k != "generator"})
+    if e.get("generator") == "cutterhead_loads":
+        mode = e.get("mode", "cutters")
+        for name in GENERATOR_COMMON + GENERATOR_MODE.get(mode, ()):
+            path = tuple(name.split("."))
+            if path not in keys and not _blocked(e, path):
+                keys.append(path)
+    return keys
+
+
+def _blocked(e: Mapping[str, Any], path: tuple[str, ...]) -> bool:
+    """True when a parent of ``path`` in ``e`` is a non-mapping (fluctuation: 0.3 vs .axial)."""
+    node: Any = e
+    for part in path[:-1]:
+        node = node.get(part) if isinstance(node, Mapping) else None
+        if node is None:
+            return False
+        if not isinstance(node, Mapping):
+            return True
+    return isinstance(node, Mapping) and isinstance(node.get(path[-1]), Mapping)
+
+
+def _unit_from_suffix(name: str) -> str:
+    last = name.rsplit(".", 1)[-1]
+    for suffix, unit in (
+        ("_mm", "mm"),
+        ("_mpa", "MPa"),
+        ("_knm", "kN·m"),
+        ("_kn", "kN"),
+        ("_hz", "Hz"),
+        ("_deg", "deg"),
+        ("_m", "m"),
+        ("_s", "s"),
+        ("_pa", "Pa"),
+    ):
+        if last.endswith(suffix):
+            return unit
+    return {"rpm": "rev/min", "amplitude": "N or m/s²"}.get(last, "-")
+
+
+def _model_unit(model: Model, name: str, template_units: Mapping[str, str]) -> str:
+    if name in template_units:
+        return template_units[name]
+    head, _, rest = name.partition(".")
+    if name == "load_scale" or name == "modal_zeta":
+        return "-"
+    if name == "rayleigh.alpha":
+        return "1/s"
+    if name == "rayleigh.beta":
+        return "s"
+    if rest == "mass":
+        return "kg"
+    if rest.startswith("inertia."):
+        return "kg·m²"
+    springs = {s.name: s for s in model.springs}
+    if head in springs:
+        rot = all(d.split(".")[1].startswith("r") for d in springs[head].gauge)
+        return {
+            "": "N·m/rad" if rot else "N/m",
+            "k": "N·m/rad" if rot else "N/m",
+            "c": "N·m·s/rad" if rot else "N·s/m",
+            "backlash": "rad" if rot else "m",
+        }[rest]
+    return "-"
+
+
+def _template_params(model: Model) -> dict[str, Any]:
+    """Numeric template parameters of the model's template → their Param (empty if none)."""
+    if not model.template:
+        return {}
+    from .model import templates
+
+    params = templates.TEMPLATES[model.template].parameters
+    return {n: p for n, p in params.items() if p.kind not in ("bool", "angles")}
+
+
+def model_names(scenario: Scenario) -> list[str]:
+    """The model values and numeric template parameters a sweep (or ``--params``) can set."""
+    tp = _template_params(scenario.model)
+    names = list(scenario.model.value_names()) + ["load_scale"] + list(tp)
+    return list(dict.fromkeys(names))
+
+
+def load_names(cfg: Config) -> list[str]:
+    """Every explicit load parameter name, ``excitation[i].KEY``."""
+    return [
+        f"excitation[{i}]." + ".".join(p)
+        for i, e in enumerate(_entries(cfg))
+        for p in _entry_keys(e)
+    ]
+
+
+def resolve_param(cfg: Config, name: str, scenario: Scenario | None = None) -> SweepParam:
+    """What ``name`` sets (module docstring: the naming rules); ConfigError naming ``--param``
+    with the nearest valid name for an unknown or ambiguous one."""
+    sc = scenario or build_scenario(cfg)
+    tp = _template_params(sc.model)
+    mnames = model_names(sc)
+    if name in mnames:
+        also = [
+            f"excitation[{i}]." + ".".join(q)
+            for i, e in enumerate(_entries(cfg))
+            if "generator" in e
+            for q in _entry_keys(e)
+            if ".".join(q) == name or q[-1] == name
+        ]
+        if also:
+            warnings.warn(
+                f"'{name}' is a model parameter and also a load parameter: sweeping the "
+                f"model's (give {also[0]} for the load's)",
+                TbmcalWarning,
+                stacklevel=2,
+            )
+        p = tp.get(name)
+        unit = _model_unit(sc.model, name, {n: q.unit for n, q in tp.items()})
+        key = f"model.parameters.{name}" if p is not None else name
+        return SweepParam(name, "model", key, unit, integer=p is not None and p.kind == "int")
+    entries = _entries(cfg)
+    m = _EXPLICIT.match(name)
+    if m:
+        i, path = int(m.group(1)), tuple(m.group(2).split("."))
+        if i >= len(entries):
+            raise ConfigError(
+                f"unknown parameter '{name}': the config has {len(entries)} excitation "
+                f"entr{'y' if len(entries) == 1 else 'ies'}",
+                key="--param",
+                file=cfg.file,
+            )
+        if path in _entry_keys(entries[i]):
+            return _load_param(name, i, path)
+    else:
+        hits = []
+        for i, e in enumerate(entries):
+            if "generator" not in e:
+                continue
+            for path in _entry_keys(e):
+                if ".".join(path) == name or path[-1] == name:
+                    hits.append((i, path))
+        if len(hits) == 1:
+            return _load_param(name, *hits[0])
+        if len(hits) > 1:
+            opts = ", ".join(f"excitation[{i}]." + ".".join(p) for i, p in hits)
+            raise ConfigError(
+                f"'{name}' is ambiguous: it is a key of several excitation entries; use one "
+                f"of {opts}",
+                key="--param",
+                file=cfg.file,
+            )
+    raise ConfigError(_unknown_message(name, sc, cfg), key="--param", file=cfg.file)
+
+
+def _load_param(name: str, entry: int, path: tuple[str, ...]) -> SweepParam:
+    key = f"excitation[{entry}]." + ".".join(path)
+    return SweepParam(
+        name, "load", key, _unit_from_suffix(key), entry, path, integer=path[-1] in INTEGER_KEYS
+    )
+
+
+def _unknown_message(name: str, sc: Scenario, cfg: Config) -> str:
+    mnames = model_names(sc)
+    lnames = load_names(cfg)
+    plain = [
+        ".".join(p) if len(p) == 1 else p[-1]
+        for e in _entries(cfg)
+        if "generator" in e
+        for p in _entry_keys(e)
+    ]
+    near = nearest(name, mnames + lnames + plain)
+    head = f"unknown parameter '{name}'; " + (f"did you mean '{near}'? " if near else "")
+    tp = list(_template_params(sc.model))
+    springs = [s.name for s in sc.model.springs]
+    bodies = [b.name for b in sc.model.bodies]
+
+    def few(xs: list[str], n: int = 8) -> str:
+        return ", ".join(xs[:n]) + (f", ... ({len(xs)} in all)" if len(xs) > n else "")
+
+    parts = []
+    if tp:
+        parts.append(f"template parameters {few(tp)}")
+    parts.append(f"springs {few(springs)} (or SPRING.k, .c, .backlash)")
+    parts.append(f"bodies {few(bodies)} as BODY.mass, BODY.inertia.rx|ry|rz")
+    parts.append("modal_zeta, rayleigh.alpha, rayleigh.beta, load_scale")
+    gens = [i for i, e in enumerate(_entries(cfg)) if "generator" in e]
+    if len(gens) == 1:
+        keys = [".".join(p) for p in _entry_keys(_entries(cfg)[gens[0]])]
+        parts.append(f"load parameters {few(keys, 12)} (or excitation[{gens[0]}].KEY)")
+    elif lnames:
+        parts.append(f"load parameters {few(lnames, 12)}")
+    return head + "valid: " + "; ".join(parts)
+
+
+# -- running ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SweepResult:
+    """One sweep: ``rms[i, j]`` is sensor j's RMS (SI) at ``values[i]`` (NaN when failed)."""
+
+    param: SweepParam
+    values: list[float]
+    sensors: list[str]
+    units: list[str]
+    rms: np.ndarray
+    status: list[str]
+    messages: list[str]
+    run_dir: Path
+    files: list[Path] = field(default_factory=list)
+    wall_time_s: float = 0.0
+
+    @property
+    def n_failed(self) -> int:
+        return sum(s != "ok" for s in self.status)
+
+    def table(self) -> list[dict[str, Any]]:
+        """One row per value: value, rms {sensor: value or None}, status, message."""
+        return [
+            {
+                "value": v,
+                "rms": {
+                    s: (None if math.isnan(self.rms[i, j]) else float(self.rms[i, j]))
+                    for j, s in enumerate(self.sensors)
+                },
+                "status": self.status[i],
+                "message": self.messages[i],
+            }
+            for i, v in enumerate(self.values)
+        ]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "param": self.param.name,
+            "kind": self.param.kind,
+            "key": self.param.key,
+            "unit": self.param.unit,
+            "sensors": list(self.sensors),
+            "units": dict(zip(self.sensors, self.units, strict=True)),
+            "rows": self.table(),
+            "failed": self.n_failed,
+            "wall_time_s": self.wall_time_s,
+            "files": [str(f) for f in self.files],
+        }
+
+    def text(self) -> str:
+        """The sweep as a fixed-width table (RMS in the sensors' SI units)."""
+        w0 = max(len(self.param.name), 12)
+        widths = [max(len(s), 11) for s in self.sensors]
+        unit_line = (
+            f"[{self.param.unit}]".rjust(w0)
+            + " "
+            + " ".join(f"[{u}]".rjust(w) for u, w in zip(self.units, widths, strict=True))
+        )
+        lines = [
+            self.param.name.rjust(w0)
+            + " "
+            + " ".join(s.rjust(w) for s, w in zip(self.sensors, widths, strict=True))
+            + "  status",
+            unit_line,
+        ]
+        for i, v in enumerate(self.values):
+            cells = [
+                ("-" if math.isnan(x) else f"{x:.5g}").rjust(w)
+                for x, w in zip(self.rms[i], widths, strict=True)
+            ]
+            status = self.status[i] + (f" ({self.messages[i]})" if self.messages[i] else "")
+            lines.append(f"{v:>{w0}.6g} " + " ".join(cells) + "  " + status)
+        return "\n".join(lines)
+
+
+class _Progress:
+    """Values done, failures and ETA on a terminal (stderr); silent in pipes or quiet."""
+
+    def __init__(self, total: int, enabled: bool | None):
+        self.total = total
+        self.enabled = sys.stderr.isatty() if enabled is None else bool(enabled)
+        self.t0 = time.monotonic()
+
+    def update(self, done: int, failed: int) -> None:
+        if not self.enabled:
+            return
+        el = time.monotonic() - self.t0
+        eta = el / max(done, 1) * (self.total - done)
+        sys.stderr.write(
+            f"\rsweep: {done}/{self.total} values ({failed} failed), {el:.0f} s, ETA {eta:.0f} s   "
+        )
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _as_number(p: SweepParam, v: float, cfg: Config) -> float | int:
+    if p.integer:
+        if not float(v).is_integer():
+            raise ConfigError(
+                f"'{p.name}' takes whole numbers, found {v:g}", key="--values", file=cfg.file
+            )
+        return int(v)
+    return v
+
+
+def _check_model_value(p: SweepParam, sc: Scenario, v: float, cfg: Config) -> None:
+    """Range checks for values set directly on the model (Model.with_values does none; a
+    template parameter that is not also a model value is checked by the template)."""
+    name = p.name
+    if name not in sc.model.value_names() and name != "load_scale":
+        return
+    rest = name.partition(".")[2]
+    if rest == "mass" or rest.startswith("inertia."):
+        ok, rule = v > 0, "> 0"
+    elif name == "modal_zeta":
+        ok, rule = 0 <= v < 1, "in [0, 1)"
+    else:  # spring k, c, backlash; rayleigh; load_scale
+        ok, rule = v >= 0, ">= 0"
+    if not ok:
+        raise ConfigError(f"'{name}' must be {rule}, found {v:g}", key="--values", file=cfg.file)
+
+
+def _window(sc: Scenario, res: SimulationResult) -> Any:
+    if sc.measurement is None:
+        return slice(None)
+    return res.time >= sc.measurement.segment_start_s - 1e-9
+
+
+def _rms(sc: Scenario, res: SimulationResult) -> np.ndarray:
+    w = _window(sc, res)
+    return np.sqrt(np.mean(res.outputs[:, w] ** 2, axis=1))
+
+
+def _same_structure(solver: Any, model: Model) -> bool:
+    """True when ``model`` can run on ``solver`` (same DOFs and nonlinear springs/errors)."""
+    if model.dof_names != solver.model.dof_names:
+        return False
+    nl, nl0 = model.nonlinear_springs(), solver.model.nonlinear_springs()
+    if nl.names != nl0.names:
+        return False
+    return bool(np.array_equal(nl.error_series(solver.t).T, solver.nl_err))
+
+
+def _rejected(p: SweepParam, v: float, exc: ConfigError | DataError, cfg: Config) -> ConfigError:
+    where = exc.key or ""
+    return ConfigError(
+        f"{p.name} = {v:g} is not valid: " + (f"{where}: " if where else "") + exc.message,
+        key="--values",
+        file=cfg.file,
+    )
+
+
+def sweep(
+    config: str | Path | Config,
+    param: str,
+    values: str | Sequence[float],
+    *,
+    out: str | Path | None = None,
+    progress: bool | None = None,
+    write: bool = True,
+) -> SweepResult:
+    """Simulate the config at every value of ``param`` and write ``sweep.csv``/``sweep.png``.
+
+    ``values`` is a list or ``"V1,V2,..."`` in the parameter's unit (SI for model values, the
+    generator's own units for load keys: ``penetration_mm`` in mm/rev). ``out`` is the run
+    directory (default ``<config run dir>/sweep``); progress: None = on a terminal only.
+    """
+    t0 = time.monotonic()
+    cfg = config if isinstance(config, Config) else load_config(config)
+    vals = parse_values(values)
+    with warnings.catch_warnings(record=True) as early:
+        warnings.simplefilter("always")
+        base = build_scenario(cfg)
+    p = resolve_param(cfg, param, base)
+    numbers = [_as_number(p, v, cfg) for v in vals]
+
+    sensors = [s.name for s in base.sensors]
+    units = [UNITS[s.quantity] for s in base.sensors]
+    rms = np.full((len(vals), len(sensors)), np.nan)
+    status = ["ok"] * len(vals)
+    messages = [""] * len(vals)
+    bar = _Progress(len(vals), progress)
+
+    def record(i: int, sc: Scenario, res: SimulationResult) -> None:
+        if res.ok:
+            rms[i] = _rms(sc, res)
+        else:
+            status[i], messages[i] = "failed", res.message
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if p.kind == "model":
+            _run_model_sweep(cfg, base, p, numbers, record, bar, status)
+        else:
+            _run_load_sweep(cfg, p, numbers, record, bar, status)
+    bar.close()
+    _rewarn([*early, *caught], len(vals))
+
+    run_dir = Path(out) if out else cfg.run_dir() / "sweep"
+    result = SweepResult(
+        p, vals, sensors, units, rms, status, messages, run_dir, [], time.monotonic() - t0
+    )
+    if write:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(run_dir / "sweep.csv", sweep_csv(result))
+        atomic_write_bytes(run_dir / "sweep.png", sweep_plot(result))
+        result = _with_files(result, [run_dir / "sweep.csv", run_dir / "sweep.png"])
+    return result
+
+
+def _with_files(r: SweepResult, files: list[Path]) -> SweepResult:
+    from dataclasses import replace
+
+    return replace(r, files=files)
+
+
+def _rewarn(caught: list[warnings.WarningMessage], n: int) -> None:
+    """Re-emit the warnings of the runs once each (per kind: first message and a count)."""
+    seen: dict[type, tuple[str, int]] = {}
+    for w in caught:
+        msg, count = seen.get(w.category, (str(w.message), 0))
+        seen[w.category] = (msg, count + 1)
+    for cat, (msg, count) in seen.items():
+        extra = f" ({count} similar warnings over {n} values)" if count > 1 else ""
+        warnings.warn(msg + extra, cat, stacklevel=3)
+
+
+def _run_model_sweep(
+    cfg: Config,
+    base: Scenario,
+    p: SweepParam,
+    numbers: list[float | int],
+    record: Callable[[int, Scenario, SimulationResult], None],
+    bar: _Progress,
+    status: list[str],
+) -> None:
+    models: list[tuple[Model, float]] = []
+    for v in numbers:
+        _check_model_value(p, base, float(v), cfg)
+        try:
+            models.append(base.model_for({p.name: v}))
+        except (ConfigError, DataError) as exc:
+            raise _rejected(p, float(v), exc, cfg) from None
+    for model, _ in models:
+        check_time_step(modal_analysis(model).frequencies_hz, model.dt, band_upper_hz(base))
+    solver = base.solver()
+    batchable = [i for i, (m, _) in enumerate(models) if _same_structure(solver, m)]
+    chunk = _threads()
+    done = 0
+    for start in range(0, len(batchable), chunk):
+        idx = batchable[start : start + chunk]
+        results = solver.run_batch(
+            [models[i][0] for i in idx], load_scales=[models[i][1] for i in idx]
+        )
+        for i, res in zip(idx, results, strict=True):
+            record(i, base, res)
+        done += len(idx)
+        bar.update(done, sum(s != "ok" for s in status))
+    for i in sorted(set(range(len(models))) - set(batchable)):
+        try:  # another structure (n_pinions, a spring turning nonlinear): its own scenario
+            sc = build_scenario(cfg, params={p.name: numbers[i]}, check=False)
+        except (ConfigError, DataError) as exc:
+            raise _rejected(p, float(numbers[i]), exc, cfg) from None
+        record(i, sc, sc.solver().run(load_scale=models[i][1]))
+        done += 1
+        bar.update(done, sum(s != "ok" for s in status))
+
+
+def _run_load_sweep(
+    cfg: Config,
+    p: SweepParam,
+    numbers: list[float | int],
+    record: Callable[[int, Scenario, SimulationResult], None],
+    bar: _Progress,
+    status: list[str],
+) -> None:
+    scenarios = []
+    for v in numbers:  # build (and so validate) every value before running any
+        data = copy.deepcopy(dict(cfg.data))
+        node = data["excitation"][p.entry]
+        for part in p.path[:-1]:
+            if not isinstance(node.get(part), Mapping):
+                node[part] = {}
+            node = node[part]
+        node[p.path[-1]] = v
+        try:
+            scenarios.append(build_scenario(cfg.with_data(data), check=False))
+        except (ConfigError, DataError) as exc:
+            raise _rejected(p, float(v), exc, cfg) from None
+    for i, sc in enumerate(scenarios):
+        if i == 0:
+            check_time_step(modal_analysis(sc.model).frequencies_hz, sc.model.dt, band_upper_hz(sc))
+        record(i, sc, sc.solver().run())
+        bar.update(i + 1, sum(s != "ok" for s in status))
+
+
+def _threads() -> int:
+    try:
+        import numba
+
+        return max(1, int(numba.get_num_threads()))
+    except Exception:  # noqa: BLE001 - numba missing or disabled: one set per call
+        return 1
+
+
+# -- outputs ---------------------------------------------------------------------------------
+def sweep_csv(r: SweepResult) -> str:
+    """``sweep.csv``: the parameter, ``<sensor>_rms_<unit>`` per sensor, status, message."""
+    import pandas as pd
+
+    cols: dict[str, Any] = {r.param.name: r.values}
+    for j, (s, u) in enumerate(zip(r.sensors, r.units, strict=True)):
+        cols[f"{s}_rms_{u.replace('/', '_')}"] = r.rms[:, j]
+    cols["status"] = r.status
+    cols["message"] = r.messages
+    buf = io.StringIO()
+    pd.DataFrame(cols).to_csv(buf, index=False, float_format="%.9g")
+    return buf.getvalue()
+
+
+def sweep_plot(r: SweepResult) -> bytes:
+    """``sweep.png``: RMS per sensor against the value (one axis per sensor unit)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    x = np.asarray(r.values, dtype=float)
+    order = np.argsort(x, kind="stable")
+    groups = list(dict.fromkeys(r.units))
+    fig = Figure(figsize=(9.0, 3.2 * len(groups) + 0.6), dpi=100, layout="constrained")
+    axes = fig.subplots(len(groups), 1, squeeze=False)[:, 0]
+    failed = x[[s != "ok" for s in r.status]]
+    logx = bool(np.all(x > 0) and x.max() / x.min() >= 10)
+    for ax, unit in zip(axes, groups, strict=True):
+        for j, s in enumerate(r.sensors):
+            if r.units[j] == unit:
+                ax.plot(x[order], r.rms[order, j], marker="o", ms=4, label=s)
+        for k, xf in enumerate(failed):
+            ax.axvline(xf, color="#d1242f", ls=":", lw=1, label="failed" if k == 0 else None)
+        if logx:
+            ax.set_xscale("log")
+        what = {"m/s2": "RMS acceleration", "m/s": "RMS velocity", "m": "RMS displacement"}
+        ax.set_ylabel(f"{what.get(unit, 'RMS')} [{PLOT_UNITS.get(unit, unit)}]")
+        ax.set_xlabel(f"{r.param.name} [{r.param.unit}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    axes[0].set_title(f"sensor RMS against {r.param.name}")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return buf.getvalue()
+
+
+__all__ = [
+    "SweepParam",
+    "SweepResult",
+    "load_names",
+    "model_names",
+    "parse_values",
+    "resolve_param",
+    "sweep",
+    "sweep_csv",
+    "sweep_plot",
+]
