@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import ConfigError
+
 TRANSLATIONS = ("x", "y", "z")
 ROTATIONS = ("rx", "ry", "rz")
 DIRECTIONS = TRANSLATIONS + ROTATIONS
@@ -243,6 +245,7 @@ class Model:
         for name, value in values.items():
             value = float(value)
             head, _, rest = name.partition(".")
+            _check_value(name, value, positive=rest in ("", "k", "mass") or "inertia" in rest)
             if name == "modal_zeta":
                 damping = replace(damping, modal_zeta=value)
             elif name == "rayleigh.alpha":
@@ -295,3 +298,11 @@ class Model:
             if b.name == head and rest.startswith("inertia."):
                 return float(b.inertia[rest.split(".", 1)[1]])
         raise KeyError(name)
+
+
+def _check_value(name: str, value: float, positive: bool) -> None:
+    """Stiffness, mass and inertia must be > 0; damping, backlash and ratios >= 0."""
+    if not np.isfinite(value) or value < 0 or (positive and value == 0):
+        raise ConfigError(
+            f"must be {'> 0' if positive else '>= 0'} and finite, found {value:g}", key=name
+        )

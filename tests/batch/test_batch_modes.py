@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import K_TRUE, TRUTH_LOGS, make_log, write_config
+from batch_logs import K_TRUE, TRUTH_LOGS, make_log, write_config
 
 from tbmcal.batch import log_time, physical_band, run_batch
 from tbmcal.config import Config, load_config

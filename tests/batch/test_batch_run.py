@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import CORRUPT_LOG, DRIFT_LOG, K_TRUE, TRUTH_LOGS, make_log, write_config
+from batch_logs import CORRUPT_LOG, DRIFT_LOG, K_TRUE, TRUTH_LOGS, make_log, write_config
 
 from tbmcal.batch import BatchInterrupted, run_batch
 

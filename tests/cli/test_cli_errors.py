@@ -123,3 +123,18 @@ def test_unstable_model_is_a_run_failure_not_a_crash(tmp_path):
     assert "diverged" in proc.stderr and "stability limit" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "out" / "simulated.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("values", "key", "rule"),
+    [("k_link: -3.0\n", "k_link", "> 0"), ("head.mass: 0.0\n", "head.mass", "> 0"),
+     ("rayleigh.alpha: -1.0\n", "rayleigh.alpha", ">= 0")],
+)  # fmt: skip
+def test_params_out_of_range_exit_1(tmp_path, capsys, values, key, rule):
+    params = tmp_path / "params.yaml"
+    params.write_text(values)
+    code = main(["simulate", str(CONFIGS / "two_mass.yaml"), "--params", str(params),
+                 "--out", str(tmp_path / "out")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert f"{key}: must be {rule}" in err and len(err.strip().splitlines()) == 1

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import sys
+import types
 
 import numpy as np
 import pytest
@@ -12,8 +12,9 @@ from tbmcal.model import build_model
 
 @pytest.fixture(scope="session")
 def h():
-    """This module, so that tests call the helpers as ``h.sdof(...)``."""
-    return sys.modules[__name__]
+    """This module's helpers, so that tests call them as ``h.sdof(...)`` (taken from globals():
+    several test folders have a conftest, so sys.modules["conftest"] may be another one)."""
+    return types.SimpleNamespace(**{k: v for k, v in globals().items() if not k.startswith("_")})
 
 
 def sdof(m=2.0, k=800.0, c=0.0, dt=1e-3, beta=0.25, gamma=0.5, **spring):
