@@ -279,16 +279,25 @@ def fit(
     optimizer/max_evals/seed/storage override ``calibrate.optimizer``; workers sets the number
     of threads of the batch kernels (default: all cores); progress: None = on a terminal only.
     """
+    if not workers:
+        return _fit(config, out, optimizer, max_evals, seed, resume, storage, progress)
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(int(workers), numba.config.NUMBA_NUM_THREADS)))
+    try:
+        return _fit(config, out, optimizer, max_evals, seed, resume, storage, progress)
+    finally:
+        numba.set_num_threads(before)  # the caller's setting, for later fits in this process
+
+
+def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> FitOutput:
     started = datetime.now(UTC)
     t0 = time.monotonic()
     cfg = config if isinstance(config, Config) else load_config(config)
     problem = build_problem(cfg)
     run_dir = cfg.run_dir(str(out) if out else None)
     run_dir.mkdir(parents=True, exist_ok=True)
-    if workers:
-        import numba
-
-        numba.set_num_threads(max(1, min(int(workers), numba.config.NUMBA_NUM_THREADS)))
     cal = cfg.data.get("calibrate") or {}
     opt_spec = dict(cal.get("optimizer") or {"name": "auto"})
     if optimizer:

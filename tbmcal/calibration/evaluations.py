@@ -13,7 +13,8 @@ row improved the best objective so far; ``elapsed_s`` is wall time since the run
 residual vector, space separated, when the problem has one and it is short (at most
 ``HISTORY_RESIDUALS_MAX`` values; longer ones, such as waveform residuals, are kept in memory
 for the most recent points only). Rows are written whole and the file
-is flushed and fsynced after each batch, so a kill loses at most the batch in flight, and a
+is flushed after each batch (fsynced at most every FSYNC_INTERVAL_S), so a killed process loses
+at most the batch in flight, a power cut at most the last second, and a
 KeyboardInterrupt in a batch leaves only complete rows (a torn last line from a hard kill is
 dropped on resume).
 
@@ -48,6 +49,7 @@ KEY_DECIMALS = 12
 #: every sample) and only the most recent RECENT_RESIDUALS of them stay in memory; a resumed
 #: least-squares step that needs such a vector again recomputes it
 HISTORY_RESIDUALS_MAX = 64
+FSYNC_INTERVAL_S = 1.0  # history.csv reaches the disk at least this often (s)
 RECENT_RESIDUALS = 256
 _FIXED_COLS = ("index", "batch", "objective", "status", "best", "elapsed_s", "residuals")
 
@@ -108,6 +110,7 @@ class Evaluations:
         self.best_x: np.ndarray | None = None
         self._elapsed0 = 0.0
         self._t0 = time.monotonic()
+        self._synced = -FSYNC_INTERVAL_S  # the first batch is synced
         if self.path is not None:
             if resume and self.path.exists():
                 self._load()
@@ -224,8 +227,11 @@ class Evaluations:
         text = "".join(_csv_line(r) for r in rows)
         with open(self.path, "a", encoding="utf-8", newline="") as f:
             f.write(text)  # one write: a KeyboardInterrupt lands before or after it
-            f.flush()
-            os.fsync(f.fileno())
+            f.flush()  # in the OS from here on: a killed process loses nothing written
+            now = time.monotonic()
+            if now - self._synced >= FSYNC_INTERVAL_S:  # against power loss, not per batch
+                os.fsync(f.fileno())
+                self._synced = now
 
     def _load(self) -> None:
         assert self.path is not None

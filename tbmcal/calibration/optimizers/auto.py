@@ -185,8 +185,10 @@ class GlobalRefine(Optimizer):
         if self.screen == "tpe":
             return self._tpe(tr, x0, m, seed)
         if self.screen == "sobol":
+            # a prefix of the scrambled sequence (the same points as random(m)); Sobol's
+            # power-of-2 balance matters for integration, not for spreading a screen
             eng = qmc.Sobol(n, scramble=True, seed=seed)
-            S = eng.random(m)
+            S = eng.random_base2(int(np.ceil(np.log2(m))))[:m]
         else:
             S = qmc.LatinHypercube(n, seed=seed).random(m)
         pts = np.vstack([x0[None], S])
