@@ -204,10 +204,13 @@ def _measurement(cfg: Config, spec: Any) -> Any:
         raise ConfigError("expected a mapping", key="measurement")
     spec = dict(spec)
     f = spec.get("file")
+    # absolute: load_measurement joins a relative path to base_dir once more (configs/configs/..)
     if isinstance(f, str):
-        spec["file"] = str(cfg.resolve(f, "measurement.file"))
+        spec["file"] = str(cfg.resolve(f, "measurement.file").absolute())
     elif isinstance(f, Mapping):
-        spec["file"] = {k: str(cfg.resolve(v, f"measurement.file.{k}")) for k, v in f.items()}
+        spec["file"] = {
+            k: str(cfg.resolve(v, f"measurement.file.{k}").absolute()) for k, v in f.items()
+        }
     return load_measurement(spec, base_dir=cfg.base_dir, config_file=cfg.file)
 
 

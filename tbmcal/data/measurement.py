@@ -23,10 +23,14 @@ Keys (all optional except ``file``; unknown keys are errors naming the nearest v
 - ``detrend``: none (default) | mean | linear, fitted over the simulation window.
 - ``channels: {NAME: {sign: 1|-1, offset_s: s, units: unit}}``: per-channel options;
   ``offset_s`` moves the channel later by that many seconds (y(t) = x(t - offset_s)).
-- ``align: {reference: CHANNEL, max_lag_s: 1.0, channels: [..]}``: estimate each listed
-  channel's delay behind the reference by cross-correlation (after the configured filter)
-  and remove it; in a multi-file log the default channels are the reference's column in
-  every other file, and a file's delay applies to all its channels (one clock per device).
+- ``align: {reference: CHANNEL, max_lag_s: 1.0, channels: [..], filter: {..}}``: estimate
+  each listed channel's delay behind the reference by cross-correlation (after the configured
+  filter, or in the band of ``align.filter``, same keys as ``filter``) and remove it. For a
+  structure's response against its base input, correlate below the first resonance, where the
+  floor moves with the table: in a band holding a resonance the peak also carries the
+  structure's phase, not only the clock offset. In a multi-file log the default channels are
+  the reference's column in every other file, and a file's delay applies to all its channels
+  (one clock per device).
 - ``time_tolerance``: allowed step jitter as a fraction of the sample interval (0.05).
 - ``clip_fraction``: a channel with more than this fraction of samples flat at its min/max
   rails is an error (0.01).
@@ -84,6 +88,7 @@ class AlignSpec:
     reference: str
     max_lag_s: float
     channels: tuple[str, ...] | None = None
+    filter: FilterSpec | None = None  # the band correlated (default: the configured filter)
 
 
 @dataclass(frozen=True)
@@ -113,6 +118,31 @@ def _cfg(fn, *a, file: str | None, **kw):
         return fn(*a, **kw)
     except ConfigError as e:
         raise e.located(file=file) from None
+
+
+def _filter_spec(flt: Any, fk: str, cf: str | None) -> FilterSpec:
+    """A ``{highpass_hz, lowpass_hz, order}`` mapping at key path ``fk`` as a FilterSpec."""
+    _cfg(check_keys, flt, fk, ("highpass_hz", "lowpass_hz", "order"), file=cf)
+    hp = (
+        None
+        if flt.get("highpass_hz") is None
+        else _cfg(as_float, flt["highpass_hz"], f"{fk}.highpass_hz", positive=True, file=cf)
+    )
+    lp = (
+        None
+        if flt.get("lowpass_hz") is None
+        else _cfg(as_float, flt["lowpass_hz"], f"{fk}.lowpass_hz", positive=True, file=cf)
+    )
+    order = (
+        4
+        if flt.get("order") is None
+        else _cfg(as_int, flt["order"], f"{fk}.order", minimum=1, file=cf)
+    )
+    if hp is not None and lp is not None and hp >= lp:
+        raise ConfigError(
+            f"highpass_hz ({hp:g}) must be below lowpass_hz ({lp:g})", key=fk, file=cf
+        )
+    return FilterSpec(hp, lp, order, key=fk)
 
 
 def parse_measurement_spec(
@@ -200,27 +230,7 @@ def parse_measurement_spec(
         else _cfg(as_float, seg["duration_s"], f"{key}.segment.duration_s", positive=True, file=cf)
     )
 
-    flt = spec.get("filter") or {}
-    _cfg(check_keys, flt, f"{key}.filter", ("highpass_hz", "lowpass_hz", "order"), file=cf)
-    hp = (
-        None
-        if flt.get("highpass_hz") is None
-        else _cfg(as_float, flt["highpass_hz"], f"{key}.filter.highpass_hz", positive=True, file=cf)
-    )
-    lp = (
-        None
-        if flt.get("lowpass_hz") is None
-        else _cfg(as_float, flt["lowpass_hz"], f"{key}.filter.lowpass_hz", positive=True, file=cf)
-    )
-    order = (
-        4
-        if flt.get("order") is None
-        else _cfg(as_int, flt["order"], f"{key}.filter.order", minimum=1, file=cf)
-    )
-    if hp is not None and lp is not None and hp >= lp:
-        raise ConfigError(
-            f"highpass_hz ({hp:g}) must be below lowpass_hz ({lp:g})", key=f"{key}.filter", file=cf
-        )
+    filt = _filter_spec(spec.get("filter") or {}, f"{key}.filter", cf)
 
     gaps_raw = spec.get("gaps", "fail")
     max_gap = None
@@ -288,7 +298,7 @@ def parse_measurement_spec(
             check_keys,
             a,
             ak,
-            ("reference", "max_lag_s", "channels"),
+            ("reference", "max_lag_s", "channels", "filter"),
             required=("reference",),
             file=cf,
         )
@@ -303,7 +313,8 @@ def parse_measurement_spec(
             raise ConfigError(
                 f"expected a list of channel names, found {ac!r}", key=f"{ak}.channels", file=cf
             )
-        align = AlignSpec(ref, ml, tuple(ac) if ac is not None else None)
+        af = None if a.get("filter") is None else _filter_spec(a["filter"], f"{ak}.filter", cf)
+        align = AlignSpec(ref, ml, tuple(ac) if ac is not None else None, af)
 
     tol = (
         0.05
@@ -321,7 +332,7 @@ def parse_measurement_spec(
         units=units,
         start_s=start_s,
         duration_s=duration_s,
-        filter=FilterSpec(hp, lp, order, key=f"{key}.filter"),
+        filter=filt,
         gaps=gaps_raw,
         max_gap_s=max_gap,
         detrend=det,
@@ -718,11 +729,13 @@ class Measurement:
                 )
             if g is not None:
                 seen[g] = c
+        # correlate what will be compared, or the band align.filter names
+        band = a.filter.apply if a.filter is not None else self.bandpass
         r = self.raw(ref) * self.spec.channels.get(ref, ChannelOptions()).sign
-        r = self.bandpass(r, self.fs)  # correlate what will be compared
+        r = band(r, self.fs)
         for c in targets:
             x = self.raw(c) * self.spec.channels.get(c, ChannelOptions()).sign
-            x = self.bandpass(x, self.fs)
+            x = band(x, self.fs)
             lag, corr = estimate_lag(x, r, self.fs, a.max_lag_s)
             self.lags[c] = (lag, corr)
             members = (
