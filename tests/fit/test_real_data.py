@@ -1,0 +1,242 @@
+"""Calibration on real shake-table logs nobody here generated (../shared/data/real/...).
+
+The Berkeley mini shake table (README beside the logs): one Xsens sensor per level, the table
+included, 120 Hz, separate clocks. configs/berkeley_one_story.yaml and
+configs/berkeley_three_story.yaml model them as shear chains over a moving base; these tests
+fit them and compare with the transfer-function peaks the README states (1-story 21.9 Hz;
+stiff 3-story 8.1, 25.2, 38.9 Hz). Measured figures: docs/real_data.md.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+
+import numpy as np
+import pytest
+import yaml
+from _helpers import CONFIGS, REAL_DATA
+
+import tbmcal
+from tbmcal.calibration.objective import Objective
+from tbmcal.config import load_config
+from tbmcal.config.schema import config_from_dict
+from tbmcal.data import shift_signal
+from tbmcal.fitting import build_problem, fit
+
+ONE = CONFIGS / "berkeley_one_story.yaml"
+THREE = CONFIGS / "berkeley_three_story.yaml"
+ONE_STORY_HZ = 21.9
+THREE_STORY_HZ = (8.1, 25.2, 38.9)
+FLOOR_MASS = 0.179  # kg, the 1-story's lumped floor (README)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def real_data():
+    if not REAL_DATA.is_dir():
+        pytest.skip(
+            f"../shared/data/real not present: the Berkeley shake-table logs are read from "
+            f"{REAL_DATA} and are not part of this repository"
+        )
+    return REAL_DATA
+
+
+@pytest.fixture(scope="module")
+def one_story(tmp_path_factory):
+    return fit(ONE, out=tmp_path_factory.mktemp("one_story"), progress=False)
+
+
+@pytest.fixture(scope="module")
+def three_story(tmp_path_factory):
+    return fit(THREE, out=tmp_path_factory.mktemp("three_story"), progress=False)
+
+
+def _frequency_hz(k: float, m: float = FLOOR_MASS) -> float:
+    return float(np.sqrt(k / m) / (2 * np.pi))
+
+
+def _variant(path, change):
+    """The config at ``path`` with ``change(data)`` applied (paths still relative to it)."""
+    data = copy.deepcopy(yaml.safe_load(path.read_text()))
+    change(data)
+    return config_from_dict(data, base_dir=path.parent)
+
+
+def _compared(problem, values):
+    """The simulated signals (n_sensors, n) the objective compares, for ``values``."""
+    out = Objective.signals(problem.objective.conditions[0], [values])[0]
+    assert not isinstance(out, str), out
+    return out
+
+
+def _table_in_band(problem):
+    """The table's Acc_X as the objective sees measured signals: filtered, segment only."""
+    m = problem.scenarios[0].measurement
+    seg = slice(m.segment.start - m.simulation.start, m.segment.stop - m.simulation.start)
+    return m.bandpass(m.channel("table.Acc_X", window="simulation"), m.fs)[seg]
+
+
+def _nrmse(x, ref):
+    return float(np.sqrt(np.mean((x - ref) ** 2)) / np.sqrt(np.mean(ref**2)))
+
+
+# ------------------------------------------------------------------------------ 1-story
+def test_one_story_fit_recovers_the_transfer_function_peak(one_story):
+    s = one_story.summary
+    assert s["status"] == "ok"
+    f = _frequency_hz(one_story.parameters["k_story"])
+    # measured: 22.05 Hz (+0.7 %); the README's 21.9 Hz is a peak read off a Welch transfer
+    # function whose bins are 0.23 Hz (1 %) apart at 120 Hz / 512, so 3 % is what the two
+    # estimates can be expected to agree to, not a margin tuned to the result
+    assert f == pytest.approx(ONE_STORY_HZ, rel=0.03), f
+    assert s["natural_frequencies_hz"][0] == pytest.approx(f, rel=1e-6)
+    # the modal command on the calibrated parameters says the same
+    modes = tbmcal.modal(ONE, params=one_story.parameters, write=False)
+    assert modes.frequencies_hz[0] == pytest.approx(f, rel=1e-6)
+    # waveform NRMSE: measured 1.16 (start at 18.8 Hz) -> 0.35; what stays is model form
+    # (one linear mode with one damping ratio for a real bench model) and sensor noise
+    assert s["objective_after"] < 0.45
+    assert s["objective_after"] < 0.4 * s["objective_before"]
+    ident = s["identifiability"]
+    assert set(ident["determined"]) == {"k_story", "modal_zeta"}
+    assert not ident["at_bound"]
+    # light damping, as a bolted steel bench model has (measured 0.7 %)
+    assert 0.002 < one_story.parameters["modal_zeta"] < 0.03
+
+
+def test_one_story_alignment_uses_the_estimated_lag(one_story):
+    problem = build_problem(load_config(ONE))
+    m = problem.scenarios[0].measurement
+    lag, corr = m.lags["top.Acc_X"]
+    # estimated below the 22 Hz mode (align.filter 0.5-10 Hz), where the floor moves with the
+    # table: a clock offset of ~15 ms (1.8 samples) with a near-perfect correlation
+    assert 0.005 < lag < 0.03 and corr > 0.9
+    # one clock per device: every channel of the top sensor's file moves by the same offset
+    for name in ("top.Acc_X", "top.Acc_Y", "top.Gyr_Z"):
+        assert m.offsets[name] == pytest.approx(-lag)
+    # and the compared channel is the raw one shifted by it (de-meaned: detrend mean)
+    raw = m.raw("top.Acc_X")
+    expected = shift_signal(raw, -lag, m.fs)
+    got = m.channel("top.Acc_X")
+    ok = np.isfinite(expected) & np.isfinite(got)
+    assert ok.sum() > 0.99 * raw.size
+    np.testing.assert_allclose(got[ok] - got[ok].mean(), expected[ok] - expected[ok].mean())
+
+    # at the calibrated parameters the aligned floor fits far better than the unaligned one
+    # or one aligned in the fit band, where the resonant phase pulls the lag to ~24 ms
+    # (measured NRMSE 0.35, 1.55 and 1.14)
+    values = one_story.parameters
+    aligned = problem.objective.evaluate([values])[0].objective
+    unaligned = build_problem(_variant(ONE, lambda d: d["measurement"].pop("align")))
+    fit_band = build_problem(_variant(ONE, lambda d: d["measurement"]["align"].pop("filter")))
+    assert fit_band.scenarios[0].measurement.lags["top.Acc_X"][0] > lag + 0.005
+    assert aligned < 0.5 * unaligned.objective.evaluate([values])[0].objective
+    assert aligned < 0.5 * fit_band.objective.evaluate([values])[0].objective
+
+
+# ------------------------------------------------------------------------------ base excitation
+def test_base_excitation_rigid_and_soft_limits(tmp_path):
+    """Absolute acceleration: a rigid story carries the table's motion, a soft one isolates."""
+    zeta = {"modal_zeta": 0.02}
+    # rigid (k = 1e9 N/m: 12 kHz): on the model grid, in the compared 1-45 Hz band, the
+    # floor's absolute acceleration is the table's interpolated onto that grid (measured
+    # NRMSE 9e-6). Unfiltered they differ by 0.4 %, all of it above 100 Hz: the trapezoidal
+    # rule leaves the unresolved stiff mode's response at the grid's Nyquist, undamped.
+    res = tbmcal.simulate(ONE, params={"k_story": 1e9, **zeta}, out=tmp_path).result
+    problem = build_problem(load_config(ONE))
+    m = problem.scenarios[0].measurement
+    fs_model = 1.0 / (res.time[1] - res.time[0])
+    table = np.interp(res.time, m.time, m.channel("table.Acc_X"))
+    inside = res.time >= m.segment_start_s
+    floor = m.bandpass(res.outputs[0], fs_model)[inside]
+    assert _nrmse(floor, m.bandpass(table, fs_model)[inside]) < 1e-4
+
+    # ... and on the data grid, in the compared band. Measured 11 %: the table is interpolated
+    # linearly onto the 10x finer model grid and the output resampled back (anti-aliased), and
+    # linear interpolation keeps only sinc²(f/fs) of the signal (0.89 at 22 Hz, 0.70 at 39 Hz).
+    # A band-limited (polyphase) upsampling of the table gives 0.3 % here (docs/real_data.md).
+    table_band = _table_in_band(problem)
+    rigid = _compared(problem, {"k_story": 1e9, **zeta})[0]
+    assert _nrmse(rigid, table_band) < 0.15
+    assert 0.9 < np.std(rigid) / np.std(table_band) < 1.0
+
+    # soft (k = 1 N/m: 0.38 Hz, below the 1 Hz high-pass): the floor stays put in the band,
+    # |a_abs / a_table| ~ (f_n / f)^2; measured RMS ratio 0.03
+    soft = _compared(problem, {"k_story": 1.0, **zeta})[0]
+    assert np.std(soft) < 0.06 * np.std(table_band)
+
+
+# ------------------------------------------------------------------------------ 3-story
+@pytest.mark.slow
+def test_three_story_fit_recovers_the_first_two_modes(three_story):
+    s = three_story.summary
+    assert s["status"] == "ok"
+    f = tbmcal.modal(THREE, params=three_story.parameters, write=False).frequencies_hz
+    assert np.allclose(sorted(s["natural_frequencies_hz"]), f, rtol=1e-6)
+    # measured 8.05, 25.19, 38.99 Hz (-0.6 %, -0.04 %, +0.2 %) with seed 1. The first two
+    # modes carry most of the floors' response and are fixed by the waveform fit; 3 % is the
+    # agreement two peak-picking estimates on 0.23 Hz bins can claim (1-3 % of these).
+    assert f[0] == pytest.approx(THREE_STORY_HZ[0], rel=0.03)
+    assert f[1] == pytest.approx(THREE_STORY_HZ[1], rel=0.03)
+    # The third mode is NOT determined by this data: with other seeds the same budget finds
+    # an equally good fit (0.5019 against 0.5023) with it at 47 Hz (+21 %), and a 30-50 Hz
+    # band fitted on its own leaves 65-90 % NRMSE. 38.9 Hz is 0.65 of Nyquist (3.1 samples a
+    # period), the floors' 39 Hz response is small, and linear interpolation of the 120 Hz
+    # table keeps 70 % of its input there. The assertion is therefore only that it stays in the
+    # band the data cover and is roughly right; 25 % is what the two minima span.
+    assert f[2] == pytest.approx(THREE_STORY_HZ[2], rel=0.25)
+    assert f[2] < 55.0
+
+    # per-story identification found something real: the stories are not equal (the README:
+    # an equal-story shear model matching mode 1 misses the others by 10-20 %), measured
+    # k = 2.24e3, 3.38e3, 4.99e3 N/m
+    k = [three_story.parameters[n] for n in ("k1", "k2", "k3")]
+    assert max(k) / min(k) > 1.5
+    # NRMSE: measured 1.59 -> 0.50 (per floor 57, 48, 44 %)
+    assert s["objective_after"] < 0.6
+    assert s["objective_after"] < 0.4 * s["objective_before"]
+    assert three_story.errors["error_after_pct"].max() < 70
+
+
+@pytest.mark.slow
+def test_three_story_floors_aligned_to_the_table():
+    m = build_problem(load_config(THREE)).scenarios[0].measurement
+    for name in ("f1.Acc_X", "f2.Acc_X", "f3.Acc_X"):
+        lag, corr = m.lags[name]
+        # below the 8.1 Hz mode (0.5-5 Hz) each floor follows the table: clock offsets of
+        # 7-34 ms; f1's positive correlation is after its sign: -1 (mounted reversed)
+        assert 0.0 < lag < 0.05, (name, lag)
+        assert corr > 0.9, (name, corr)
+
+
+@pytest.mark.slow
+def test_three_story_files_as_named_fit_worse(three_story, tmp_path):
+    """The config crosses the 1st_Floor and 2nd_Floor files (see its sensors comment): as the
+    files are named, the best fit is clearly worse and the third mode leaves the band."""
+
+    def as_named(d):
+        d["sensors"][0]["channel"] = "f1.Acc_X"
+        d["sensors"][1]["channel"] = "f2.Acc_X"
+
+    named = fit(_variant(THREE, as_named), out=tmp_path, progress=False)
+    # measured 0.625 (modes 8.06, 25.2, 72 Hz) against 0.502
+    assert named.summary["objective_after"] > three_story.summary["objective_after"] + 0.07
+    assert max(named.summary["natural_frequencies_hz"]) > 55.0
+
+
+def test_align_filter_is_validated(real_data):
+    """align.filter (the correlation band) has the keys and checks of measurement.filter."""
+    from tbmcal.data import load_measurement
+
+    files = {
+        "table": "Stiff_1_story__El_Centro_Trial_1__Ground_Floor.csv",
+        "top": "Stiff_1_story__El_Centro_Trial_1__Top_Floor.csv",
+    }
+    for band, message in [
+        ({"lowpass": 5.0}, "measurement.align.filter.lowpass: unknown key 'lowpass'; did you "),
+        ({"highpass_hz": 6.0, "lowpass_hz": 5.0}, "highpass_hz (6) must be below lowpass_hz"),
+        ({"lowpass_hz": 70.0}, "measurement.align.filter.lowpass_hz: must be below the Nyquist"),
+    ]:
+        spec = {"file": files, "align": {"reference": "table.Acc_X", "filter": band}}
+        with pytest.raises(tbmcal.ConfigError, match=re.escape(message)):
+            load_measurement(spec, base_dir=real_data)
