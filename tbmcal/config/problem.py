@@ -159,7 +159,11 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
             "no measurement and no load file to span the simulation: set model.duration_s (s)",
             key="model.duration_s",
         )
-    t = time_grid(model.dt, t1 - t0, t0)
+    duration = t1 - t0
+    if measurement is not None:  # reach the window's last sample even when dt does not divide
+        # the log's step; np.interp holds the last logged value for that fraction of a step
+        duration = float(np.ceil(duration / model.dt - 1e-9)) * model.dt
+    t = time_grid(model.dt, duration, t0)
     scenario.t = t
 
     loads: list[Load] = []
@@ -184,8 +188,9 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
             loads.append(_sine_load(model, e, t, key))
     if not loads:
         raise ConfigError("no excitation: add at least one entry", key="excitation")
+    hold = model.dt if measurement is not None else 0.0  # the grid's overhang (see above)
     for ld in loads:
-        if ld.times[0] > t[0] + 1e-9 or ld.times[-1] < t[-1] - 1e-9:
+        if ld.times[0] > t[0] + 1e-9 or ld.times[-1] < t[-1] - hold - 1e-9:
             raise DataError(
                 f"load '{ld.label}' spans {ld.times[0]:.6g}..{ld.times[-1]:.6g} s but the "
                 f"simulation needs {t[0]:.6g}..{t[-1]:.6g} s",
