@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ._io import atomic_write_text
-from .config import Config, Scenario, build_scenario, load_config
+from .config import Config, Scenario, build_scenario, conditions_of, load_config
 from .config.yaml_io import load_yaml
 from .exceptions import ConfigError, DataError, TbmcalError
 from .model import Modes, modal_analysis
@@ -55,12 +55,32 @@ def read_params(path: str | Path) -> dict[str, float]:
     return out
 
 
-def scenario_for(
-    config: str | Path | Config, params: Mapping[str, float] | None = None, *, check: bool = True
-) -> Scenario:
-    """The config's scenario with ``params`` (calibrated values) in place; unknown names are
-    ConfigErrors naming the nearest valid one."""
+def condition(config: str | Path | Config, number: int | None = None) -> Config:
+    """Condition ``number`` (1-based; default 1) of a config whose ``measurement`` is a list
+    (one per operating condition), else the config itself."""
     cfg = _config(config)
+    conds = conditions_of(cfg)
+    n = 1 if number is None else int(number)
+    if not 1 <= n <= len(conds):
+        raise ConfigError(
+            f"condition {n} does not exist: the config has {len(conds)}",
+            key="--condition",
+            file=cfg.file,
+        )
+    return conds[n - 1]
+
+
+def scenario_for(
+    config: str | Path | Config,
+    params: Mapping[str, float] | None = None,
+    *,
+    check: bool = True,
+    condition_number: int | None = None,
+) -> Scenario:
+    """The config's scenario (of condition ``condition_number``, see :func:`condition`) with
+    ``params`` (calibrated values) in place; unknown names are ConfigErrors naming the nearest
+    valid one."""
+    cfg = condition(config, condition_number)
     if params:
         sc = build_scenario(cfg, check=check)
         valid = set(sc.value_names())
@@ -101,12 +121,14 @@ def simulate(
     *,
     params: Mapping[str, float] | None = None,
     out: str | Path | None = None,
+    condition_number: int | None = None,
 ) -> SimulateOutput:
     """Run the model once; write ``simulated.csv`` (time + one column per sensor, SI) and
     ``rms.csv`` (sensor, rms, units) into the run directory. A failed (diverged) run raises
-    :class:`~tbmcal.TbmcalError` after writing nothing."""
+    :class:`~tbmcal.TbmcalError` after writing nothing. condition_number: which measurement of
+    a multi-condition config (1-based, default 1)."""
     cfg = _config(config)
-    sc = scenario_for(cfg, params)
+    sc = scenario_for(cfg, params, condition_number=condition_number)
     check_time_step(modal_analysis(sc.model).frequencies_hz, sc.model.dt, band_upper_hz(sc))
     scale = float((params or {}).get("load_scale", 1.0))
     res = sc.solver().run(load_scale=scale)
@@ -143,7 +165,7 @@ def modal(
     cfg = _config(config)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # no time grid or data needed for modes
-        sc = scenario_for(cfg, params) if params else None
+        sc = scenario_for(cfg, params) if params else None  # conditions share the model
     if sc is None:
         from .model import build_model
 
@@ -206,18 +228,29 @@ class CheckSummary:
 
 
 def check(config: str | Path | Config) -> CheckSummary:
-    """Validate the config and its data without running a fit."""
+    """Validate the config and its data without running a fit. With several measurements
+    (conditions) every one is validated; the summary describes the first, the data-quality
+    table covers all (indexed by condition and channel)."""
     cfg = _config(config)
+    conds = conditions_of(cfg)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        sc = build_scenario(cfg)
+        scenarios = [build_scenario(c) for c in conds]
+        sc = scenarios[0]
         modes = modal_analysis(sc.model)
-        check_time_step(modes.frequencies_hz, sc.model.dt, band_upper_hz(sc))
-        quality = None
-        if sc.measurement is not None:
-            from .data import quality_table
+        for s in scenarios:
+            check_time_step(modes.frequencies_hz, s.model.dt, band_upper_hz(s))
+        tables = {}
+        for i, s in enumerate(scenarios, 1):
+            if s.measurement is not None:
+                from .data import quality_table
 
-            quality = quality_table(sc.measurement.record)
+                tables[i] = quality_table(s.measurement.record)
+        quality = None
+        if len(tables) == 1 and len(conds) == 1:
+            quality = next(iter(tables.values()))
+        elif tables:
+            quality = pd.concat(tables, names=["condition"])
     path = sc.solver().path_for()
     return CheckSummary(
         config=cfg.file or "<memory>",
@@ -238,6 +271,6 @@ def check(config: str | Path | Config) -> CheckSummary:
             for s in sc.sensors
         ],
         first_frequencies_hz=[float(f) for f in modes.frequencies_hz[:6]],
-        warnings=[str(w.message) for w in caught],
+        warnings=list(dict.fromkeys(str(w.message) for w in caught)),  # once each
         quality=quality,
     )

@@ -31,6 +31,9 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="run the model once, write simulated.csv and rms.csv")
     p.add_argument("config")
     p.add_argument("--params", metavar="YAML", help="calibrated.yaml or {name: value} YAML")
+    p.add_argument(
+        "--condition", type=int, metavar="N", help="which measurement of a list (default 1)"
+    )
     _common(p)
 
     p = sub.add_parser("modal", help="natural frequencies and mode shapes, write modes.csv")
@@ -162,7 +165,7 @@ def _json_default(o):
 def cmd_simulate(args) -> int:
     from .api import simulate
 
-    out = simulate(args.config, params=_params(args), out=args.out)
+    out = simulate(args.config, params=_params(args), out=args.out, condition_number=args.condition)
     lines = [f"{'sensor':<24} {'rms':>12}  units"]
     lines += [f"{n:<24} {v:>12.6g}  m/s2" for n, v in out.rms.items()]
     lines.append("wrote " + ", ".join(str(f) for f in out.files))

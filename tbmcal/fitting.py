@@ -33,7 +33,7 @@ from .calibration.identifiability import Identifiability, analyse, jacobian
 from .calibration.objective import PENALTY, Condition, Objective, Targets, parse_targets
 from .calibration.optimizers import get_optimizer
 from .calibration.space import ParameterSpace
-from .config import Config, Scenario, build_scenario, dump_yaml, load_config
+from .config import Config, Scenario, build_scenario, conditions_of, dump_yaml, load_config
 from .exceptions import ConfigError, DataError, TbmcalError
 from .model import modal_analysis
 
@@ -59,26 +59,6 @@ class FitOutput:
 
 
 # -- building the problem ----------------------------------------------------------------------
-def conditions_of(cfg: Config) -> list[Config]:
-    """One config per operating condition: ``measurement`` may be a list of entries, each with
-    its own ``excitation`` (default: the top-level one)."""
-    m = cfg.data.get("measurement")
-    if not isinstance(m, list):
-        return [cfg]
-    if not m:
-        raise ConfigError("expected at least one measurement", key="measurement", file=cfg.file)
-    out = []
-    for i, item in enumerate(m):
-        if not isinstance(item, Mapping):
-            raise ConfigError("expected a mapping", key=f"measurement[{i}]", file=cfg.file)
-        item = dict(item)
-        data = dict(cfg.data)
-        data["excitation"] = item.pop("excitation", cfg.data.get("excitation"))
-        data["measurement"] = item
-        out.append(cfg.with_data(data))
-    return out
-
-
 def _units_factor(cfg: Config) -> tuple[str, float]:
     """The acceleration unit the user reads (measurement.units, or targets.units) and its SI
     factor."""

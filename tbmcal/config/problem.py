@@ -416,3 +416,23 @@ def _sensors(model: Model, items: Any, loads: list[Load]) -> tuple[list[Sensor],
         sensors.append(Sensor(name, gauge, quantity, relative))
         channels[name] = s.get("channel")
     return sensors, channels
+
+
+def conditions_of(cfg: Config) -> list[Config]:
+    """One config per operating condition: ``measurement`` may be a list of entries, each with
+    its own ``excitation`` (default: the top-level one)."""
+    m = cfg.data.get("measurement")
+    if not isinstance(m, list):
+        return [cfg]
+    if not m:
+        raise ConfigError("expected at least one measurement", key="measurement", file=cfg.file)
+    out = []
+    for i, item in enumerate(m):
+        if not isinstance(item, Mapping):
+            raise ConfigError("expected a mapping", key=f"measurement[{i}]", file=cfg.file)
+        item = dict(item)
+        data = dict(cfg.data)
+        data["excitation"] = item.pop("excitation", cfg.data.get("excitation"))
+        data["measurement"] = item
+        out.append(cfg.with_data(data))
+    return out
