@@ -21,7 +21,7 @@ and loading the cached numba kernels) is measured in a subprocess as first fit -
 of one log, and estimated from the pool run as the extra fit time of the first log of each
 worker.
 
-Usage: python benchmarks/bench_batch.py [--json] [--quick] [--logs N]
+Usage: python benchmarks/bench_batch.py [--json] [--quick] [--logs N] [--max-evals N]
 """
 
 from __future__ import annotations
@@ -153,9 +153,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     ap.add_argument("--quick", action="store_true", help="4 logs, smaller budget (< 1 min)")
     ap.add_argument("--logs", type=int, help="number of logs (default 8, quick 4)")
+    ap.add_argument(
+        "--max-evals",
+        type=int,
+        help="budget per log (default 3000, quick 150): a field fit takes seconds, not the demo "
+        "config's 600 evaluations, so fixed per-log costs do not hide the parallel speedup",
+    )
     args = ap.parse_args(argv)
     n_logs = args.logs or (4 if args.quick else 8)
-    max_evals = 150 if args.quick else None  # None: the config's budget
+    max_evals = args.max_evals or (150 if args.quick else 3000)
     t_start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="bench_batch_") as tmpdir:
         tmp = Path(tmpdir)
@@ -192,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
             cluster.close()
             cluster_stop_s = time.perf_counter() - t0
         log("first call: a fresh interpreter, two fits of one log")
-        fc = first_call(tmp, logs[0], max_evals or 600)
+        fc = first_call(tmp, logs[0], max_evals)
 
     w1, w2 = runs["workers_1"], runs["workers_2"]
     fits2 = w2["fit_wall_s"]
@@ -219,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         "config": str(CONFIG.relative_to(ROOT)),
         "logs": n_logs,
         "warm_start": WARM_START,
-        "max_evals": max_evals or "config (600)",
+        "max_evals": max_evals,
         "runs": runs,
         "speedup_workers_2_vs_1": round(w1["wall_time_s"] / w2["wall_time_s"], 3),
         "dask": dask,

@@ -81,6 +81,7 @@ import io
 import json
 import math
 import multiprocessing
+import os
 import re
 import shutil
 import sys
@@ -490,12 +491,24 @@ class _Inline:
         pass
 
 
+#: one thread per worker process: N workers use N cores (as Dask's nanny does); without it each
+#: worker's BLAS starts a thread per core and the fits run about twice as slow
+_SINGLE_THREAD_ENV = {
+    k: "1"
+    for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+}
+
+
 class _Pool:
-    """A spawn-context process pool."""
+    """A spawn-context process pool of single-threaded workers."""
 
     def __init__(self, workers: int):
         ctx = multiprocessing.get_context("spawn")
         self.capacity = workers
+        # children inherit the environment when they start (on the first submits), so it is
+        # set for the pool's lifetime; this process's BLAS and numba are already initialised
+        self._saved = {k: os.environ.get(k) for k in _SINGLE_THREAD_ENV}
+        os.environ.update(_SINGLE_THREAD_ENV)
         self.ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
 
     def submit(self, job: dict[str, Any]) -> cf.Future:
@@ -507,6 +520,11 @@ class _Pool:
 
     def close(self, cancel: bool = False) -> None:
         self.ex.shutdown(wait=True, cancel_futures=cancel)
+        for k, v in self._saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 class _Dask:
