@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -134,16 +135,28 @@ class Model:
     parameters: Mapping[str, Any] = field(default_factory=dict)
 
     # -- DOFs -------------------------------------------------------------------------------
+    # The DOFs and the spring gauges (the structure) never change in with_values, which hands
+    # this cache on: a calibration's thousands of models share one.
+    @cached_property
+    def _structure(self) -> tuple[tuple[str, ...], dict[str, int], np.ndarray]:
+        names = tuple(f"{b.name}.{d}" for b in self.bodies for d in b.dofs)
+        idx = {name: i for i, name in enumerate(names)}
+        G = np.zeros((len(self.springs), len(names)))
+        for i, s in enumerate(self.springs):
+            G[i] = self._gauge_row(s.gauge, idx)
+        G.setflags(write=False)
+        return names, idx, G
+
     @property
     def dof_names(self) -> tuple[str, ...]:
-        return tuple(f"{b.name}.{d}" for b in self.bodies for d in b.dofs)
+        return self._structure[0]
 
     @property
     def n_dofs(self) -> int:
-        return sum(len(b.dofs) for b in self.bodies)
+        return len(self._structure[0])
 
     def dof_index(self) -> dict[str, int]:
-        return {name: i for i, name in enumerate(self.dof_names)}
+        return dict(self._structure[1])
 
     def gauge_vector(self, gauge: Mapping[str, float]) -> np.ndarray:
         """The row vector g (n,) of a gauge {dof: coefficient}; ground terms drop out."""
@@ -174,12 +187,8 @@ class Model:
         return np.array([b.dof_mass(d) for b in self.bodies for d in b.dofs], dtype=float)
 
     def gauge_matrix(self) -> np.ndarray:
-        """G (n_springs, n): one gauge row per spring."""
-        idx = self.dof_index()
-        G = np.zeros((len(self.springs), self.n_dofs))
-        for i, s in enumerate(self.springs):
-            G[i] = self._gauge_row(s.gauge, idx)
-        return G
+        """G (n_springs, n): one gauge row per spring (read-only)."""
+        return self._structure[2]
 
     def stiffness_damping(self) -> tuple[np.ndarray, np.ndarray]:
         """K and the springs' own C (no global damping), nominal k for nonlinear springs."""
@@ -262,12 +271,15 @@ class Model:
                 bodies[head] = replace(bodies[head], inertia=inertia)
             else:
                 raise KeyError(name)
-        return replace(
+        new = replace(
             self,
             springs=tuple(springs[s.name] for s in self.springs),
             bodies=tuple(bodies[b.name] for b in self.bodies),
             damping=damping,
         )
+        if "_structure" in self.__dict__:  # values only: the same DOFs and gauges
+            new.__dict__["_structure"] = self.__dict__["_structure"]
+        return new
 
     def value_names(self) -> list[str]:
         """Every name :meth:`with_values` accepts."""
