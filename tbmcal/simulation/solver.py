@@ -198,6 +198,12 @@ class Solver:
         self, models: Sequence[Model], *, load_scales: Sequence[float] | None = None
     ) -> list[SimulationResult]:
         """Simulate many parameter sets of the same structure in one parallel kernel call."""
+        with _single_threaded_blas():
+            return self._run_batch(models, load_scales)
+
+    def _run_batch(
+        self, models: Sequence[Model], load_scales: Sequence[float] | None
+    ) -> list[SimulationResult]:
         if load_scales is None:
             load_scales = [1.0] * len(models)
         model0 = models[0]
@@ -327,6 +333,23 @@ class Solver:
                 SimulationResult(self.t, names_out, y[i].T.copy(), st, msg, path, failed)
             )
         return results
+
+
+_BLAS_CONTROLLER = None
+
+
+def _single_threaded_blas():
+    """A context in which BLAS runs on one thread. The kernels are parallel over parameter
+    sets themselves, and their products are small (6000×6 by 6×54): waking a BLAS thread pool
+    for each costs more than the product (a 54-DOF run took 16 ms instead of 2.4 ms with
+    OpenBLAS on 2 threads here)."""
+    global _BLAS_CONTROLLER
+    if _BLAS_CONTROLLER is None:
+        import scipy.linalg  # noqa: F401 - loads scipy's BLAS, the one numba's np.dot calls
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS_CONTROLLER = ThreadpoolController()
+    return _BLAS_CONTROLLER.limit(limits=1, user_api="blas")
 
 
 def _pad_modes(prepared: list[_Arrays]) -> None:
