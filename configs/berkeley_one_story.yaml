@@ -15,13 +15,15 @@ model:
     # start 25 % below the stiffness the README's 21.9 Hz implies (m (2π 21.9)² = 3.39e3 N/m)
     - {name: k_story, between: [floor.x, ground], k: 2.5e3}
   damping: {modal_zeta: 0.02}
-  # The Xsens step is 8333 us (120.0048 Hz); the model steps exactly 10x finer (the table
-  # acceleration is interpolated linearly onto it, the output resampled back). At the data's
-  # own step the trapezoidal rule would lower 22 Hz by ~9 %; a dt that does not divide the
-  # data step leaves the simulation one data sample short (an error naming model.dt).
+  # The Xsens step is 8333 us (120.0048 Hz); the model steps 10x finer (the table
+  # acceleration is upsampled onto it, the output resampled back). At the data's own step the
+  # trapezoidal rule would lower 22 Hz by ~9 %.
   dt: 8.333e-4
 excitation:
-  - {base: x, channel: table.Acc_X}
+  # bandlimited: the sensor filters before sampling, so the table's motion between samples is
+  # the band-limited reconstruction; linear interpolation would keep only sinc²(f/120 Hz) of it
+  # (0.89 at 22 Hz)
+  - {base: x, channel: table.Acc_X, interpolate: bandlimited}
 measurement:
   file:
     table: ../../shared/data/real/berkeley_shake_table/Stiff_1_story__El_Centro_Trial_1__Ground_Floor.csv

@@ -22,12 +22,12 @@ model:
     - {name: k2, between: [floor1.x, floor2.x], k: 2.0e3}
     - {name: k3, between: [floor2.x, roof.x], k: 2.0e3}
   damping: {modal_zeta: 0.02}
-  # The Xsens step is 8333 us (120.0048 Hz); the model steps exactly 10x finer (the table
-  # acceleration is interpolated linearly onto it, the output resampled back). At 39 Hz the
+  # The Xsens step is 8333 us (120.0048 Hz); the model steps 10x finer (the table acceleration
+  # is upsampled onto it, the output resampled back). At 39 Hz the
   # trapezoidal rule at the data's own step would lower the frequency by ~30 %.
   dt: 8.333e-4
 excitation:
-  - {base: x, channel: table.Acc_X}
+  - {base: x, channel: table.Acc_X, interpolate: bandlimited}  # see berkeley_one_story.yaml
 measurement:
   file:
     table: ../../shared/data/real/berkeley_shake_table/Stiff_3_story__Bonus_Event__Ground_Floor.csv

@@ -34,7 +34,12 @@ EXCITATION_KEYS = (
     "scale",
     "sine",
     "generator",
+    "interpolate",
 )
+#: how a logged channel is put onto a finer model grid: ``linear`` (the log taken as piecewise
+#: linear between samples) or ``bandlimited`` (the anti-aliased polyphase resampler: right for a
+#: log filtered before sampling; linear keeps only sinc²(f/fs) of a component at f)
+INTERPOLATIONS = ("linear", "bandlimited")
 SENSOR_KEYS = ("name", "channel", "dof", "gauge", "quantity", "relative", "units", "sign")
 FORCE_UNITS = {
     "N": 1.0,
@@ -316,9 +321,19 @@ def _channel_load(model: Model, e: Mapping[str, Any], measurement: Any, key: str
         window="simulation",
     )
     values = values * as_float(e.get("scale", 1.0), f"{key}.scale")
+    times = measurement.time[measurement.simulation]
+    how = e.get("interpolate", "linear")
+    if how not in INTERPOLATIONS:
+        raise ConfigError(
+            f"expected one of {', '.join(INTERPOLATIONS)}, found {how!r}", key=f"{key}.interpolate"
+        )
+    fs_model = 1.0 / model.dt
+    if how == "bandlimited" and fs_model > measurement.fs * (1 + 1e-9):
+        values = measurement.resample(values, measurement.fs, fs_model)
+        times = times[0] + model.dt * np.arange(values.size)
     return Load(
         f"{e.get('dof') or e.get('base') or 'gauge'}:{e['channel']}",
-        measurement.time[measurement.simulation],
+        times,
         values,
         gauge=target.get("gauge"),
         base=target.get("base"),

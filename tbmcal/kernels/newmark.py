@@ -480,7 +480,12 @@ def newmark_dense_batch(
         status[s, 1] = step
 
 
-@njit(cache=True)
+# reassociation and contraction only (no 'nnan'/'ninf': the divergence test must see NaN and
+# inf): lets the per-step loop over modes, with its divergence sum, vectorise (1.4 -> 0.9 ms)
+_VECTOR_MATH = {"reassoc", "contract", "arcp", "nsz"}
+
+
+@njit(cache=True, fastmath=_VECTOR_MATH)
 def newmark_modal_linear(kq, cq, Bq, p, Cy, kind, Dy, dt, beta, gamma, y):
     """Linear Newmark in modal coordinates (no nonlinear springs), all modes per step.
 
@@ -492,13 +497,12 @@ def newmark_modal_linear(kq, cq, Bq, p, Cy, kind, Dy, dt, beta, gamma, y):
     """
     m = kq.size
     nt = p.shape[0]
-    F = np.dot(p, np.ascontiguousarray(Bq.T))  # (nt, m)
+    A = np.dot(p, np.ascontiguousarray(Bq.T))  # (nt, m): forces, overwritten by accelerations
     need_v = False
     need_u = False
     for r in range(kind.size):
         need_v = need_v or kind[r] == 1
         need_u = need_u or kind[r] == 2
-    A = F  # accelerations overwrite the forces row by row
     V = np.zeros((nt, m)) if need_v else np.zeros((1, m))
     U = np.zeros((nt, m)) if need_u else np.zeros((1, m))
     bdt2 = beta * dt * dt
@@ -506,28 +510,34 @@ def newmark_modal_linear(kq, cq, Bq, p, Cy, kind, Dy, dt, beta, gamma, y):
     c2 = (1.0 - gamma) * dt
     c3 = gamma * dt
     sinv = 1.0 / (1.0 + c3 * cq + bdt2 * kq)
+    cs = cq * sinv
+    ks = kq * sinv
     q = np.zeros(m)
     v = np.zeros(m)
+    a0 = A[0].copy()  # the previous step's accelerations (a local array: no aliasing with A)
+    s = 0.0
+    for r in range(m):
+        s += abs(a0[r])
+    if not s < BLOWUP:  # divergence: a non-finite or huge value
+        return DIVERGED, 0
     for i in range(1, nt):
-        a0 = A[i - 1]
-        a1 = A[i]
+        row = A[i]
+        s = 0.0
         for r in range(m):
             qt = q[r] + dt * v[r] + c1 * a0[r]
             vt = v[r] + c2 * a0[r]
-            a = (a1[r] - cq[r] * vt - kq[r] * qt) * sinv[r]
-            a1[r] = a
+            a = row[r] * sinv[r] - cs[r] * vt - ks[r] * qt
+            row[r] = a
+            a0[r] = a
             q[r] = qt + bdt2 * a
             v[r] = vt + c3 * a
+            s += abs(a)
+        if not s < BLOWUP:
+            return DIVERGED, i
         if need_v:
             V[i] = v
         if need_u:
             U[i] = q
-    for i in range(nt):  # divergence: the first step with a non-finite or huge value
-        s = 0.0
-        for r in range(m):
-            s += abs(A[i, r])
-        if not s < BLOWUP:
-            return DIVERGED, i
     CyT = np.ascontiguousarray(Cy.T)
     Ya = np.dot(A, CyT)
     Yv = np.dot(V, CyT) if need_v else Ya

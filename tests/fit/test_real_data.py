@@ -138,27 +138,35 @@ def test_one_story_alignment_uses_the_estimated_lag(one_story):
 def test_base_excitation_rigid_and_soft_limits(tmp_path):
     """Absolute acceleration: a rigid story carries the table's motion, a soft one isolates."""
     zeta = {"modal_zeta": 0.02}
-    # rigid (k = 1e9 N/m: 12 kHz): on the model grid, in the compared 1-45 Hz band, the
-    # floor's absolute acceleration is the table's interpolated onto that grid (measured
-    # NRMSE 9e-6). Unfiltered they differ by 0.4 %, all of it above 100 Hz: the trapezoidal
-    # rule leaves the unresolved stiff mode's response at the grid's Nyquist, undamped.
-    res = tbmcal.simulate(ONE, params={"k_story": 1e9, **zeta}, out=tmp_path).result
-    problem = build_problem(load_config(ONE))
+    rigid = {"k_story": 1e9, **zeta}  # 12 kHz: far above everything the data hold
+
+    def linear(d):
+        d["excitation"][0]["interpolate"] = "linear"
+
+    # linear interpolation onto the model grid: on that grid, in the compared 1-45 Hz band,
+    # the floor's absolute acceleration is the table's interpolated (measured NRMSE 9e-6);
+    # unfiltered they differ by 0.4 %, all above 100 Hz (the unresolved stiff mode)
+    res = tbmcal.simulate(_variant(ONE, linear), params=rigid, out=tmp_path).result
+    problem = build_problem(_variant(ONE, linear))
     m = problem.scenarios[0].measurement
     fs_model = 1.0 / (res.time[1] - res.time[0])
     table = np.interp(res.time, m.time, m.channel("table.Acc_X"))
     inside = res.time >= m.segment_start_s
     floor = m.bandpass(res.outputs[0], fs_model)[inside]
     assert _nrmse(floor, m.bandpass(table, fs_model)[inside]) < 1e-4
-
-    # ... and on the data grid, in the compared band. Measured 11 %: the table is interpolated
-    # linearly onto the 10x finer model grid and the output resampled back (anti-aliased), and
-    # linear interpolation keeps only sinc²(f/fs) of the signal (0.89 at 22 Hz, 0.70 at 39 Hz).
-    # A band-limited (polyphase) upsampling of the table gives 0.3 % here (docs/real_data.md).
+    # ... but compared on the data grid (output resampled back, anti-aliased) linear
+    # interpolation has kept only sinc²(f/fs) of the table (0.89 at 22 Hz): measured 11 %
     table_band = _table_in_band(problem)
-    rigid = _compared(problem, {"k_story": 1e9, **zeta})[0]
-    assert _nrmse(rigid, table_band) < 0.15
-    assert 0.9 < np.std(rigid) / np.std(table_band) < 1.0
+    lin = _compared(problem, rigid)[0]
+    assert 0.05 < _nrmse(lin, table_band) < 0.15
+    assert 0.9 < np.std(lin) / np.std(table_band) < 0.97
+
+    # the config's band-limited upsampling reconstructs the table between its samples:
+    # the rigid floor equals the logged table on the data grid (measured 0.3 %)
+    problem = build_problem(load_config(ONE))
+    bl = _compared(problem, rigid)[0]
+    assert _nrmse(bl, table_band) < 0.01
+    assert 0.99 < np.std(bl) / np.std(table_band) < 1.01
 
     # soft (k = 1 N/m: 0.38 Hz, below the 1 Hz high-pass): the floor stays put in the band,
     # |a_abs / a_table| ~ (f_n / f)^2; measured RMS ratio 0.03
