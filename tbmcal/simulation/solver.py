@@ -119,12 +119,23 @@ class Solver:
 
     # -- preparation ---------------------------------------------------------------------
     def _prepare(self, model: Model, load_scale: float) -> _Arrays:
-        M, C, K = model.matrices()
         B = load_matrix(model, self.loads, load_scale)
         S, kind, D = output_matrices(model, self.sensors, self.loads)
         nl = model.nonlinear_springs()
         dt, beta, gamma = model.dt, model.beta, model.gamma
-        w, phi = undamped_modes(M, K)
+        d = model.damping
+        if self.path != "dense" and not any(s.c for s in model.springs):
+            # only modal and Rayleigh damping: classical by construction, and with Φ
+            # mass-normalised Φᵀ C Φ = diag(2ζω + α + βω²); no C, one eigen-decomposition
+            M = np.diag(model.mass_diagonal())
+            K = model.stiffness_damping()[0]
+            w, phi = undamped_modes(M, K)
+            C = None
+            cq_modal = 2.0 * (d.modal_zeta or 0.0) * w + d.rayleigh_alpha + d.rayleigh_beta * w**2
+        else:
+            M, C, K = model.matrices()
+            w, phi = undamped_modes(M, K)
+            cq_modal = None
         limit = stability_limit(beta, gamma)
         common = dict(
             kind=kind,
@@ -139,7 +150,9 @@ class Solver:
             limit=limit,
         )
         path = self.path
-        if path != "dense":
+        if cq_modal is not None:
+            diag, path = cq_modal, "modal"
+        elif path != "dense":
             Cq = phi.T @ C @ phi
             diag = np.diag(Cq).copy()
             off = Cq - np.diag(diag)
