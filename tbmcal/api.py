@@ -236,6 +236,11 @@ def check(config: str | Path | Config) -> CheckSummary:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         scenarios = [build_scenario(c) for c in conds]
+        for c, s in zip(conds, scenarios, strict=True):
+            try:
+                s.measured_sensors()  # reads and validates every compared channel
+            except (ConfigError, DataError) as exc:
+                raise exc.located(file=c.file) from None
         sc = scenarios[0]
         modes = modal_analysis(sc.model)
         for s in scenarios:

@@ -106,26 +106,14 @@ def _condition(sc: Scenario, targets: Targets, label: str) -> Condition:
             meas,
             sc.t[i0:i1],
         )
-    names = [s.name for s in sc.sensors if sc.channels.get(s.name)]
+    names, measured = sc.measured_sensors()
     if not names:
         raise ConfigError("no sensor has a 'channel' to compare with the log", key="sensors")
     fs = m.fs
     sim_sl, seg_sl = m.simulation, m.segment
     n_sim = sim_sl.stop - sim_sl.start
     seg = slice(seg_sl.start - sim_sl.start, seg_sl.stop - sim_sl.start)
-    measured = []
-    for i, s in enumerate(sc.config.data.get("sensors") or []):
-        if s["name"] not in names:
-            continue
-        x = m.channel(
-            s["channel"],
-            quantity="acceleration",
-            units=s.get("units"),
-            key=f"sensors[{i}].channel",
-            window="simulation",
-        )
-        measured.append(x * float(s.get("sign", 1.0)))
-    measured = m.bandpass(np.array(measured), fs)[:, seg]
+    measured = m.bandpass(measured, fs)[:, seg]
     fs_model = 1.0 / sc.model.dt
     same_rate = abs(fs_model - fs) <= 1e-9 * fs
 

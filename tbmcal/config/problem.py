@@ -88,6 +88,26 @@ class Scenario:
             model = build_model(spec, check=False)
         return model.with_values(direct) if direct else model, load_scale
 
+    def measured_sensors(self) -> tuple[list[str], np.ndarray]:
+        """The sensors with a log channel and their measured signals (n_sensors, n) in SI on
+        the simulation window, sign applied; reading them validates the channels (NaN and
+        gaps, constant, clipped, units), each error naming ``sensors[i].channel``."""
+        names, measured = [], []
+        m = self.measurement
+        for i, s in enumerate(self.config.data.get("sensors") or []):
+            if m is None or not self.channels.get(s["name"]):
+                continue
+            x = m.channel(
+                s["channel"],
+                quantity="acceleration",
+                units=s.get("units"),
+                key=f"sensors[{i}].channel",
+                window="simulation",
+            )
+            names.append(s["name"])
+            measured.append(x * float(s.get("sign", 1.0)))
+        return names, np.array(measured)
+
     def value_names(self) -> list[str]:
         """Every name a calibration may set: model values, template parameters, load_scale."""
         names = self.model.value_names() + ["load_scale"]
