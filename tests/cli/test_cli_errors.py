@@ -138,3 +138,21 @@ def test_params_out_of_range_exit_1(tmp_path, capsys, values, key, rule):
     err = capsys.readouterr().err
     assert code == 1, err
     assert f"{key}: must be {rule}" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    ("parameters", "expected"),
+    [({"k_adl1": -1.0}, "model.parameters.k_adl1"),
+     ({"k_adl": 1e9}, "did you mean 'k_adl1'"),
+     ({"n_pinions": 2.5}, "model.parameters.n_pinions")],
+)  # fmt: skip
+def test_bad_template_parameter_exits_1_naming_it(tmp_path, capsys, parameters, expected):
+    data = yaml.safe_load((CONFIGS / "tbm_reduced.yaml").read_text())
+    data["model"]["parameters"] = {**(data["model"].get("parameters") or {}), **parameters}
+    if "n_pinions" in parameters:
+        data["model"]["template"] = "tbm_main_drive"
+    path = _write(tmp_path, data)
+    code = main(["check", str(path)])
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert expected in err and str(path) in err and len(err.strip().splitlines()) == 1
