@@ -84,7 +84,6 @@ import multiprocessing
 import os
 import re
 import shutil
-import sys
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -96,6 +95,7 @@ import numpy as np
 import pandas as pd
 
 from ._io import atomic_write_text
+from ._progress import Progress
 from ._validate import as_float, as_int, as_str, check_keys
 from .config import Config, load_config
 from .exceptions import ConfigError, DataError, TbmcalError
@@ -574,33 +574,6 @@ def _executor(workers: int, scheduler: Any):
 
 
 # -- progress ----------------------------------------------------------------------------------
-class _Progress:
-    def __init__(self, total: int, enabled: bool | None):
-        self.total = total
-        self.enabled = sys.stderr.isatty() if enabled is None else bool(enabled)
-        self.t0 = time.monotonic()
-        self.done = 0
-        self.failed = 0
-
-    def update(self, outcome: LogOutcome) -> None:
-        self.done += 1
-        self.failed += outcome.status == "failed"
-        if not self.enabled or not self.total:
-            return
-        el = time.monotonic() - self.t0
-        eta = el / self.done * (self.total - self.done)
-        sys.stderr.write(
-            f"\rbatch: {self.done}/{self.total} logs ({self.failed} failed), "
-            f"{el:.0f} s, ETA {eta:.0f} s   "
-        )
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled and self.done:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
 # -- the batch ---------------------------------------------------------------------------------
 def run_batch(
     config: str | Path | Config,
@@ -775,7 +748,8 @@ class _Context:
                 lg.summary = summary if st["result"] == "ok" else None
             else:
                 todo.append(lg)
-        bar = _Progress(len(todo), progress)
+        bar = Progress("batch", len(todo), "logs", progress)
+        done = failed = 0
         ex = _executor(workers, scheduler)
         running: dict[Any, LogOutcome] = {}
         fitted = 0
@@ -808,7 +782,8 @@ class _Context:
                     lg.failure_kind, lg.start = res["failure_kind"], res["start"]
                     lg.summary = res.get("summary")
                     lg.status = "ok" if lg.result == "ok" else "failed"
-                    bar.update(lg)
+                    done, failed = done + 1, failed + (lg.status == "failed")
+                    bar.update(done, f"{failed} failed")
                     self._write_tables(logs, final=False)
                     if on_log is not None:
                         on_log(lg)

@@ -14,7 +14,6 @@ import io
 import json
 import math
 import os
-import sys
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -27,6 +26,7 @@ import pandas as pd
 
 from . import __version__
 from ._io import atomic_write_text
+from ._progress import Progress
 from ._validate import check_keys, suggestion
 from .calibration.evaluations import Evaluations
 from .calibration.identifiability import Identifiability, analyse, jacobian
@@ -200,35 +200,6 @@ def _check_template_names(sc: Scenario, params: Mapping[str, Any]) -> None:
 
 
 # -- progress ----------------------------------------------------------------------------------
-class Progress:
-    """Evaluations, best objective and ETA on a terminal (stderr); silent in pipes or quiet."""
-
-    def __init__(self, total: int, enabled: bool | None = None):
-        self.total = max(int(total), 1)
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.t0 = time.monotonic()
-        self.last = 0.0
-
-    def update(self, done: int, best: float, new: int) -> None:
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if now - self.last < 0.2 and done < self.total:
-            return
-        self.last = now
-        rate = new / max(now - self.t0, 1e-9)
-        eta = (self.total - done) / rate if rate > 0 else float("nan")
-        sys.stderr.write(
-            f"\rfit: {done}/{self.total} evaluations, best {best:.6g}, "
-            f"{rate:.1f}/s, ETA {eta:.0f} s   "
-        )
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-
-
 # -- the fit ---------------------------------------------------------------------------------------
 def fit(
     config: str | Path | Config,
@@ -300,16 +271,15 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
 
     space, objective = problem.space, problem.objective
     total = opt.max_evals
-    bar = Progress(total, progress)
+    bar = Progress("fit", total, "evaluations", progress)
     evals: Evaluations | None = None
 
     def batch_fn(values: list[dict[str, float]]):
         res = objective.batch_fn(values)
         if evals is not None:
+            best = min(evals.best_objective, float(np.min(res[0])))
             bar.update(
-                evals.count + len(values),
-                min(evals.best_objective, float(np.min(res[0]))),
-                evals.n_evaluated + len(values),
+                evals.count + len(values), f"best {best:.6g}", evals.n_evaluated + len(values)
             )
         return res
 

@@ -30,7 +30,6 @@ import copy
 import io
 import math
 import re
-import sys
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -41,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from ._io import atomic_write_bytes, atomic_write_text
+from ._progress import Progress
 from ._validate import nearest
 from .api import band_upper_hz
 from .config import Config, Scenario, build_scenario, load_config
@@ -438,30 +438,6 @@ class SweepResult:
         return "\n".join(lines)
 
 
-class _Progress:
-    """Values done, failures and ETA on a terminal (stderr); silent in pipes or quiet."""
-
-    def __init__(self, total: int, enabled: bool | None):
-        self.total = total
-        self.enabled = sys.stderr.isatty() if enabled is None else bool(enabled)
-        self.t0 = time.monotonic()
-
-    def update(self, done: int, failed: int) -> None:
-        if not self.enabled:
-            return
-        el = time.monotonic() - self.t0
-        eta = el / max(done, 1) * (self.total - done)
-        sys.stderr.write(
-            f"\rsweep: {done}/{self.total} values ({failed} failed), {el:.0f} s, ETA {eta:.0f} s   "
-        )
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
 def _as_number(p: SweepParam, v: float, cfg: Config) -> float | int:
     if p.integer:
         if not float(v).is_integer():
@@ -548,7 +524,7 @@ def sweep(
     rms = np.full((len(vals), len(sensors)), np.nan)
     status = ["ok"] * len(vals)
     messages = [""] * len(vals)
-    bar = _Progress(len(vals), progress)
+    bar = Progress("sweep", len(vals), "values", progress)
 
     def record(i: int, sc: Scenario, res: SimulationResult) -> None:
         if res.ok:
@@ -600,7 +576,7 @@ def _run_model_sweep(
     p: SweepParam,
     numbers: list[float | int],
     record: Callable[[int, Scenario, SimulationResult], None],
-    bar: _Progress,
+    bar: Progress,
     status: list[str],
 ) -> None:
     models: list[tuple[Model, float]] = []
@@ -624,7 +600,7 @@ def _run_model_sweep(
         for i, res in zip(idx, results, strict=True):
             record(i, base, res)
         done += len(idx)
-        bar.update(done, sum(s != "ok" for s in status))
+        bar.update(done, f"{sum(s != 'ok' for s in status)} failed")
     for i in sorted(set(range(len(models))) - set(batchable)):
         try:  # another structure (n_pinions, a spring turning nonlinear): its own scenario
             sc = build_scenario(cfg, params={p.name: numbers[i]}, check=False)
@@ -632,7 +608,7 @@ def _run_model_sweep(
             raise _rejected(p, float(numbers[i]), exc, cfg) from None
         record(i, sc, sc.solver().run(load_scale=models[i][1]))
         done += 1
-        bar.update(done, sum(s != "ok" for s in status))
+        bar.update(done, f"{sum(s != 'ok' for s in status)} failed")
 
 
 def _run_load_sweep(
@@ -640,7 +616,7 @@ def _run_load_sweep(
     p: SweepParam,
     numbers: list[float | int],
     record: Callable[[int, Scenario, SimulationResult], None],
-    bar: _Progress,
+    bar: Progress,
     status: list[str],
 ) -> None:
     scenarios = []
@@ -660,7 +636,7 @@ def _run_load_sweep(
         if i == 0:
             check_time_step(modal_analysis(sc.model).frequencies_hz, sc.model.dt, band_upper_hz(sc))
         record(i, sc, sc.solver().run())
-        bar.update(i + 1, sum(s != "ok" for s in status))
+        bar.update(i + 1, f"{sum(s != 'ok' for s in status)} failed")
 
 
 def _threads() -> int:
