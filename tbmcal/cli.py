@@ -15,9 +15,14 @@ from . import __version__
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_FAILED = 0, 1, 2, 3
 
 
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", metavar="DIR", help="run directory (default: reports/<name>/)")
-    p.add_argument("--seed", type=int, help="random seed (overrides calibrate.seed)")
+def _common(
+    p: argparse.ArgumentParser,
+    out: str = "run directory (default: reports/<name>/)",
+    seed: bool = True,
+) -> None:
+    p.add_argument("--out", metavar="DIR", help=out)
+    if seed:
+        p.add_argument("--seed", type=int, help="random seed (overrides calibrate.seed)")
     p.add_argument("--quiet", action="store_true", help="no progress, only errors")
     p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -61,10 +66,7 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="render report.html and report.md for a run directory")
     p.add_argument("run_dir")
-    p.add_argument("--out", metavar="DIR", help="where to write (default: RUN_DIR)")
-    p.add_argument("--quiet", action="store_true", help="no output, only errors")
-    p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
-    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    _common(p, out="where to write (default: RUN_DIR)", seed=False)
 
     p = sub.add_parser("batch", help="recalibrate on every log in DATA_DIR; summary and drift")
     p.add_argument("config")
@@ -94,10 +96,7 @@ def parser() -> argparse.ArgumentParser:
         metavar="V1,V2,...",
         help="comma-separated values in the parameter's unit (negative first: --values=-1,2)",
     )
-    p.add_argument("--out", metavar="DIR", help="where to write (default: reports/<name>/sweep/)")
-    p.add_argument("--quiet", action="store_true", help="no progress or table, only errors")
-    p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
-    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    _common(p, out="where to write (default: reports/<name>/sweep/)", seed=False)
     return ap
 
 
