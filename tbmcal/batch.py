@@ -28,8 +28,9 @@ Warm start (``warm_start``: reference | previous | none; default reference)
     ``reference``: the reference log (``reference``, else the first log in time order; if it
     fails, the next one) is fitted cold with the config's optimizer; every other log starts
     from the reference's calibrated values (``initial``, clipped into the bounds) with a
-    reduced search, ``warm_optimizer`` (default Hooke-Jeeves, step 0.05 of the unit range,
-    a quarter of the full budget, at least 60 evaluations). The start point depends only on the
+    reduced search, ``warm_optimizer`` (default: least squares when ``targets.error`` is
+    relative_rms, else Hooke-Jeeves with step 0.05 of the unit range; a quarter of the full
+    budget, at least 60 evaluations). The start point depends only on the
     reference, so all other logs run in parallel and the results do not depend on the
     workers or the scheduler. ``previous``: each log starts from the previous ok log in time
     order (tracks gradual drift best, but the logs run one after the other). ``none``: every
@@ -328,12 +329,13 @@ def _optimizer_specs(
         full.pop("n_trials", None)
         full["max_evals"] = as_int(max_evals, "max_evals", minimum=1)
     budget = int(full.get("max_evals") or full.get("n_trials") or _DEFAULT_BUDGET)
-    if warm is None:
-        warm_spec: dict[str, Any] = {
-            "name": "hooke-jeeves",
-            "step": 0.05,
-            "max_evals": max(60, budget // 4),
-        }
+    if warm is None and (cfg.data.get("targets") or {}).get("error") == "relative_rms":
+        # the objective is a root sum of squares: from a start close to the optimum least
+        # squares converges in a few Jacobians (batch demo: 50-65 evaluations, lower objective
+        # on every log than Hooke-Jeeves with its whole 150)
+        warm_spec: dict[str, Any] = {"name": "least-squares", "max_evals": max(60, budget // 4)}
+    elif warm is None:
+        warm_spec = {"name": "hooke-jeeves", "step": 0.05, "max_evals": max(60, budget // 4)}
     else:
         warm_spec = {"name": warm} if isinstance(warm, str) else dict(warm)
         warm_spec.setdefault("max_evals", max(60, budget // 4))
