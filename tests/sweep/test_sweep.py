@@ -200,3 +200,27 @@ def test_default_run_dir_is_sweep_under_the_config_run_dir(tmp_path, monkeypatch
     res = sweep(TWO_MASS, "k_link", [1e6])
     assert res.run_dir == tmp_path.joinpath("reports", "two-mass", "sweep").relative_to(tmp_path)
     assert (tmp_path / "reports" / "two-mass" / "sweep" / "sweep.csv").exists()
+
+
+def test_sweepable_generator_keys_are_generator_keys():
+    """The sweep's list of numeric generator keys names only keys the generator accepts."""
+    from tbmcal import sweep as sw
+    from tbmcal.simulation import loads as ld
+
+    groups = {
+        "rock": ld.ROCK_KEYS,
+        "layout": ld.LAYOUT_KEYS,
+        "cutter": ld.CUTTER_GEOM_KEYS,
+        "impacts": ld.IMPACT_KEYS,
+        "composite": ld.COMPOSITE_KEYS,
+        "rms": tuple(ld.RMS_KEYS),
+        "torque_law": ("a_knm", "b_knm"),
+        "fluctuation": ("torque", "axial"),
+    }
+    assert set(sw.GENERATOR_COMMON) <= set(ld.COMMON_KEYS)
+    for mode, top in (("cutters", ld.CUTTER_KEYS), ("statistical", ld.STAT_KEYS)):
+        for key in sw.GENERATOR_MODE[mode]:
+            head, _, rest = key.partition(".")
+            assert head in top, (mode, key)
+            if rest:
+                assert rest in groups[head], (mode, key)
