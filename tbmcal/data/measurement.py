@@ -801,8 +801,18 @@ def load_measurement(
     files (``file: {ground: a.csv, top: b.csv}``) are merged (:func:`merge_records`).
     """
     ms = parse_measurement_spec(spec, base_dir=base_dir, key=key, config_file=config_file)
+
+    def read(prefix: str, path: Path) -> Record:
+        try:
+            return read_record(path, ms.read)
+        except DataError as exc:  # name the config key too, not only the log
+            if exc.key:
+                raise
+            where = f"{key}.file" + (f".{prefix}" if prefix else "")
+            raise exc.located(prefix=where, file=config_file) from None
+
     if list(ms.files) == [""]:
-        rec = read_record(ms.files[""], ms.read)
+        rec = read("", ms.files[""])
     else:
-        rec = merge_records({p: read_record(f, ms.read) for p, f in ms.files.items()})
+        rec = merge_records({p: read(p, f) for p, f in ms.files.items()})
     return Measurement(rec, ms)

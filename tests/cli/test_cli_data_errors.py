@@ -115,7 +115,7 @@ def test_unreadable_file(tmp_path, capsys, content, expected):
     log = tmp_path / "log.csv"
     log.write_bytes(content)
     err = _check(_config(tmp_path, log), capsys)
-    assert expected in err and str(log) in err
+    assert expected in err and str(log) in err and "measurement.file" in err
 
 
 def test_no_traceback_in_a_real_process(tmp_path):
