@@ -19,35 +19,41 @@ LOG = pd.read_csv(ROOT / BASE["measurement"]["file"])
 
 def _repeated(d):
     d.loc[100, "time_s"] = d.loc[99, "time_s"]
+    return d
 
 
 def _decreasing(d):
     d.loc[100:101, "time_s"] = d.loc[100:101, "time_s"].to_numpy()[::-1]
+    return d
 
 
 def _jitter(d):  # still increasing, but the step varies by ±30 %
     d["time_s"] += 0.3 * 0.005 * np.sin(np.arange(len(d)))
+    return d
 
 
 def _nan(d):
     d.loc[500:510, "A2"] = np.nan
+    return d
 
 
 def _gap(d):
-    d.drop(index=range(500, 540), inplace=True)
+    return d.drop(index=range(500, 540))
 
 
 def _constant(d):
     d["A3"] = 1.0
+    return d
 
 
 def _clipped(d):
     lim = d["A1"].abs().quantile(0.9)
     d["A1"] = d["A1"].clip(-lim, lim)
+    return d
 
 
 def _mixed_units(d):
-    d.rename(columns={"A1": "A1 [g]", "A2": "A2 [m/s2]"}, inplace=True)
+    return d.rename(columns={"A1": "A1 [g]", "A2": "A2 [m/s2]"})
 
 
 CASES = [
@@ -81,8 +87,7 @@ def _check(path, capsys):
 
 @pytest.mark.parametrize(("name", "corrupt", "expected"), CASES, ids=[c[0] for c in CASES])
 def test_bad_log_exits_1_naming_log_and_problem(tmp_path, capsys, name, corrupt, expected):
-    d = LOG.copy()
-    corrupt(d)
+    d = corrupt(LOG.copy())
     log = tmp_path / "log.csv"
     d.to_csv(log, index=False)
     err = _check(_config(tmp_path, log), capsys)
@@ -92,8 +97,7 @@ def test_bad_log_exits_1_naming_log_and_problem(tmp_path, capsys, name, corrupt,
 
 
 def test_mixed_units_without_a_unit_per_sensor(tmp_path, capsys):
-    d = LOG.copy()
-    _mixed_units(d)
+    d = _mixed_units(LOG.copy())
     log = tmp_path / "log.csv"
     d.to_csv(log, index=False)
 
@@ -119,8 +123,7 @@ def test_unreadable_file(tmp_path, capsys, content, expected):
 
 
 def test_no_traceback_in_a_real_process(tmp_path):
-    d = LOG.copy()
-    _nan(d)
+    d = _nan(LOG.copy())
     log = tmp_path / "log.csv"
     d.to_csv(log, index=False)
     proc = run_cli("check", _config(tmp_path, log))
