@@ -213,8 +213,9 @@ def test_newmark_modal_linear_batch_matches_twin_and_divergence():
     p, kind = sets[0][3], sets[0][5]
     y1, y2 = np.zeros((3, NT, NOUT)), np.zeros((3, NT, NOUT))
     s1, s2 = np.zeros((3, 2), dtype=np.int64), np.zeros((3, 2), dtype=np.int64)
-    nk.newmark_modal_linear_batch(kq, cq, Bq, p, Cy, kind, Dy, DT, BETA, GAMMA, y1, s1)
-    ref.newmark_modal_linear_batch_numpy(kq, cq, Bq, p, Cy, kind, Dy, DT, BETA, GAMMA, y2, s2)
+    with np.errstate(over="ignore", invalid="ignore"):  # set 1 is meant to blow up
+        nk.newmark_modal_linear_batch(kq, cq, Bq, p, Cy, kind, Dy, DT, BETA, GAMMA, y1, s1)
+        ref.newmark_modal_linear_batch_numpy(kq, cq, Bq, p, Cy, kind, Dy, DT, BETA, GAMMA, y2, s2)
     assert s1.tolist() == s2.tolist()
     assert s1[0].tolist() == s1[2].tolist() == [nk.OK, NT]
     assert s1[1, 0] == nk.DIVERGED and 0 < s1[1, 1] < NT
