@@ -57,38 +57,42 @@ def chain_response(m, k, zeta, t, forces):
     return y.T
 
 
-def main() -> None:
-    rng = np.random.default_rng(20261213)
-    n = int(DURATION * FS) + 1
-    t = np.arange(n) / FS
-    sos = signal.butter(4, [0.5, 30.0], "bandpass", fs=FS, output="sos")
+def write_log(path, rng, k, duration_s=DURATION, fs=FS, noise=0.03):
+    """Write a log of the chain with stiffnesses ``k``: random forces on m2 and m4 (0.5-30 Hz,
+    300 and 500 N RMS), the lsim response at UP x fs (forces linear in between) sampled at fs,
+    Gaussian noise of ``noise`` x each acceleration's RMS. Columns time_s, F2_N, F4_N, A1..A4."""
+    n = int(round(duration_s * fs)) + 1
+    t = np.arange(n) / fs
+    sos = signal.butter(4, [0.5, 30.0], "bandpass", fs=fs, output="sos")
     f2 = signal.sosfiltfilt(sos, rng.standard_normal(n))
     f4 = signal.sosfiltfilt(sos, rng.standard_normal(n))
     f2 *= 300.0 / np.sqrt(np.mean(f2**2))
     f4 *= 500.0 / np.sqrt(np.mean(f4**2))
-    tf = np.arange((n - 1) * UP + 1) / (FS * UP)  # 1 kHz, the force linear in between
+    tf = np.arange((n - 1) * UP + 1) / (fs * UP)
     acc = chain_response(
         TRUTH["masses_kg"],
-        TRUTH["k_N_per_m"],
+        list(k),
         TRUTH["modal_zeta"],
         tf,
         {1: np.interp(tf, t, f2), 3: np.interp(tf, t, f4)},
     )[:, ::UP]
-    noisy = acc + 0.03 * np.sqrt(np.mean(acc**2, axis=1, keepdims=True)) * rng.standard_normal(
+    acc = acc + noise * np.sqrt(np.mean(acc**2, axis=1, keepdims=True)) * rng.standard_normal(
         acc.shape
     )
-    cols = {"time_s": t, "F2_N": f2, "F4_N": f4}
-    cols.update({f"A{i + 1}": noisy[i] for i in range(4)})
-    header = ",".join(cols)
-    data = np.column_stack(list(cols.values()))
     np.savetxt(
-        HERE / "synthetic_chain4_noise3pct.csv",
-        data,
+        path,
+        np.column_stack([t, f2, f4, *acc]),
         delimiter=",",
-        header=header,
+        header="time_s,F2_N,F4_N,A1,A2,A3,A4",
         comments="",
         fmt="%.8g",
     )
+    return path
+
+
+def main() -> None:
+    rng = np.random.default_rng(20261213)
+    write_log(HERE / "synthetic_chain4_noise3pct.csv", rng, TRUTH["k_N_per_m"])
 
 
 if __name__ == "__main__":

@@ -14,15 +14,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
-from make_synthetic import TRUTH, chain_response  # noqa: E402
+from make_synthetic import TRUTH, write_log  # noqa: E402
 
 K_TRUE = tuple(TRUTH["k_N_per_m"])
 K_DRIFTED = (K_TRUE[0], 0.75 * K_TRUE[1], K_TRUE[2], K_TRUE[3])
-COLUMNS = ("time_s", "F2_N", "F4_N", "A1", "A2", "A3", "A4")
 
 
 def make_log(
@@ -33,37 +31,9 @@ def make_log(
     fs: float = 200.0,
     noise: float = 0.03,
 ) -> Path:
-    """Write one synthetic log (CSV, the columns above) of the chain with stiffnesses ``k``."""
-    up = 5
-    rng = np.random.default_rng(seed)
-    n = int(round(duration_s * fs)) + 1
-    t = np.arange(n) / fs
-    sos = signal.butter(4, [0.5, 30.0], "bandpass", fs=fs, output="sos")
-    f2 = signal.sosfiltfilt(sos, rng.standard_normal(n))
-    f4 = signal.sosfiltfilt(sos, rng.standard_normal(n))
-    f2 *= 300.0 / np.sqrt(np.mean(f2**2))
-    f4 *= 500.0 / np.sqrt(np.mean(f4**2))
-    tf = np.arange((n - 1) * up + 1) / (fs * up)
-    acc = chain_response(
-        TRUTH["masses_kg"],
-        list(k),
-        TRUTH["modal_zeta"],
-        tf,
-        {1: np.interp(tf, t, f2), 3: np.interp(tf, t, f4)},
-    )[:, ::up]
-    acc = acc + noise * np.sqrt(np.mean(acc**2, axis=1, keepdims=True)) * rng.standard_normal(
-        acc.shape
-    )
+    """Write one synthetic log of the chain with stiffnesses ``k`` (see ``write_log``)."""
     path = Path(path)
-    np.savetxt(
-        path,
-        np.column_stack([t, f2, f4, *acc]),
-        delimiter=",",
-        header=",".join(COLUMNS),
-        comments="",
-        fmt="%.8g",
-    )
-    return path
+    return write_log(path, np.random.default_rng(seed), k, duration_s, fs, noise)
 
 
 def main() -> None:
