@@ -188,6 +188,8 @@ calibrate:
   parameters:
     k_link: {bounds: [2.0e5, 5.0e6], scale: log}
     k_ground: {bounds: [1.0e6, 1.0e7]}
+  seed: 1                            # without it the fit, and so which parameter is left
+                                     # undetermined by one target, changes from run to run
 """
 
 
@@ -218,11 +220,20 @@ def test_identifiability_warning_is_prominent(tmp_path):
     html_text = out.html.read_text(encoding="utf-8")
     assert 'class="notice warning"' in html_text
     assert html_text.index("Identifiability warning") < html_text.index('id="summary"')
-    assert "not determined by the data: k_ground" in html_text
+    # one target cannot determine two stiffnesses: exactly one is named (which one depends on
+    # where the fit ends; seed 1: k_link), and the report names the one fit.json names
+    undetermined = json.loads((out.html.parent / "fit.json").read_text())["identifiability"][
+        "undetermined"
+    ]
+    assert len(undetermined) == 1
+    name = undetermined[0]
+    assert f"not determined by the data: {name}" in html_text
     assert any(w.startswith("identifiability") for w in out.warnings)
     table = _page(out).table("parameter", "flags")
     flags = {r[0]: r[-1] for r in table[1:]}
-    assert "not determined" in flags["k_ground"]
+    assert "not determined" in flags[name]
+    other = ({"k_link", "k_ground"} - {name}).pop()
+    assert "not determined" not in flags[other]
 
 
 def test_batch_directory_plots_drift(fit_run, tmp_path, fit_json):
