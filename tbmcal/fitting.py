@@ -258,9 +258,14 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         raise exc.located(file=cfg.file) from None
 
     _check_resume(run_dir, cfg, resume)
+    if seed is None:  # an unseeded fit draws one and records it: it can be rerun, and resumed
+        seed = _recorded_seed(run_dir) if resume else None
+        if seed is None:
+            seed = int(np.random.SeedSequence().entropy % 2**31)
     meas_sha = [sc.measurement.sha256 for sc in problem.scenarios if sc.measurement is not None]
     state = {
         "config_sha256": cfg.sha256,
+        "seed": seed,
         "measurement_sha256": meas_sha,
         "started_utc": started.isoformat(timespec="seconds"),
         "status": "running",
@@ -333,6 +338,15 @@ def _check_resume(run_dir: Path, cfg: Config, resume: bool) -> None:
                 f"two problems; run without --resume or use another --out than {run_dir}",
                 file=cfg.file,
             )
+
+
+def _recorded_seed(run_dir: Path) -> int | None:
+    """The seed an interrupted run in run_dir drew (fit.json), if any."""
+    try:
+        seed = json.loads((run_dir / "fit.json").read_text()).get("seed")
+    except (OSError, ValueError):
+        return None
+    return int(seed) if isinstance(seed, int) else None
 
 
 def _summarise(

@@ -30,3 +30,16 @@ def test_model_step_that_does_not_divide_the_log_step(tmp_path):
     errors = pd.read_csv(tmp_path / "run" / "errors.csv")
     assert list(errors["sensor"]) == ["a1", "a2", "a3", "a4"]
     assert (errors["error_after_pct"] <= errors["error_before_pct"] + 1e-9).all()
+
+
+def test_an_unseeded_fit_records_the_seed_it_drew(tmp_path):
+    data = yaml.safe_load((CONFIGS / "synthetic_recovery.yaml").read_text())
+    data["measurement"]["file"] = str(ROOT / data["measurement"]["file"])
+    del data["calibrate"]["seed"]
+    cfg = tmp_path / "unseeded.yaml"
+    cfg.write_text(yaml.safe_dump(data))
+    first = fit(cfg, out=tmp_path / "a", max_evals=40, progress=False)
+    seed = first.summary["seed"]
+    assert isinstance(seed, int)
+    again = fit(cfg, out=tmp_path / "b", max_evals=40, seed=seed, progress=False)
+    assert again.parameters == first.parameters
