@@ -114,25 +114,20 @@ def _condition(sc: Scenario, targets: Targets, label: str) -> Condition:
     n_sim = sim_sl.stop - sim_sl.start
     seg = slice(seg_sl.start - sim_sl.start, seg_sl.stop - sim_sl.start)
     measured = m.bandpass(measured, fs)[:, seg]
-    fs_model = 1.0 / sc.model.dt
-    same_rate = abs(fs_model - fs) <= 1e-9 * fs
+    from .calibration.comparison import Comparison
 
-    def to_signals(y: np.ndarray) -> np.ndarray:
-        if not same_rate:
-            y = m.resample(y, fs_model, fs)
-        if y.shape[1] < n_sim:
-            raise DataError(
-                f"simulated {y.shape[1]} samples for a window of {n_sim}", key="model.dt"
-            )
-        return m.bandpass(y[:, :n_sim], fs)[:, seg]
+    solver = sc.solver()
+    # resampling to the log's rate, the window, the filter and the segment: built once, applied
+    # per evaluation (DataError, key model.dt, when the simulation is shorter than the window)
+    comparison = Comparison(solver.t.size, 1.0 / sc.model.dt, fs, n_sim, seg, m.spec.filter)
 
     _ = sensor_cfg
     return Condition(
         label,
-        sc.solver(),
+        solver,
         sc.model_for,
         names,
-        to_signals,
+        comparison.apply,
         fs,
         measured,
         targets.features(measured, fs),
@@ -174,10 +169,39 @@ def build_problem(cfg: Config) -> Problem:
         space = ParameterSpace.from_config(params, known_names=names)
         labels = [f"run{i + 1}" for i in range(len(scenarios))]
         conds = [_condition(sc, targets, lab) for sc, lab in zip(scenarios, labels, strict=True)]
-        objective = Objective(conds, targets)
+        objective = _objective(scenarios, conds, targets)
     except (ConfigError, DataError) as exc:
         raise exc.located(file=cfg.file) from None
     return Problem(cfg, scenarios, objective, space, unit, factor)
+
+
+def _objective(scenarios: list[Scenario], conds: list[Condition], targets: Targets) -> Any:
+    from . import model_metrics
+
+    if targets.metric == "frf":
+        return model_metrics.frf_objective(scenarios, conds, targets)
+    if targets.metric == "modal":
+        return model_metrics.modal_objective(scenarios, conds, targets)
+    return Objective(conds, targets)
+
+
+def _staged(problem: Problem, opt: Any) -> Any:
+    """``auto`` on a waveform/PSD target: the staged strategy on the logs' FRF or modes."""
+    from .calibration.optimizers import GlobalRefine
+    from .calibration.optimizers.staged import Staged
+    from .model_metrics import smooth_objective
+
+    if not isinstance(opt, GlobalRefine) or opt.smooth != "auto":
+        return opt
+    obj = problem.objective
+    try:
+        smooth = smooth_objective(problem.scenarios, obj.conditions, obj.targets)
+    except (ConfigError, DataError):
+        smooth = None
+    if smooth is None:
+        return opt
+    evals = Evaluations(problem.space, smooth.batch_fn, residuals=True, penalty=PENALTY)
+    return Staged(opt, evals, smooth_name=smooth.targets.metric)
 
 
 def _check_template_names(sc: Scenario, params: Mapping[str, Any]) -> None:
@@ -257,6 +281,7 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
     except ConfigError as exc:
         raise exc.located(file=cfg.file) from None
 
+    opt = _staged(problem, opt)
     _check_resume(run_dir, cfg, resume)
     if seed is None:  # an unseeded fit draws one and records it: it can be rerun, and resumed
         seed = _recorded_seed(run_dir) if resume else None
@@ -468,7 +493,9 @@ def signals_frame(problem: Problem, x_best: np.ndarray) -> pd.DataFrame:
     obj, space = problem.objective, problem.space
     frames = []
     for c in obj.conditions:
-        before, after = obj.signals(c, [{}, space.targets(x_best)])
+        if not c.solver.loads:  # metric modal without an excitation: nothing to simulate
+            continue
+        before, after = Objective.signals(c, [{}, space.targets(x_best)])
         cols: dict[str, Any] = {"condition": c.label, "time_s": c.time}
         for i, name in enumerate(c.sensors):
             if c.measured is not None:
@@ -476,6 +503,8 @@ def signals_frame(problem: Problem, x_best: np.ndarray) -> pd.DataFrame:
             for tag, sig in (("before", before), ("after", after)):
                 cols[f"{name}.{tag}"] = sig[i] if not isinstance(sig, str) else np.nan
         frames.append(pd.DataFrame(cols))
+    if not frames:
+        return pd.DataFrame({"time_s": []})
     df = pd.concat(frames, ignore_index=True)
     return df if len(obj.conditions) > 1 else df.drop(columns="condition")
 

@@ -31,9 +31,14 @@ from ..model import Model
 from ..simulation import Solver
 from . import metrics as mt
 
-METRICS = ("rms", "waveform", "psd_bands", "rainflow")
+METRICS = ("rms", "waveform", "psd_bands", "rainflow", "frf", "modal")
 ERRORS = ("relative_abs_sum", "relative_rms", "max_relative")
-TARGET_KEYS = ("metric", "error", "weights", "rms", "units", "file", "bands", "rainflow", "segment")
+TARGET_KEYS = (
+    "metric", "error", "weights", "rms", "units", "file", "bands", "rainflow", "segment", "frf",
+    "modal",
+)  # fmt: skip
+#: metrics scored on the linear model alone (no time integration): smooth in the parameters
+MODEL_METRICS = ("frf", "modal")
 PENALTY = 1.0e6
 RAINFLOW_FEATURES = ("interval_peak", "interval_mean_amplitude")
 
@@ -49,6 +54,9 @@ class Targets:
     interval_s: float = 1.0
     published: Mapping[str, float] | None = None  # sensor -> RMS (SI), instead of a log
     segment: tuple[float, float | None] = (0.0, None)  # window of a simulation without a log
+    band_hz: tuple[float, float] | None = None  # frf / modal: compared band (default: filter's)
+    nperseg: int | None = None  # frf: Welch segment length (samples)
+    output_only: bool = False  # modal: identify without the measured excitation
 
     def feature_labels(self) -> list[str]:
         if self.metric == "psd_bands":
@@ -136,7 +144,55 @@ def parse_targets(
     dur = seg.get("duration_s")
     if dur is not None:
         dur = as_float(dur, f"{key}.segment.duration_s", positive=True)
-    return Targets(metric, error, weights, tuple(bands), interval, published, (start, dur))
+    band, nperseg, output_only = _model_metric_options(spec, metric, key)
+    return Targets(
+        metric, error, weights, tuple(bands), interval, published, (start, dur), band, nperseg,
+        output_only,
+    )  # fmt: skip
+
+
+def _model_metric_options(
+    spec: Mapping[str, Any], metric: str, key: str
+) -> tuple[tuple[float, float] | None, int | None, bool]:
+    """``targets.frf: {band_hz, nperseg}`` and ``targets.modal: {band_hz, output_only}``."""
+    for other in MODEL_METRICS:
+        if other in spec and other != metric:
+            raise ConfigError(f"{other} options apply to metric {other}, not {metric}",
+                              key=f"{key}.{other}")  # fmt: skip
+    if metric not in MODEL_METRICS:
+        return None, None, False
+    sub = spec.get(metric) or {}
+    sk = f"{key}.{metric}"
+    check_keys(sub, sk, ("band_hz", "nperseg") if metric == "frf" else ("band_hz", "output_only"))
+    band = None
+    if sub.get("band_hz") is not None:
+        b = sub["band_hz"]
+        if not isinstance(b, list) or len(b) != 2:
+            raise ConfigError(f"expected [lo, hi] in Hz, found {b!r}", key=f"{sk}.band_hz")
+        band = (as_float(b[0], f"{sk}.band_hz", nonnegative=True),
+                as_float(b[1], f"{sk}.band_hz", positive=True))  # fmt: skip
+        if band[1] <= band[0]:
+            raise ConfigError(f"upper edge {band[1]:g} Hz must exceed lower edge {band[0]:g} Hz",
+                              key=f"{sk}.band_hz")  # fmt: skip
+    nperseg = sub.get("nperseg")
+    if nperseg is not None and (isinstance(nperseg, bool) or not isinstance(nperseg, int)
+                                or nperseg < 16):  # fmt: skip
+        raise ConfigError(f"expected an integer >= 16, found {nperseg!r}", key=f"{sk}.nperseg")
+    output_only = sub.get("output_only", False)
+    if not isinstance(output_only, bool):
+        raise ConfigError(f"expected true or false, found {output_only!r}",
+                          key=f"{sk}.output_only")  # fmt: skip
+    return band, nperseg, output_only
+
+
+def combine_errors(errors: np.ndarray, weights: np.ndarray, kind: str) -> float:
+    """One number from per-item errors: relative_abs_sum, relative_rms or max_relative."""
+    w = weights
+    if kind == "relative_abs_sum":
+        return float(np.sum(w * np.abs(errors)))
+    if kind == "relative_rms":
+        return float(np.sqrt(np.sum(w * errors**2) / max(np.sum(w), 1e-300)))
+    return float(np.max(w * np.abs(errors)))
 
 
 @dataclass
@@ -170,6 +226,7 @@ class Evaluation:
     simulated: np.ndarray  # (n_items,) simulated features
     ok: bool = True
     message: str = ""
+    mac: np.ndarray | None = None  # metric modal: (n_items,) MAC of each paired mode
 
 
 class Objective:
@@ -211,13 +268,7 @@ class Objective:
 
     def combine(self, errors: np.ndarray) -> float:
         """The objective from per-item errors (see the module docstring)."""
-        w = self.weights
-        kind = self.targets.error
-        if kind == "relative_abs_sum":
-            return float(np.sum(w * np.abs(errors)))
-        if kind == "relative_rms":
-            return float(np.sqrt(np.sum(w * errors**2) / max(np.sum(w), 1e-300)))
-        return float(np.max(w * np.abs(errors)))
+        return combine_errors(errors, self.weights, self.targets.error)
 
     def evaluate(self, values: Sequence[Mapping[str, float]]) -> list[Evaluation]:
         """Score each parameter set (values: calibrated model name → value, SI)."""

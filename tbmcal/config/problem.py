@@ -108,6 +108,25 @@ class Scenario:
             measured.append(x * float(s.get("sign", 1.0)))
         return names, np.array(measured)
 
+    def measured_inputs(self) -> tuple[list[Load], np.ndarray]:
+        """The excitation entries read from the log (channels: forces in N or N·m, base
+        accelerations in m/s²) and their values (n_inputs, n) on the log's simulation window
+        (SI, sign and offset applied, before interpolation onto the model grid). Empty when
+        nothing measures the excitation (generated or file loads)."""
+        m = self.measurement
+        entries = self.config.data.get("excitation") or []
+        if m is None:
+            return [], np.zeros((0, 0))
+        times = m.time[m.simulation]
+        by_label = {ld.label: ld for ld in self.loads}
+        picked = [
+            by_label[f"{e.get('dof') or e.get('base') or 'gauge'}:{e['channel']}"]
+            for e in entries
+            if isinstance(e, Mapping) and "channel" in e
+        ]
+        values = [np.interp(times, ld.times, ld.values) for ld in picked]
+        return picked, np.array(values).reshape(len(values), times.size)
+
     def value_names(self) -> list[str]:
         """Every name a calibration may set: model values, template parameters, load_scale."""
         names = self.model.value_names() + ["load_scale"]

@@ -56,7 +56,11 @@ class FilterSpec:
     def apply(self, x: np.ndarray, fs: float) -> np.ndarray:
         """Filter ``x`` (..., n_samples) sampled at ``fs`` Hz along the last axis, zero-phase."""
         x = np.asarray(x, dtype=np.float64)
-        sos = self.sos(fs)
+        return self.apply_sos(x, self.sos(fs))
+
+    def apply_sos(self, x: np.ndarray, sos: np.ndarray | None) -> np.ndarray:
+        """:meth:`apply` with the sections ``sos`` designed once (``self.sos(fs)``)."""
+        x = np.asarray(x, dtype=np.float64)
         if sos is None:
             return x.copy()
         if not np.all(np.isfinite(x)):
@@ -85,6 +89,30 @@ def resample_length(n: int, fs_from: float, fs_to: float) -> int:
     return int(np.floor((n - 1) * fs_to / fs_from + 1e-9)) + 1
 
 
+def resample_plan(
+    fs_from: float, fs_to: float, *, max_denominator: int = 1000
+) -> tuple[str, int, int]:
+    """How :func:`resample` goes from ``fs_from`` to ``fs_to``: ``("copy", 1, 1)``,
+    ``("poly", up, down)`` (polyphase FIR) or ``("spline", 0, 0)`` (anti-alias + cubic spline).
+    """
+    if not (fs_from > 0 and fs_to > 0):
+        raise ValueError(f"sample rates must be > 0, found {fs_from} and {fs_to}")
+    ratio = fs_to / fs_from
+    if abs(ratio - 1.0) < 1e-12:
+        return "copy", 1, 1
+    frac = Fraction(ratio).limit_denominator(max_denominator)
+    if frac.numerator > 0 and abs(frac.numerator / frac.denominator / ratio - 1.0) < 1e-9:
+        return "poly", frac.numerator, frac.denominator
+    return "spline", 0, 0
+
+
+def anti_alias_sos(fs_from: float, fs_to: float) -> np.ndarray | None:
+    """The low-pass :func:`resample` applies before its spline (None when upsampling)."""
+    if fs_to < fs_from:
+        return sps.butter(8, 0.45 * fs_to, "lowpass", fs=fs_from, output="sos")
+    return None
+
+
 def resample(
     x: np.ndarray, fs_from: float, fs_to: float, *, max_denominator: int = 1000
 ) -> np.ndarray:
@@ -98,21 +126,18 @@ def resample(
     interpolated with a cubic spline.
     """
     x = np.asarray(x, dtype=np.float64)
-    if not (fs_from > 0 and fs_to > 0):
-        raise ValueError(f"sample rates must be > 0, found {fs_from} and {fs_to}")
+    method, up, down = resample_plan(fs_from, fs_to, max_denominator=max_denominator)
     n = x.shape[-1]
     n_out = resample_length(n, fs_from, fs_to)
-    ratio = fs_to / fs_from
-    if abs(ratio - 1.0) < 1e-12:
+    if method == "copy":
         return x.copy()
-    frac = Fraction(ratio).limit_denominator(max_denominator)
-    if frac.numerator > 0 and abs(frac.numerator / frac.denominator / ratio - 1.0) < 1e-9:
-        y = sps.resample_poly(x, frac.numerator, frac.denominator, axis=-1)
+    if method == "poly":
+        y = sps.resample_poly(x, up, down, axis=-1)
         return y[..., :n_out]
     from scipy.interpolate import CubicSpline
 
-    if fs_to < fs_from:
-        sos = sps.butter(8, 0.45 * fs_to, "lowpass", fs=fs_from, output="sos")
+    sos = anti_alias_sos(fs_from, fs_to)
+    if sos is not None:
         x = sps.sosfiltfilt(sos, x, axis=-1)
     t_in = np.arange(n) / fs_from
     t_out = np.arange(n_out) / fs_to

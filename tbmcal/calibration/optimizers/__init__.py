@@ -17,7 +17,7 @@ from typing import Any
 from tbmcal._validate import as_float, as_int, as_str, check_keys, suggestion
 from tbmcal.exceptions import ConfigError
 
-from .auto import REFINES, SCREENS, GlobalRefine
+from .auto import REFINES, SCREENS, SMOOTHS, GlobalRefine
 from .base import FunctionProblem, IterationState, Optimizer, Problem, Tracker
 from .hooke_jeeves import HookeJeeves
 from .least_squares import FALLBACKS, LeastSquares
@@ -89,6 +89,8 @@ OPTIONS: dict[str, dict[str, Any]] = {
         "refine": REFINES,
         "fd_step": "float+",
         "batch_size": "int1",
+        "smooth": SMOOTHS,
+        "smooth_evals": "int1",
     },
 }
 OPTIONS["global+refine"] = OPTIONS["auto"]

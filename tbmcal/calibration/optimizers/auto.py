@@ -49,6 +49,9 @@ __all__ = ["GlobalRefine"]
 
 SCREENS = ("sobol", "lhs", "tpe")
 REFINES = ("auto", "least-squares", "nelder-mead", "none")
+#: ``smooth: auto``: a fit whose target is a waveform or PSD comparison runs the staged strategy
+#: (a global search on the logs' FRF or modes first, see staged.py); ``none``: this one only
+SMOOTHS = ("auto", "none")
 
 
 class GlobalRefine(Optimizer):
@@ -71,9 +74,14 @@ class GlobalRefine(Optimizer):
         refine: str = "auto",
         fd_step: float = 1e-6,
         batch_size: int = 8,
+        smooth: str = "auto",
+        smooth_evals: int = 3000,
         seed: int | None = None,
     ):
         super().__init__(max_evals=max_evals, seed=seed)
+        if smooth not in SMOOTHS:
+            raise ValueError(f"smooth must be one of {SMOOTHS}, found {smooth!r}")
+        self.smooth, self.smooth_evals = smooth, int(smooth_evals)
         if screen not in SCREENS:
             raise ValueError(f"screen must be one of {SCREENS}, found {screen!r}")
         if refine not in REFINES:
@@ -99,6 +107,8 @@ class GlobalRefine(Optimizer):
             "refine": self.refine,
             "fd_step": self.fd_step,
             "batch_size": self.batch_size,
+            "smooth": self.smooth,
+            "smooth_evals": self.smooth_evals,
         }
 
     def screen_size(self, n: int) -> int:
