@@ -22,7 +22,21 @@ evaluation / tbmcal time per evaluation (optimizer loop time from history.csv);
 ``time_to_equal_error`` compares the time each needed to reach the worse of the two final
 objectives (the level both reached).
 
+Clock drift (key ``clock_drift``; ``--clock-only`` runs just this): the objective's cost per
+evaluation when the log's clock drifts against the model's step, vs. the same log on an exact
+clock. configs/berkeley_three_story.yaml's log runs at 120.0048 Hz (8333 us); with the model
+step dt = 1/1200 s its rate is no small rational multiple of the model's, so each evaluation
+resamples through the anti-alias filter and the cubic spline (``drifting``). The same log
+re-stamped at exactly 120 Hz (``measurement.sample_rate_hz: 120``) takes the polyphase FIR,
+1/10 (``exact``). Both are timed with the objective as built (``after``:
+tbmcal.calibration.comparison, operators built once per condition) and with the path it
+replaced (``before``: resample + filter designed and run on every evaluation, kept below as
+a reference). Batches of parameter sets as a fit evaluates them, interleaved, median over
+repeats; ``clock_drift_per_step_ratio`` = drifting / exact ms per evaluation (goal <= 1.2).
+Skipped (with the reason) without the Berkeley logs in ../shared/data/real/.
+
 Usage: python benchmarks/bench_fit.py [--json] [--quick] [--only NAME] [--cap-s S]
+       [--clock-only] [--no-clock]
 """
 
 from __future__ import annotations
@@ -53,6 +67,8 @@ CONFIGS = {
 }
 REFERENCE = "scaled_testbed"  # the issue's reference model (template tbm_reduced)
 GOAL_WALL_S, GOAL_SPEEDUP = 10.0, 20.0
+CLOCK_CONFIG = ROOT / "configs" / "berkeley_three_story.yaml"
+GOAL_CLOCK_RATIO = 1.2
 PENALTY = 1.0e6  # what a failed simulation scores (tbmcal's PENALTY)
 
 
@@ -462,17 +478,154 @@ def bench_config(name: str, quick: bool, cap_s: float) -> dict[str, Any]:
     return out
 
 
+# -- clock drift: the comparison precomputed vs. resampled on every evaluation -------------------
+def old_resample(x: np.ndarray, fs_from: float, fs_to: float) -> np.ndarray:
+    """tbmcal.data.signal.resample as it was before the comparison was precomputed."""
+    from scipy.interpolate import CubicSpline
+
+    from tbmcal.data.signal import resample_length
+
+    n = x.shape[-1]
+    n_out = resample_length(n, fs_from, fs_to)
+    ratio = fs_to / fs_from
+    if abs(ratio - 1.0) < 1e-12:
+        return x.copy()
+    frac = Fraction(ratio).limit_denominator(1000)
+    if frac.numerator > 0 and abs(frac.numerator / frac.denominator / ratio - 1.0) < 1e-9:
+        return sps.resample_poly(x, frac.numerator, frac.denominator, axis=-1)[..., :n_out]
+    if fs_to < fs_from:
+        sos = sps.butter(8, 0.45 * fs_to, "lowpass", fs=fs_from, output="sos")
+        x = sps.sosfiltfilt(sos, x, axis=-1)
+    t_in = np.arange(n) / fs_from
+    t_out = np.arange(n_out) / fs_to
+    return CubicSpline(t_in, x, axis=-1)(np.minimum(t_out, t_in[-1]))
+
+
+def old_objective(problem: Any) -> Any:
+    """problem's objective with each condition's to_signals as it was: resample, then the
+    measurement's filter designed and run, then the segment, on every evaluation."""
+    import dataclasses
+
+    from tbmcal.calibration.objective import Objective
+
+    conds = []
+    for sc, c in zip(problem.scenarios, problem.objective.conditions, strict=True):
+        m = sc.measurement
+        n_sim = m.simulation.stop - m.simulation.start
+        seg = slice(m.segment.start - m.simulation.start, m.segment.stop - m.simulation.start)
+        fs, fs_model = m.fs, 1.0 / sc.model.dt
+        same = abs(fs_model - fs) <= 1e-9 * fs
+
+        def to_signals(y, m=m, n_sim=n_sim, seg=seg, fs=fs, fs_model=fs_model, same=same):
+            if not same:
+                y = old_resample(y, fs_model, fs)
+            if y.shape[1] < n_sim:
+                raise RuntimeError(f"simulated {y.shape[1]} samples for a window of {n_sim}")
+            return m.spec.filter.apply(y[:, :n_sim], fs)[:, seg]
+
+        conds.append(dataclasses.replace(c, to_signals=to_signals))
+    return Objective(conds, problem.objective.targets)
+
+
+def _clock_variant(dt: float, rate_hz: float | None) -> Any:
+    import copy
+
+    from tbmcal.config import load_config
+    from tbmcal.config.schema import Config
+
+    cfg = load_config(CLOCK_CONFIG)
+    data = copy.deepcopy(dict(cfg.data))
+    data["model"]["dt"] = dt
+    if rate_hz is not None:
+        data["measurement"]["sample_rate_hz"] = rate_hz
+    return Config(data, cfg.path, cfg.sha256)
+
+
+def bench_clock_drift(quick: bool, batch: int = 8) -> dict[str, Any]:
+    """ms per objective evaluation: a log on a drifting clock vs. the same log on an exact one,
+    with the precomputed comparison (after) and the per-evaluation resampling (before)."""
+    from tbmcal.exceptions import TbmcalError
+    from tbmcal.fitting import build_problem
+
+    variants: dict[str, dict[str, Any]] = {}
+    for name, rate in (("drifting", None), ("exact", 120.0)):
+        log(f"[clock_drift] building the {name} problem")
+        t = time.perf_counter()
+        try:
+            problem = build_problem(_clock_variant(1.0 / 1200.0, rate))
+        except TbmcalError as exc:  # the logs live outside the repository
+            return {"skipped": f"{CLOCK_CONFIG.name}: {exc}"}
+        build_s = time.perf_counter() - t
+        cmp = problem.objective.conditions[0].to_signals.__self__
+        rng = np.random.default_rng(0)
+        space = problem.space
+        values = [space.targets(space.x0())] + [
+            space.targets(rng.uniform(0.2, 0.8, space.dim)) for _ in range(batch - 1)
+        ]
+        after, before = problem.objective, old_objective(problem)
+        a = [e.objective for e in after.evaluate(values)]  # also the kernels' warm-up
+        b = [e.objective for e in before.evaluate(values)]
+        variants[name] = {
+            "log_hz": problem.scenarios[0].measurement.fs,
+            "model_dt": problem.scenarios[0].model.dt,
+            "model_steps": int(problem.scenarios[0].t.size),
+            "resampling": cmp.method,
+            "problem_build_s": round(build_s, 3),
+            "max_rel_objective_diff": max(abs(x - y) / abs(y) for x, y in zip(a, b, strict=True)),
+            "_after": lambda after=after, values=values: after.evaluate(values),
+            "_before": lambda before=before, values=values: before.evaluate(values),
+        }
+    repeats = 9 if quick else 25
+    calls = 2 if quick else 4
+    times: dict[str, list[float]] = {f"{v}_{k}": [] for v in variants for k in ("after", "before")}
+    log(f"[clock_drift] timing: {repeats} repeats x {calls} batches of {batch}, interleaved")
+    for _ in range(repeats):
+        for v, info in variants.items():
+            for k in ("after", "before"):
+                f = info[f"_{k}"]
+                t = time.perf_counter()
+                for _ in range(calls):
+                    f()
+                times[f"{v}_{k}"].append((time.perf_counter() - t) / (calls * batch) * 1e3)
+    t_arr = {k: np.array(v) for k, v in times.items()}
+    med = {k: float(np.median(v)) for k, v in t_arr.items()}
+
+    def ratio(a: str, b: str) -> float:
+        return round(float(np.median(t_arr[a] / t_arr[b])), 3)
+
+    for info in variants.values():
+        info.pop("_after")
+        info.pop("_before")
+    r = ratio("drifting_after", "exact_after")
+    return {
+        "config": str(CLOCK_CONFIG.relative_to(ROOT)),
+        "variants": variants,
+        "batch": batch,
+        "repeats": repeats,
+        "ms_per_eval": {k: round(v, 3) for k, v in med.items()},
+        "clock_drift_per_step_ratio": r,
+        "clock_drift_per_step_ratio_before": ratio("drifting_before", "exact_before"),
+        "speedup_drifting": ratio("drifting_before", "drifting_after"),
+        "speedup_exact": ratio("exact_before", "exact_after"),
+        "goal_ratio_le_1_2": bool(r <= GOAL_CLOCK_RATIO),
+        "note": "ratios are medians of per-repeat ratios (interleaved runs); ms are medians",
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     ap.add_argument("--quick", action="store_true", help="small budgets (under a minute)")
     ap.add_argument("--only", choices=sorted(CONFIGS), help="one config only")
     ap.add_argument("--cap-s", type=float, help="baseline wall-time cap (s); 120, quick 10")
+    ap.add_argument("--clock-only", action="store_true", help="only the clock-drift section")
+    ap.add_argument("--no-clock", action="store_true", help="without the clock-drift section")
     args = ap.parse_args(argv)
     cap_s = args.cap_s if args.cap_s is not None else (10.0 if args.quick else 120.0)
-    names = [args.only] if args.only else list(CONFIGS)
+    names = [] if args.clock_only else [args.only] if args.only else list(CONFIGS)
     t0 = time.perf_counter()
     results = {n: bench_config(n, args.quick, cap_s) for n in names}
+    clock = None if args.no_clock else bench_clock_drift(args.quick)
     report = {
         "benchmark": "bench_fit",
         "quick": args.quick,
@@ -482,6 +635,8 @@ def main(argv: list[str] | None = None) -> int:
         "results": results,
         "total_s": round(time.perf_counter() - t0, 1),
     }
+    if clock is not None:
+        report["clock_drift"] = clock
     if args.json:
         print(json.dumps(report, indent=2, default=float))
         return 0
@@ -504,6 +659,28 @@ def main(argv: list[str] | None = None) -> int:
         )
         if "goals" in r:
             print(f"  goals: {r['goals']}")
+    if clock is not None:
+        if "skipped" in clock:
+            print(f"clock_drift: skipped ({clock['skipped']})")
+            return 0
+        ms, v = clock["ms_per_eval"], clock["variants"]
+        print(
+            f"clock_drift: {clock['config']}, batches of {clock['batch']}, "
+            f"{clock['repeats']} repeats (median)"
+        )
+        for name in ("drifting", "exact"):
+            print(
+                f"  {name:8s} log {v[name]['log_hz']:.7g} Hz, dt {v[name]['model_dt']:.6g} s "
+                f"({v[name]['resampling']}): before {ms[name + '_before']:.3f} ms/eval, "
+                f"after {ms[name + '_after']:.3f} ms/eval "
+                f"(objective diff {v[name]['max_rel_objective_diff']:.1e})"
+            )
+        print(
+            f"  clock_drift_per_step_ratio {clock['clock_drift_per_step_ratio']} "
+            f"(before {clock['clock_drift_per_step_ratio_before']}; goal <= "
+            f"{GOAL_CLOCK_RATIO}), speedup drifting {clock['speedup_drifting']}x, "
+            f"exact {clock['speedup_exact']}x"
+        )
     return 0
 
 

@@ -72,3 +72,7 @@ class RigidBodyModeWarning(TbmcalWarning):
 
 class TimeStepWarning(TbmcalWarning):
     """The time step is coarse for a mode inside the analysis band (omega*dt > 0.3)."""
+
+
+class FitWarning(TbmcalWarning):
+    """A finished fit is probably wrong: one reason of its ``verdict: suspect``."""

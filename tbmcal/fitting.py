@@ -15,6 +15,7 @@ import json
 import math
 import os
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -30,12 +31,20 @@ from ._progress import Progress
 from ._validate import check_keys, suggestion
 from .calibration.evaluations import Evaluations
 from .calibration.identifiability import Identifiability, analyse, jacobian
-from .calibration.objective import PENALTY, Condition, Objective, Targets, parse_targets
+from .calibration.objective import (
+    MODEL_METRICS,
+    PENALTY,
+    Condition,
+    Objective,
+    Targets,
+    parse_targets,
+)
 from .calibration.optimizers import get_optimizer
 from .calibration.space import ParameterSpace
 from .config import Config, Scenario, build_scenario, conditions_of, dump_yaml, load_config
-from .exceptions import ConfigError, DataError, TbmcalError
+from .exceptions import ConfigError, DataError, FitWarning, TbmcalError
 from .model import modal_analysis
+from .model_metrics import judge_fit
 
 CALIBRATE_KEYS = ("parameters", "optimizer", "seed")
 G0 = 9.80665
@@ -186,14 +195,17 @@ def _objective(scenarios: list[Scenario], conds: list[Condition], targets: Targe
 
 
 def _staged(problem: Problem, opt: Any) -> Any:
-    """``auto`` on a waveform/PSD target: the staged strategy on the logs' FRF or modes."""
+    """``auto`` on a waveform/PSD target: the staged strategy on the logs' FRF or modes; on an
+    frf/modal target (no simulation per evaluation): a dense screen."""
     from .calibration.optimizers import GlobalRefine
-    from .calibration.optimizers.staged import Staged
+    from .calibration.optimizers.staged import Staged, dense
     from .model_metrics import smooth_objective
 
     if not isinstance(opt, GlobalRefine) or opt.smooth != "auto":
         return opt
     obj = problem.objective
+    if obj.targets.metric in MODEL_METRICS and opt.n_screen is None:
+        return dense(opt, problem.space.dim, max(opt.max_evals, opt.smooth_evals))
     try:
         smooth = smooth_objective(problem.scenarios, obj.conditions, obj.targets)
     except (ConfigError, DataError):
@@ -413,6 +425,16 @@ def _summarise(
             params[p]["determined"] = p in ident.determined
     errors = _error_table(problem, before, after)
     ok = status == "ok" and after.ok
+    residuals = None
+    if objective.targets.metric == "waveform" and after.ok:
+        best = space.targets(x_best)
+        residuals = [c.measured - Objective.signals(c, [best])[0] for c in objective.conditions]
+    model_best = problem.scenarios[0].model_for(space.targets(x_best))[0]
+    at_bound = ident.at_bound if ident is not None else ()
+    verdict = judge_fit(problem.scenarios, objective.targets, model_best, after.objective,
+                        at_bound, after.ok, residuals)  # fmt: skip
+    for reason in verdict.reasons:
+        warnings.warn(reason, FitWarning, stacklevel=2)
     model_after, _ = problem.scenarios[0].model_for(space.targets(x_best))
     freqs = modal_analysis(model_after).frequencies_hz
     summary = {
@@ -453,10 +475,31 @@ def _summarise(
             "dt": problem.scenarios[0].model.dt,
         },
         "identifiability": ident.to_dict() if ident is not None else None,
+        "phases": _phases(space, result),
+        "verdict": verdict.to_dict(),
         "natural_frequencies_hz": [round(float(f), 6) for f in freqs[:30]],
         "ok": ok,
     }
     return summary, errors
+
+
+def _phases(space: ParameterSpace, result: Any) -> list[dict[str, Any]]:
+    """Each stage of the search: phase, objective (the one it minimised), evaluations (running
+    total of the target's, or of its own for a smooth stage) and, where known, parameters."""
+    out = []
+    for p in (result.info.get("phases") or []) if result is not None else []:
+        row = {"phase": p["phase"], "objective": p.get("objective", "target"),
+               "fun": float(p["fun"]), "evaluations": int(p["nfev"])}  # fmt: skip
+        if "x" in p:
+            row["parameters"] = {k: float(v) for k, v in space.values(np.array(p["x"])).items()}
+        if "candidates" in p:
+            row["candidates"] = [
+                {"fun": float(c["fun"]),
+                 "parameters": {k: float(v) for k, v in space.values(np.array(c["x"])).items()}}
+                for c in p["candidates"]
+            ]  # fmt: skip
+        out.append(row)
+    return out
 
 
 def _error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
@@ -624,6 +667,7 @@ def _write_outputs(
         "measurement_sha256": [m["sha256"] for m in summary["measurement"]],
         "started_utc": summary["started_utc"],
         "finished_utc": summary["finished_utc"],
+        "verdict": {k: summary["verdict"][k] for k in ("status", "reasons")},
     }
     calibration = json.loads(json.dumps(calibration, default=_plain))
     cal = calibrated_config(problem, values, run_dir, calibration)

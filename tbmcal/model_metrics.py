@@ -21,7 +21,9 @@ from .simulation import Load, Sensor
 
 if TYPE_CHECKING:
     from .calibration.modal_objective import ModalObjective
+    from .calibration.verdict import Verdict
     from .data.modes import MeasuredModes
+    from .model import Model
 
 
 @dataclass(frozen=True)
@@ -120,3 +122,59 @@ def smooth_objective(
         return modal_objective(scenarios, conditions, replace(smooth, metric="modal"))
     except (ConfigError, ValueError):
         return None
+
+
+def noise_floor(
+    scenarios: Sequence[Scenario], residuals: Sequence[np.ndarray], targets: Targets
+) -> float | None:
+    """The waveform objective the logs' noise alone would leave, from the fit's residuals
+    (measured − simulated, per condition (n_sensors, n)): the part of each residual that the
+    measured excitation does not explain linearly (1 − γ² of residual vs excitation, Ljung's
+    residual-input test in the frequency domain) is noise; the rest is model error. None when
+    some condition's excitation is not measured."""
+    from .calibration.frf import estimate_frf
+    from .calibration.frf_objective import default_nperseg
+    from .calibration.objective import combine_errors
+
+    floors, weights = [], []
+    for sc, r in zip(scenarios, residuals, strict=True):
+        io = measured_io(sc) if sc.measurement is not None else None
+        if io is None or not io.inputs:
+            return None
+        est = estimate_frf(r, io.u, io.fs, nperseg=default_nperseg(r.shape[1], io.fs))
+        explained = np.sum(est.coherence * est.Syy, axis=0) / np.sum(est.Syy, axis=0)
+        nrmse = np.sqrt(np.mean(r**2, axis=1) / np.mean(io.y**2, axis=1))
+        floors.append(nrmse * np.sqrt(1.0 - explained))
+        weights += [targets.weights.get(s.name, 1.0) for s in io.sensors]
+    return combine_errors(np.concatenate(floors), np.array(weights), targets.error)
+
+
+def judge_fit(
+    scenarios: Sequence[Scenario],
+    targets: Targets,
+    model: Model,
+    objective: float,
+    at_bound: Sequence[str],
+    ok: bool,
+    residuals: Sequence[np.ndarray] | None = None,
+) -> Verdict:
+    """The verdict of a fit whose best model is ``model`` (modes: the first condition's);
+    ``residuals``: measured − simulated per condition, for the waveform noise floor."""
+    from .calibration.modal_objective import model_modes_at
+    from .calibration.verdict import judge
+
+    measured = freqs = shapes = None
+    floor = None
+    sc = scenarios[0]
+    if sc.measurement is not None and sc.measured_sensors()[0]:
+        io = measured_io(sc, targets.band_hz)
+        try:
+            measured = condition_modes(io, output_only=targets.output_only)
+        except (ValueError, np.linalg.LinAlgError):
+            measured = None
+        freqs, shapes = model_modes_at(model, io.sensors)
+        if targets.metric == "waveform" and residuals is not None:
+            floor = noise_floor(scenarios, residuals, targets)
+    return judge(objective=objective, metric=targets.metric, at_bound=at_bound,
+                 noise_floor=floor, measured=measured, model_freq_hz=freqs,
+                 model_shapes=shapes, ok=ok)  # fmt: skip

@@ -125,7 +125,9 @@ def chain_config(
     lo, hi = mid / float(np.sqrt(factor)), mid * float(np.sqrt(factor))
     n = len(m)
     bounds = bounds or {}
-    start = start or tuple(float(np.sqrt(np.prod(bounds.get(f"k{i + 1}", (lo, hi))))) for i in range(n))
+    start = start or tuple(
+        float(np.sqrt(np.prod(bounds.get(f"k{i + 1}", (lo, hi))))) for i in range(n)
+    )
     springs = [{"name": "k1", "between": ["m1.x", "ground"], "k": start[0]}] + [
         {"name": f"k{i + 1}", "between": [f"m{i}.x", f"m{i + 1}.x"], "k": start[i]}
         for i in range(1, n)
@@ -133,7 +135,9 @@ def chain_config(
     cfg = {
         "name": "chain",
         "model": {
-            "bodies": [{"name": f"m{i + 1}", "mass": float(mi), "dofs": ["x"]} for i, mi in enumerate(m)],
+            "bodies": [
+                {"name": f"m{i + 1}", "mass": float(mi), "dofs": ["x"]} for i, mi in enumerate(m)
+            ],
             "springs": springs,
             "damping": {"modal_zeta": ZETA},
             "dt": dt,
@@ -144,7 +148,9 @@ def chain_config(
             "units": "m/s2",
             "segment": {"start_s": 2.0, "duration_s": 25.0},
         },
-        "sensors": [{"name": f"a{i + 1}", "channel": f"A{i + 1}", "dof": f"m{i + 1}.x"} for i in log.sensors],
+        "sensors": [
+            {"name": f"a{i + 1}", "channel": f"A{i + 1}", "dof": f"m{i + 1}.x"} for i in log.sensors
+        ],
         "targets": {"metric": metric, "error": "relative_rms"},
         "calibrate": {
             "parameters": {

@@ -63,7 +63,10 @@ def measured_frf(
     g = est.coherence
     w = np.minimum(g / np.maximum(1.0 - g, 1.0 / WEIGHT_CAP), WEIGHT_CAP)
     # below γ² = 1/2 noise dominates: log|H1| is biased there and the error formula fails
-    return est, np.where(g >= MIN_COHERENCE, w, 0.0)
+    w = np.where(g >= MIN_COHERENCE, w, 0.0)
+    used = np.any(w > 0, axis=1)  # bins no sensor can use cost evaluations and add nothing
+    est = MeasuredFRF(est.f[used], est.H[used], est.coherence[used], est.Syy[used])
+    return est, w[used]
 
 
 class FrfObjective:

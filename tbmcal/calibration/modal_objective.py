@@ -3,7 +3,7 @@
 Each measured mode (``tbmcal identify``) is paired with one model mode by an assignment that
 minimises (1 − MAC) + |ln(f_model / f_measured)| (MAC of the shapes at the sensors, Allemang &
 Brown 1982); residuals per measured mode are the relative frequency error ln(f_model/f_meas)
-and sqrt(1 − MAC) (so the squared residual is 1 − MAC). Only the linearised model's eigen
+and ``MAC_WEIGHT`` × sqrt(1 − MAC), each times sqrt(quality) of the measured mode. Only the linearised model's eigen
 problem is solved per evaluation: the objective is smooth between pairing changes and cheap.
 
 errors.csv for ``modal``: one row per measured mode (``sensor`` = ``mode N``): ``measured`` /
@@ -29,6 +29,12 @@ from .objective import Condition, Evaluation, Targets, combine_errors
 
 if TYPE_CHECKING:
     from ..data.modes import MeasuredModes
+
+
+#: scale of the shape residual: 1 − MAC = 0.01 weighs like a 1 % frequency error (identified
+#: frequencies are far more precise than identified shapes: 0.01 % against MAC 0.95–0.999 on
+#: the chain logs, where weight 1 let shape noise outweigh a 5 % frequency error)
+MAC_WEIGHT = 0.1
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -135,9 +141,10 @@ class ModalObjective:
                 out.append(_failed(self, "fewer model modes than measured modes"))
                 continue
             rel = np.log(f_model / self.measured)
-            e = np.sqrt(rel**2 + (1.0 - macs))  # one error per mode: frequency and shape
+            shape = MAC_WEIGHT * np.sqrt(np.maximum(1.0 - macs, 0.0))
+            e = np.sqrt(rel**2 + shape**2)  # one error per mode: frequency and shape
             sw = np.sqrt(self.weights)
-            r = np.concatenate([sw * rel, sw * np.sqrt(np.maximum(1.0 - macs, 0.0))])
+            r = np.concatenate([sw * rel, sw * shape])
             out.append(Evaluation(self.combine(e), r, np.expm1(rel), f_model, mac=macs))
         return out
 

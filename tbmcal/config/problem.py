@@ -230,7 +230,8 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
             loads.append(_channel_load(model, e, measurement, key))
         else:
             loads.append(_sine_load(model, e, t, key))
-    if not loads:
+    if not loads and ((data.get("targets") or {}).get("metric") != "modal"):
+        # metric modal compares the logs' modes with the model's: nothing to simulate
         raise ConfigError("no excitation: add at least one entry", key="excitation")
     hold = model.dt if measurement is not None else 0.0  # the grid's overhang (see above)
     for ld in loads:

@@ -56,11 +56,7 @@ class FilterSpec:
     def apply(self, x: np.ndarray, fs: float) -> np.ndarray:
         """Filter ``x`` (..., n_samples) sampled at ``fs`` Hz along the last axis, zero-phase."""
         x = np.asarray(x, dtype=np.float64)
-        return self.apply_sos(x, self.sos(fs))
-
-    def apply_sos(self, x: np.ndarray, sos: np.ndarray | None) -> np.ndarray:
-        """:meth:`apply` with the sections ``sos`` designed once (``self.sos(fs)``)."""
-        x = np.asarray(x, dtype=np.float64)
+        sos = self.sos(fs)
         if sos is None:
             return x.copy()
         if not np.all(np.isfinite(x)):

@@ -13,7 +13,8 @@ identified modes of the same logs (``smooth``) vary smoothly with the parameters
    ``min_distance`` apart in the unit cube, max-norm) and the start point, scored on the target;
 3. ``local[i]``: bounded least squares on the target's residuals (Nelder-Mead without them)
    from each candidate in the order of their target objective, sharing the budget; the best
-   wins.
+   wins. A further candidate whose start is already above ``SKIP_FACTOR`` × the best refined
+   objective lies in another basin and is skipped.
 
 The target's evaluations go through ``problem`` (history.csv, the cache, resume); the smooth
 problem's evaluations are cheap and deterministic, so a resumed fit recomputes them. Each stage
@@ -34,6 +35,19 @@ from .base import BudgetExhausted, IterationState, Optimizer, StopRequested, Tra
 from .least_squares import LeastSquares
 
 __all__ = ["Staged"]
+
+#: a further candidate is refined only if it starts below this × the best refined objective
+SKIP_FACTOR = 2.0
+
+
+def dense(base: GlobalRefine, n: int, max_evals: int) -> GlobalRefine:
+    """``base`` for an objective whose evaluations cost no simulation: a dense screen (the power
+    of two >= 100·n points) and at least 6 starts, within max_evals."""
+    opts = base.settings()
+    opts.pop("name")
+    screen = 2 ** int(np.ceil(np.log2(max(64, 100 * n))))
+    return GlobalRefine(**{**opts, "smooth": "none", "n_screen": screen, "max_evals": max_evals,
+                           "n_starts": max(base.n_starts, 6)})  # fmt: skip
 
 
 class _Recorded:
@@ -88,13 +102,8 @@ class Staged(Optimizer):
     ) -> OptimizeResult:
         x0, budget, seed = self._start(problem, x0, max_evals, seed)
         rec = _Recorded(self.smooth)
-        opts = self.base.settings()
-        opts.pop("name")
-        n = int(problem.dim)
-        screen = 2 ** int(np.ceil(np.log2(max(64, 100 * n))))  # cheap points: screen densely
-        glob = GlobalRefine(**{**opts, "smooth": "none", "n_screen": screen,
-                               "n_starts": max(self.base.n_starts, 6)})  # fmt: skip
-        r1 = glob.minimize(rec, x0=x0, max_evals=self.smooth_evals, seed=seed)
+        glob = dense(self.base, int(problem.dim), self.smooth_evals)
+        r1 = glob.minimize(rec, x0=x0, seed=seed)
         phases: list[dict[str, Any]] = [
             {"phase": f"{self.smooth_name}:{p['phase']}", "nfev": p["nfev"], "fun": p["fun"],
              "objective": self.smooth_name}
@@ -114,6 +123,8 @@ class Staged(Optimizer):
             local = LeastSquares(fd_step=self.base.fd_step, fallback="nelder-mead")
             best: OptimizeResult | None = None
             for i, j in enumerate(order):
+                if best is not None and F[1 + j] > SKIP_FACTOR * best.fun:
+                    continue  # starts far above what the best candidate reached: another basin
                 share = tr.remaining // (len(order) - i)
                 tr.phase = f"local[{i}]"
                 with _limit(tr, share):
