@@ -921,6 +921,7 @@ def summary_frame(logs: list[LogOutcome]) -> pd.DataFrame:
             "status": lg.status,
             "reason": lg.reason,
             "objective": s.get("objective_after") if s else np.nan,
+            "verdict": (s.get("verdict") or {}).get("status", "") if s else "",
         }
         for e in (s or {}).get("errors") or []:
             row[_error_column(e)] = e.get("error_after_pct")
@@ -937,7 +938,7 @@ def summary_frame(logs: list[LogOutcome]) -> pd.DataFrame:
             }
         )
         rows.append(row)
-    cols = ["file", "sha256", "log_time", "status", "reason", "objective"]
+    cols = ["file", "sha256", "log_time", "status", "reason", "objective", "verdict"]
     df = pd.DataFrame(rows)
     if df.empty:
         return pd.DataFrame(columns=cols)

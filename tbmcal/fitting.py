@@ -525,6 +525,10 @@ def _error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
                 "units": problem.unit,
             }
         )
+        if after.mac is not None:  # metric modal: the paired shapes' agreement
+            row["mac_before"] = float(before.mac[i]) if before.mac is not None else np.nan
+            row["mac_after"] = float(after.mac[i])
+            row["units"] = "Hz"
         rows.append(row)
     return pd.DataFrame(rows)
 

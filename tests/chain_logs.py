@@ -154,7 +154,11 @@ def chain_config(
         "targets": {"metric": metric, "error": "relative_rms"},
         "calibrate": {
             "parameters": {
-                f"k{i + 1}": {"bounds": list(bounds.get(f"k{i + 1}", (lo, hi))), "scale": "log"}
+                f"k{i + 1}": {
+                    "bounds": list(bounds.get(f"k{i + 1}", (lo, hi))),
+                    "scale": "log",
+                    "initial": float(start[i]),
+                }
                 for i in range(n)
             },
             "seed": seed,

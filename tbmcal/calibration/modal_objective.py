@@ -3,8 +3,9 @@
 Each measured mode (``tbmcal identify``) is paired with one model mode by an assignment that
 minimises (1 − MAC) + |ln(f_model / f_measured)| (MAC of the shapes at the sensors, Allemang &
 Brown 1982); residuals per measured mode are the relative frequency error ln(f_model/f_meas)
-and ``MAC_WEIGHT`` × sqrt(1 − MAC), each times sqrt(quality) of the measured mode. Only the linearised model's eigen
-problem is solved per evaluation: the objective is smooth between pairing changes and cheap.
+and ``MAC_WEIGHT`` × sqrt(1 − MAC), each times sqrt(quality) of the measured mode. Only the
+linearised model's eigen problem is solved per evaluation: the objective is smooth between
+pairing changes and cheap.
 
 errors.csv for ``modal``: one row per measured mode (``sensor`` = ``mode N``): ``measured`` /
 ``simulated_*`` the frequencies (Hz), ``error_*_pct`` the relative frequency error, and

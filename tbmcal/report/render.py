@@ -485,6 +485,39 @@ def _identifiability(b: _Builder, run: RunData) -> None:
         )
 
 
+def _verdict(b: _Builder, run: RunData) -> None:
+    """The verdict (good | suspect, reasons) and the measured vs model modes table."""
+    v = run.fit.get("verdict") or {}
+    if not v:
+        return
+    b.section("Verdict", "verdict")
+    if v.get("status") == "suspect":
+        b.add(fm.Notice("warning", "Verdict: suspect — the fit is probably wrong", "",
+                        tuple(v.get("reasons") or ())))  # fmt: skip
+    else:
+        floor = v.get("noise_floor")
+        extra = f" (noise floor of the objective {fm.fmt_num(floor)})" if floor else ""
+        b.add(fm.Para(f"Verdict: good — no check found a sign of a wrong fit{extra}."))
+    modes = v.get("modes") or []
+    if modes:
+        rows, flagged = [], set()
+        for i, m in enumerate(modes):
+            rows.append((str(i + 1), fm.fmt_num(m["measured_hz"]),
+                         fm.fmt_num(100 * m["damping_ratio"], 3), fm.fmt_num(m["quality"], 3),
+                         str(m["model_mode"]), fm.fmt_num(m["model_hz"]),
+                         fm.fmt_pct(m["error_pct"]), fm.fmt_num(m["mac"], 3)))  # fmt: skip
+            if abs(m["error_pct"]) > 3 or m["mac"] < 0.6:
+                flagged.add(i)
+        b.add(fm.Table(
+            ("measured mode", "f (Hz)", "ζ (%)", "quality", "model mode", "f model (Hz)",
+             "frequency error", "MAC"),
+            tuple(rows), "rrrrrrrr",
+            "Measured vs model modes: modes identified in the logs, each paired with a model "
+            "mode by MAC and frequency (after the fit).",
+            frozenset(flagged),
+        ))  # fmt: skip
+
+
 def _signals(b: _Builder, run: RunData, published: bool) -> None:
     if run.signals is None or "time_s" not in run.signals:
         return
@@ -674,6 +707,7 @@ def build(run: RunData, *, render_runs: bool = True) -> _Builder:
     _status_notices(b, run)
     _identifiability_notice(b, run)
     _summary(b, run)
+    _verdict(b, run)
     _errors(b, run, published)
     _parameters(b, run)
     _identifiability(b, run)
