@@ -612,6 +612,52 @@ def bench_clock_drift(quick: bool, batch: int = 8) -> dict[str, Any]:
     }
 
 
+def bench_identification() -> dict[str, Any]:
+    """Issue 10's cases from the defaults: a 4-mass chain (log from tests/chain_logs.py, exact
+    first-order-hold discretisation, 5 % noise; 3 truths, seed 1) and the shake-table config
+    with stiffness bounds widened to 100-30000 N/m (seed 1). Goal: each <= 10 s."""
+    import copy
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from chain_logs import TRUTHS, chain_config, write_chain_log
+
+    from tbmcal.config import load_config
+    from tbmcal.config.schema import config_from_dict
+    from tbmcal.fitting import fit
+
+    out: dict[str, Any] = {"chain": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, truth in enumerate(TRUTHS):
+            clog = write_chain_log(Path(tmp) / f"chain{i}.csv", truth, seed=1)
+            cfg = config_from_dict(chain_config(clog, seed=1), base_dir=tmp)
+            t = time.perf_counter()
+            r = fit(cfg, out=Path(tmp) / f"run{i}", progress=False)
+            wall = time.perf_counter() - t
+            err = max(abs(r.parameters[f"k{j + 1}"] / truth[j] - 1) for j in range(4))
+            out["chain"].append({"wall_s": round(wall, 2), "evaluations": r.summary["nfev"],
+                                 "worst_error_pct": round(100 * err, 3),
+                                 "verdict": r.summary["verdict"]["status"]})  # fmt: skip
+            log(f"chain truth {i}: {wall:.1f} s, worst error {100 * err:.2f} %")
+        path = ROOT / "configs" / "berkeley_three_story.yaml"
+        base = load_config(path)
+        d = copy.deepcopy(dict(base.data))
+        for k in ("k1", "k2", "k3"):
+            d["calibrate"]["parameters"][k]["bounds"] = [100.0, 30000.0]
+        try:
+            cfg = config_from_dict(d, base_dir=base.base_dir)
+            t = time.perf_counter()
+            r = fit(cfg, out=Path(tmp) / "berkeley", seed=1, progress=False)
+            wall = time.perf_counter() - t
+            f = r.summary["natural_frequencies_hz"][:3]
+            out["shake_table"] = {"wall_s": round(wall, 2), "evaluations": r.summary["nfev"],
+                                  "modes_hz": [round(x, 3) for x in f],
+                                  "verdict": r.summary["verdict"]["status"]}  # fmt: skip
+        except Exception as exc:  # noqa: BLE001 - the logs may be absent
+            out["shake_table"] = {"skipped": str(exc)}
+    out["goal_s"] = 10.0
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -620,9 +666,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cap-s", type=float, help="baseline wall-time cap (s); 120, quick 10")
     ap.add_argument("--clock-only", action="store_true", help="only the clock-drift section")
     ap.add_argument("--no-clock", action="store_true", help="without the clock-drift section")
+    ap.add_argument("--identification-only", action="store_true",
+                    help="only issue 10's chain and shake-table cases")  # fmt: skip
     args = ap.parse_args(argv)
     cap_s = args.cap_s if args.cap_s is not None else (10.0 if args.quick else 120.0)
     names = [] if args.clock_only else [args.only] if args.only else list(CONFIGS)
+    if args.identification_only:
+        print(json.dumps({"identification": bench_identification()}, indent=2))
+        return 0
     t0 = time.perf_counter()
     results = {n: bench_config(n, args.quick, cap_s) for n in names}
     clock = None if args.no_clock else bench_clock_drift(args.quick)
@@ -637,6 +688,8 @@ def main(argv: list[str] | None = None) -> int:
     }
     if clock is not None:
         report["clock_drift"] = clock
+    if not args.clock_only and not args.only:
+        report["identification"] = bench_identification()
     if args.json:
         print(json.dumps(report, indent=2, default=float))
         return 0
