@@ -67,7 +67,7 @@ def mode_table(
             "measured_hz": float(f),
             "damping_ratio": float(measured.damping_ratio[j]),
             "quality": float(measured.quality[j]),
-            "model_mode": int(p.model_index[j]) + 1,
+            "model_mode": int(p.model_index[j]) + 1,  # 0: unpaired
             "model_hz": fm,
             "error_pct": 100.0 * (fm / float(f) - 1.0),
             "mac": float(p.mac[j]),
@@ -93,10 +93,20 @@ def judge(
     rows: list[dict[str, Any]] = []
     if measured is not None and measured.frequency_hz.size and model_freq_hz is not None:
         rows = mode_table(measured, model_freq_hz, model_shapes)
-        for j, r in enumerate(rows):
-            if r["quality"] < CLEAR_QUALITY:
-                continue
-            if abs(r["error_pct"]) > 100 * FREQ_TOL:
+        seen: list[float] = []  # clear modes judged so far, best quality first
+        for j in sorted(range(len(rows)), key=lambda i: -rows[i]["quality"]):
+            r = rows[j]
+            if r["quality"] < CLEAR_QUALITY or any(
+                abs(r["measured_hz"] / f - 1.0) <= FREQ_TOL for f in seen
+            ):
+                continue  # unclear, or a near-duplicate of a clearer measured mode
+            seen.append(r["measured_hz"])
+            if r["model_mode"] < 1:
+                reasons.append(
+                    f"measured mode {j + 1} at {r['measured_hz']:.4g} Hz has no model mode "
+                    "near it (the model has fewer modes than the logs show)"
+                )
+            elif abs(r["error_pct"]) > 100 * FREQ_TOL:
                 reasons.append(
                     f"measured mode {j + 1} at {r['measured_hz']:.4g} Hz has no model mode "
                     f"near it (nearest paired: {r['model_hz']:.4g} Hz, {r['error_pct']:+.1f} %)"
