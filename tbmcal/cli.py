@@ -46,6 +46,18 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--params", metavar="YAML", help="calibrated.yaml or {name: value} YAML")
     _common(p)
 
+    p = sub.add_parser("identify", help="modes the measured logs contain, measured_modes.csv")
+    p.add_argument("config")
+    p.add_argument(
+        "--output-only", action="store_true", help="ignore a measured excitation (SSI-cov)"
+    )
+    p.add_argument("--fmin", type=float, metavar="HZ", help="band start (default: the filter's)")
+    p.add_argument("--fmax", type=float, metavar="HZ", help="band end (default: the filter's)")
+    p.add_argument(
+        "--condition", type=int, metavar="N", help="which measurement of a list (default 1)"
+    )
+    _common(p, seed=False)
+
     p = sub.add_parser("fit", help="calibrate: write calibrated.yaml, errors, history, fit.json")
     p.add_argument("config")
     p.add_argument("--optimizer", metavar="NAME", help="auto, hooke-jeeves, optuna, least-squares")
@@ -194,6 +206,31 @@ def cmd_modal(args) -> int:
     return EXIT_OK
 
 
+def cmd_identify(args) -> int:
+    from .identify import identify
+
+    modes = identify(
+        args.config,
+        out=args.out,
+        output_only=args.output_only,
+        fmin=args.fmin,
+        fmax=args.fmax,
+        condition=args.condition,
+    )
+    table = modes.table()
+    lines = [f"{modes.method}: {len(table)} modes"]
+    head = f"{'mode':>4} {'f [Hz]':>10} {'zeta [%]':>9} {'quality':>8}"
+    lines.append(f"{head}  shape ({', '.join(modes.sensors)})")
+    for r in table:
+        shape = " ".join(f"{v:+.3f}" for v in r["shape"].values())
+        lines.append(
+            f"{r['index']:>4} {r['frequency_hz']:>10.4g} {100 * r['damping_ratio']:>9.3f} "
+            f"{r['quality']:>8.2f}  {shape}"
+        )
+    _emit(args, {"method": modes.method, "modes": table}, "\n".join(lines))
+    return EXIT_OK
+
+
 def cmd_fit(args) -> int:
     from .fitting import FitInterrupted, fit
 
@@ -229,6 +266,11 @@ def cmd_fit(args) -> int:
             f"  {name:<20} {p['value']:.6g}  (bounds {p['bounds'][0]:.3g} .. "
             f"{p['bounds'][1]:.3g}){flag}"
         )
+    verdict = s.get("verdict") or {}
+    if verdict:
+        lines.append(f"verdict: {verdict['status']}" + (
+            f" ({len(verdict['reasons'])} reason(s), printed above as warnings)"
+            if verdict["reasons"] else ""))  # fmt: skip
     ident = s.get("identifiability") or {}
     if ident.get("warning"):
         lines.append(f"warning: {ident['warning']}")
@@ -355,6 +397,7 @@ def cmd_sweep(args) -> int:
 COMMANDS = {
     "simulate": cmd_simulate,
     "modal": cmd_modal,
+    "identify": cmd_identify,
     "check": cmd_check,
     "fit": cmd_fit,
     "report": cmd_report,

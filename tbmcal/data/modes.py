@@ -45,14 +45,16 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import linalg, signal
+from scipy.linalg import blas
 
 from ..exceptions import DataError
 
 MAX_SAMPLES = 200_000  # after decimation
-MAX_ROWS = 360  # rows of the output block Hankel matrix (s × n_outputs)
+MAX_ROWS = 360  # rows of the block Hankel matrix (s × n_outputs; IO: 2s × (n_in + n_out))
 MAX_ZETA = 0.2
 STAB_FREQ, STAB_ZETA, STAB_MAC = 0.01, 0.10, 0.95
 CLUSTER_TOL = 0.01
+DUP_FREQ, DUP_MAC = 0.05, 0.9
 
 
 @dataclass(frozen=True)
@@ -92,7 +94,7 @@ def identify_modes(
     fmin: float = 0.0,
     fmax: float | None = None,
     max_order: int | None = None,
-    min_quality: float = 0.5,
+    min_quality: float = 0.6,
 ) -> MeasuredModes:
     """Identify the modes in ``outputs`` (n_sensors, n) sampled at ``fs`` Hz.
 
@@ -142,7 +144,8 @@ def identify_modes(
     max_order += max_order % 2
     f_ref = max(fmin, fsd / 200.0)
     s = max(int(np.ceil(fsd / (2.0 * f_ref))), int(np.ceil(max_order / p)) + 2)
-    s = max(2, min(s, max(MAX_ROWS // p, int(np.ceil(max_order / p)) + 2)))
+    width = p if u is None else 2 * (p + u.shape[0])  # matrix rows per block row
+    s = max(2, min(s, max(MAX_ROWS // width, int(np.ceil(max_order / p)) + 2)))
     if n < 4 * s + 10:
         raise DataError(
             f"{n} samples (after decimation by {q}) are too few for a Hankel depth of {s}",
@@ -205,20 +208,26 @@ def _ssi_cov(y: np.ndarray, s: int) -> tuple[np.ndarray, np.ndarray]:
 def _po_moesp(u: np.ndarray, y: np.ndarray, s: int) -> tuple[np.ndarray, np.ndarray]:
     m, p = u.shape[0], y.shape[0]
     cols = y.shape[1] - 2 * s + 1
-    M = np.vstack(
-        [
-            _hankel(u, s, s, cols),  # U_f
-            _hankel(u, 0, s, cols),  # U_p
-            _hankel(y, 0, s, cols),  # Y_p
-            _hankel(y, s, s, cols),  # Y_f
-        ]
-    )
-    G = M @ M.T / cols
-    G[np.diag_indices_from(G)] += 1e-10 * np.trace(G) / G.shape[0]
+    z = np.vstack([u, y])
+    rows = 2 * s * (m + p)
+    G = np.zeros((rows, rows), order="F")
+    for c0 in range(0, cols, 4096):  # the Gram matrix of [U_f; U_p; Y_p; Y_f], by columns
+        c = min(4096, cols - c0)
+        M = np.vstack(
+            [
+                _hankel(z[:m], c0 + s, s, c),  # U_f
+                _hankel(z[:m], c0, s, c),  # U_p
+                _hankel(z[m:], c0, s, c),  # Y_p
+                _hankel(z[m:], c0 + s, s, c),  # Y_f
+            ]
+        )
+        G = blas.dsyrk(1.0, M, beta=1.0, c=G, lower=1, overwrite_c=1)
+    G = np.tril(G) + np.tril(G, -1).T
+    G /= cols
+    G[np.diag_indices_from(G)] += 1e-10 * np.trace(G) / rows
     L = linalg.cholesky(G, lower=True)
     a, b = s * m, s * (2 * m + p)
-    L32 = L[b:, a:b]
-    U, S, _ = linalg.svd(L32, full_matrices=False)
+    U, S, _ = linalg.svd(np.ascontiguousarray(L[b:, a:b]), full_matrices=False)
     return U, S
 
 
@@ -273,7 +282,7 @@ def _select(poles: list[dict], orders: list[int], fmin, fmax, min_quality) -> li
             groups[-1].append(c)
         else:
             groups.append([c])
-    upper = [k for k in range(len(orders)) if orders[k] >= orders[-1] / 2 and k >= 1]
+    upper = list(range(1, len(orders)))
     modes = []
     for g in groups:
         fmed = float(np.median([c[0] for c in g]))
@@ -291,16 +300,21 @@ def _select(poles: list[dict], orders: list[int], fmin, fmax, min_quality) -> li
             continue
         best = max(members, key=lambda c: (-abs(c[0] - f), c[2]))
         modes.append((f, z, best[3], quality))
-    # no duplicates: of two modes within the cluster tolerance keep the better
-    modes.sort(key=lambda m: m[0])
+    # no duplicates: of two modes within DUP_FREQ whose shapes agree (MAC ≥ DUP_MAC), or within
+    # the cluster tolerance whatever their shapes, keep the better (a noise pole beside a mode)
     out: list[tuple] = []
-    for m in modes:
-        if out and m[0] <= out[-1][0] * (1 + CLUSTER_TOL):
-            if m[3] > out[-1][3]:
-                out[-1] = m
-            continue
-        out.append(m)
-    return out
+    for m in sorted(modes, key=lambda m: -m[3]):
+        dup = any(
+            abs(m[0] - o[0]) <= CLUSTER_TOL * o[0]
+            or (
+                abs(m[0] - o[0]) <= DUP_FREQ * o[0]
+                and _mac(m[2][None], o[2][None])[0, 0] >= DUP_MAC
+            )
+            for o in out
+        )
+        if not dup:
+            out.append(m)
+    return sorted(out, key=lambda m: m[0])
 
 
 def _real_shape(phi: np.ndarray) -> np.ndarray:

@@ -1,0 +1,105 @@
+"""``tbmcal identify``: the modes the measured logs contain (frequencies, damping, shapes).
+
+The measured sensor signals are taken as the fit takes them (the measurement's simulation
+window, the configured filter, then the segment). With an excitation read from the log (a
+force or base-acceleration channel) and not ``output_only`` the identification is input-output
+(PO-MOESP), else output-only (SSI-cov); see :mod:`tbmcal.data.modes`. A config whose
+``measurement`` is a list identifies one condition (``condition``, 1-based, default 1).
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ._io import atomic_write_text
+from .config import Config, build_scenario, conditions_of, load_config
+from .data.modes import MeasuredModes, identify_modes
+from .exceptions import ConfigError, DataError
+
+
+def identify(
+    config: str | Path | Config,
+    *,
+    out: str | Path | None = None,
+    output_only: bool = False,
+    fmin: float | None = None,
+    fmax: float | None = None,
+    write: bool = True,
+    condition: int | None = None,
+) -> MeasuredModes:
+    """Identify the measured modes; writes ``measured_modes.csv`` in the run directory.
+
+    fmin/fmax (Hz): the band of modes reported; default the measurement filter's band
+    (``measurement.filter``) where set, else 0 .. 0.8 × Nyquist.
+    """
+    cfg = config if isinstance(config, Config) else load_config(config)
+    conds = conditions_of(cfg)
+    k = 1 if condition is None else int(condition)
+    if not 1 <= k <= len(conds):
+        raise ConfigError(
+            f"condition {k} does not exist: the config has {len(conds)}",
+            key="--condition",
+            file=cfg.file,
+        )
+    c = conds[k - 1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the model's time step does not matter here
+        sc = build_scenario(c)
+    m = sc.measurement
+    if m is None:
+        raise ConfigError("identify needs a measurement (a log)", key="measurement", file=c.file)
+    try:
+        names, y = sc.measured_sensors()
+        if not names:
+            raise ConfigError("no sensor has a 'channel' to read from the log", key="sensors")
+        loads, u = sc.measured_inputs()
+    except (ConfigError, DataError) as exc:
+        raise exc.located(file=c.file) from None
+    fs = float(m.fs)
+    flt = m.spec.filter
+    lo = float(fmin) if fmin is not None else float(flt.highpass_hz or 0.0)
+    hi = float(fmax) if fmax is not None else float(flt.lowpass_hz or 0.4 * fs)
+    if not 0 <= lo < hi:
+        key = "--fmin" if fmin is not None or fmax is not None else "measurement.filter"
+        raise ConfigError(f"the band needs 0 <= fmin < fmax, got {lo:g} .. {hi:g} Hz", key=key,
+                          file=c.file)  # fmt: skip
+    if hi > 0.5 * fs:
+        raise ConfigError(
+            f"fmax {hi:g} Hz is above the log's Nyquist frequency {0.5 * fs:g} Hz",
+            key="--fmax",
+            file=c.file,
+        )
+    seg = slice(m.segment.start - m.simulation.start, m.segment.stop - m.simulation.start)
+    y = m.bandpass(y, fs)[:, seg]
+    inputs = None
+    if u.size and not output_only:
+        inputs = m.bandpass(u, fs)[:, seg]  # the same filter keeps the input-output relation
+    try:
+        modes = identify_modes(y, fs, sensors=names, inputs=inputs, fmin=lo, fmax=hi)
+    except DataError as exc:
+        raise exc.located(file=c.file) from None
+    if write:
+        run_dir = cfg.run_dir(str(out) if out else None)
+        buf = io.StringIO()
+        measured_modes_frame(modes).to_csv(buf, index=False, float_format="%.9g")
+        atomic_write_text(run_dir / "measured_modes.csv", buf.getvalue())
+    return modes
+
+
+def measured_modes_frame(modes: MeasuredModes) -> pd.DataFrame:
+    """index, frequency_hz, damping_ratio, quality, method, then shape_<sensor> per sensor."""
+    cols = {
+        "index": np.arange(1, len(modes) + 1),
+        "frequency_hz": modes.frequency_hz,
+        "damping_ratio": modes.damping_ratio,
+        "quality": modes.quality,
+        "method": [modes.method] * len(modes),
+    }
+    for j, s in enumerate(modes.sensors):
+        cols[f"shape_{s}"] = modes.shapes[:, j]
+    return pd.DataFrame(cols)
