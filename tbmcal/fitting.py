@@ -199,7 +199,7 @@ def _staged(problem: Problem, opt: Any) -> Any:
     frf/modal target (no simulation per evaluation): a dense screen."""
     from .calibration.optimizers import GlobalRefine
     from .calibration.optimizers.staged import Staged, dense
-    from .model_metrics import smooth_objective
+    from .model_metrics import smooth_objectives
 
     if not isinstance(opt, GlobalRefine) or opt.smooth != "auto":
         return opt
@@ -207,13 +207,16 @@ def _staged(problem: Problem, opt: Any) -> Any:
     if obj.targets.metric in MODEL_METRICS and opt.n_screen is None:
         return dense(opt, problem.space.dim, max(opt.max_evals, opt.smooth_evals))
     try:
-        smooth = smooth_objective(problem.scenarios, obj.conditions, obj.targets)
+        smooth = smooth_objectives(problem.scenarios, obj.conditions, obj.targets)
     except (ConfigError, DataError):
-        smooth = None
-    if smooth is None:
+        smooth = []
+    if not smooth:
         return opt
-    evals = Evaluations(problem.space, smooth.batch_fn, residuals=True, penalty=PENALTY)
-    return Staged(opt, evals, smooth_name=smooth.targets.metric)
+    stand_ins = {
+        s.targets.metric: Evaluations(problem.space, s.batch_fn, residuals=True, penalty=PENALTY)
+        for s in smooth
+    }
+    return Staged(opt, stand_ins)
 
 
 def _check_template_names(sc: Scenario, params: Mapping[str, Any]) -> None:

@@ -105,23 +105,27 @@ def modal_objective(
     return ModalObjective(conditions, modes, [io.sensors for io in ios], targets)
 
 
-def smooth_objective(
+def smooth_objectives(
     scenarios: Sequence[Scenario], conditions: Sequence[Condition], targets: Targets
-) -> FrfObjective | ModalObjective | None:
-    """The smooth stand-in for a waveform or PSD target that ``auto`` searches globally first:
-    the FRF distance when every condition measures its excitation, else the identified modes;
-    None when neither can be built (published values, no identifiable mode)."""
+) -> list[FrfObjective | ModalObjective]:
+    """The smooth stand-ins for a waveform or PSD target that ``auto`` searches globally first:
+    the FRF distance when every condition measures its excitation, and the identified modes
+    when any can be identified. Their optima can disagree where the model's form cannot fit
+    the data (the shake table's FRF antiresonances): the target decides among the candidates
+    of both. None for published values."""
     if targets.metric not in ("waveform", "psd_bands") or any(
         sc.measurement is None for sc in scenarios
     ):
-        return None
+        return []
     smooth = replace(targets, error="relative_rms", weights=targets.weights)
+    out: list[FrfObjective | ModalObjective] = []
     if all(sc.measured_inputs()[0] for sc in scenarios):
-        return frf_objective(scenarios, conditions, replace(smooth, metric="frf"))
+        out.append(frf_objective(scenarios, conditions, replace(smooth, metric="frf")))
     try:
-        return modal_objective(scenarios, conditions, replace(smooth, metric="modal"))
+        out.append(modal_objective(scenarios, conditions, replace(smooth, metric="modal")))
     except (ConfigError, ValueError):
-        return None
+        pass
+    return out
 
 
 def noise_floor(

@@ -3,18 +3,21 @@
 A waveform (or PSD) objective over a long record is a phase comparison: its basin around the
 truth is about as wide, in relative frequency, as the modal damping ratio, far narrower than any
 screening grid, so a global search on it ends in a wrong basin. The FRF distance or the
-identified modes of the same logs (``smooth``) vary smoothly with the parameters and are cheap
-(no time integration). So:
+identified modes of the same logs (``smooth``: one problem per stand-in, by name) vary smoothly
+with the parameters and are cheap (no time integration). So:
 
-1. ``smooth``: the whole :class:`GlobalRefine` strategy (screen, multi-start Hooke-Jeeves, least
-   squares) on the smooth problem, with its own budget ``smooth_evals``, a denser screen (the
-   power of two >= 100·n points) and at least 6 starts: its evaluations cost no simulation;
-2. ``candidates``: the best ``n_candidates`` distinct points it evaluated (at least
-   ``min_distance`` apart in the unit cube, max-norm) and the start point, scored on the target;
+1. per stand-in (``frf``, ``modal``): the whole :class:`GlobalRefine` strategy (screen,
+   multi-start Hooke-Jeeves, least squares) with its own budget ``smooth_evals``, a denser screen
+   (the power of two >= 100·n points) and at least 6 starts: its evaluations cost no simulation;
+2. ``candidates``: the best ``n_candidates`` distinct points of each stand-in (at least
+   ``min_distance`` apart in the unit cube, max-norm; interleaved by rank, near-duplicates
+   dropped) and the start point, scored on the target. Stand-ins disagree where the model's
+   form cannot fit the FRF (the shake table's antiresonances): the target decides;
 3. ``local[i]``: bounded least squares on the target's residuals (Nelder-Mead without them)
-   from each candidate in the order of their target objective, sharing the budget; the best
-   wins. A further candidate whose start is already above ``SKIP_FACTOR`` × the best refined
-   objective lies in another basin and is skipped.
+   from each candidate in the order of their target objective, ``PROBE_ITERATIONS`` steps each
+   (a candidate whose start is already above ``SKIP_FACTOR`` × the best refined objective lies
+   in another basin and is skipped); ``local[best<i>]``: the probes within ``CONTINUE`` × the
+   best continue to convergence, sharing the rest of the budget.
 
 The target's evaluations go through ``problem`` (history.csv, the cache, resume); the smooth
 problem's evaluations are cheap and deterministic, so a resumed fit recomputes them. Each stage
@@ -23,7 +26,7 @@ is recorded in ``info["phases"]`` with its objective, evaluations and point.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +41,11 @@ __all__ = ["Staged"]
 
 #: a further candidate is refined only if it starts below this × the best refined objective
 SKIP_FACTOR = 2.0
+#: least-squares steps each candidate gets before the best of them continues alone
+PROBE_ITERATIONS = 6
+#: probes within this factor of the best probe all continue (a basin whose bottom is close to
+#: another's, like the shake table's 43 Hz third mode at 0.503 against 38.9 Hz at 0.499)
+CONTINUE = 1.05
 
 
 def dense(base: GlobalRefine, n: int, max_evals: int) -> GlobalRefine:
@@ -76,16 +84,17 @@ class Staged(Optimizer):
     def __init__(
         self,
         base: GlobalRefine,
-        smooth: Any,
+        smooth: Mapping[str, Any],
         *,
         n_candidates: int = 3,
         min_distance: float = 0.1,
-        smooth_name: str = "smooth",
     ):
         super().__init__(max_evals=base.max_evals, seed=base.seed)
-        self.base, self.smooth = base, smooth
+        if not smooth:
+            raise ValueError("give at least one smooth stand-in problem")
+        self.base, self.smooth = base, dict(smooth)
         self.smooth_evals, self.n_candidates = base.smooth_evals, int(n_candidates)
-        self.min_distance, self.smooth_name = float(min_distance), smooth_name
+        self.min_distance = float(min_distance)
 
     def settings(self) -> dict[str, Any]:
         return self.base.settings()
@@ -101,17 +110,26 @@ class Staged(Optimizer):
         checkpoint: str | Path | None = None,
     ) -> OptimizeResult:
         x0, budget, seed = self._start(problem, x0, max_evals, seed)
-        rec = _Recorded(self.smooth)
-        glob = dense(self.base, int(problem.dim), self.smooth_evals)
-        r1 = glob.minimize(rec, x0=x0, seed=seed)
-        phases: list[dict[str, Any]] = [
-            {"phase": f"{self.smooth_name}:{p['phase']}", "nfev": p["nfev"], "fun": p["fun"],
-             "objective": self.smooth_name}
-            for p in r1.info.get("phases", [])
-        ]  # fmt: skip
-        phases.append({"phase": self.smooth_name, "nfev": r1.nfev, "fun": r1.fun,
-                       "x": r1.x.tolist(), "objective": self.smooth_name})  # fmt: skip
-        cands = self._candidates(np.array(rec.X), np.array(rec.F))
+        phases: list[dict[str, Any]] = []
+        pool_x, pool_f, smooth_nfev = [], [], 0
+        for name, smooth in self.smooth.items():
+            rec = _Recorded(smooth)
+            glob = dense(self.base, int(problem.dim), self.smooth_evals)
+            r1 = glob.minimize(rec, x0=x0, seed=seed)
+            phases += [
+                {"phase": f"{name}:{p['phase']}", "nfev": p["nfev"], "fun": p["fun"],
+                 "objective": name}
+                for p in r1.info.get("phases", [])
+            ]  # fmt: skip
+            phases.append({"phase": name, "nfev": r1.nfev, "fun": r1.fun, "x": r1.x.tolist(),
+                           "objective": name})  # fmt: skip
+            c = self._candidates(np.array(rec.X), np.array(rec.F))
+            pool_x += list(c)
+            pool_f += list(range(len(c)))  # rank within its own stand-in
+            smooth_nfev += r1.nfev
+        # interleave the stand-ins' candidates by rank, then drop near-duplicates
+        order = np.argsort(pool_f, kind="stable")
+        cands = self._distinct([pool_x[i] for i in order], len(self.smooth) * self.n_candidates)
         tr = Tracker(problem, budget, callback=callback, phase="candidates")
         status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
         try:
@@ -121,36 +139,52 @@ class Staged(Optimizer):
                                           for c, f in zip(cands, F[1:], strict=True)]})  # fmt: skip
             order = np.argsort(F[1:], kind="stable")
             local = LeastSquares(fd_step=self.base.fd_step, fallback="nelder-mead")
-            best: OptimizeResult | None = None
-            for i, j in enumerate(order):
-                if best is not None and F[1 + j] > SKIP_FACTOR * best.fun:
-                    continue  # starts far above what the best candidate reached: another basin
-                share = tr.remaining // (len(order) - i)
-                tr.phase = f"local[{i}]"
-                with _limit(tr, share):
-                    r = local.run(tr, cands[j].copy())
+            probe = PROBE_ITERATIONS * (int(problem.dim) + 1)  # LS: n + 1 evaluations a step
+            runs: list[OptimizeResult] = []
+
+            def run(x: np.ndarray, budget_left: int) -> OptimizeResult:
+                with _limit(tr, budget_left):
+                    r = local.run(tr, x.copy())
                 phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": r.fun,
                                "x": r.x.tolist(), "status": r.status})  # fmt: skip
                 if r.status == STATUS_CALLBACK:
                     raise StopRequested
-                if best is None or r.fun < best.fun:
-                    best = r
+                return r
+
+            for i, j in enumerate(order):
+                if runs and F[1 + j] > SKIP_FACTOR * min(r.fun for r in runs):
+                    continue  # starts far above what a refined candidate reached: another basin
+                tr.phase = f"local[{i}]"
+                runs.append(run(cands[j], min(probe, tr.remaining)))
+            best = min(runs, key=lambda r: r.fun) if runs else None
+            if best is not None:  # the probes close to the best continue to convergence
+                near = CONTINUE * best.fun
+                going = [r for r in sorted(runs, key=lambda r: r.fun)
+                         if r.status == STATUS_MAX_EVALS and r.fun <= near]  # fmt: skip
+                for i, r0 in enumerate(going):
+                    tr.phase = f"local[best{i}]"
+                    r = run(r0.x, tr.remaining // (len(going) - i))
+                    best = r if r.fun < best.fun else best
             if best is not None:
                 status, message = best.status, best.message
         except BudgetExhausted:
             status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
         except StopRequested:
             status, message = STATUS_CALLBACK, "stopped by the callback"
-        return tr.result(status, message, self.name, phases=phases, smooth_nfev=r1.nfev)
+        return tr.result(status, message, self.name, phases=phases, smooth_nfev=smooth_nfev)
 
     def _candidates(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """The best distinct points of the smooth search (finite objective only)."""
+        """The best distinct points of one smooth search (finite objective only)."""
+        order = [i for i in np.argsort(F, kind="stable") if np.isfinite(F[i])]
+        return self._distinct([X[i] for i in order], self.n_candidates, X.shape[1])
+
+    def _distinct(self, points: list, limit: int, dim: int | None = None) -> np.ndarray:
+        """Up to ``limit`` of the points, in order, each ``min_distance`` from those taken."""
         out: list[np.ndarray] = []
-        for i in np.argsort(F, kind="stable"):
-            if not np.isfinite(F[i]):
+        for x in points:
+            if all(np.max(np.abs(x - c)) >= self.min_distance for c in out):
+                out.append(np.clip(x, 0.0, 1.0))
+            if len(out) == limit:
                 break
-            if all(np.max(np.abs(X[i] - c)) >= self.min_distance for c in out):
-                out.append(np.clip(X[i], 0.0, 1.0))
-            if len(out) == self.n_candidates:
-                break
-        return np.array(out).reshape(len(out), X.shape[1])
+        n = dim if dim is not None else (len(out[0]) if out else 0)
+        return np.array(out).reshape(len(out), n)
