@@ -41,7 +41,7 @@ __all__ = ["Staged"]
 
 #: a further candidate is refined only if it starts below this × the best refined objective
 SKIP_FACTOR = 2.0
-#: least-squares steps each candidate gets before the best of them continues alone
+#: least-squares steps each candidate gets before the best ones continue
 PROBE_ITERATIONS = 6
 #: probes within this factor of the best probe all continue (a basin whose bottom is close to
 #: another's, like the shake table's 43 Hz third mode at 0.503 against 38.9 Hz at 0.499)
