@@ -1,7 +1,6 @@
 # Real data: the Berkeley mini shake table, stiff 1-story model, El Centro trial 1.
-# The logs live OUTSIDE this repository, in /work/shared beside it (/work/main/configs/.. /..):
-# ../../shared/data/real/berkeley_shake_table/ (README and BSD licence there). Without that
-# folder this config does not run (tests/fit/test_real_data.py then skips, saying why).
+# The logs are in this repository: measurements/real/berkeley_shake_table/ (copied from
+# the public source under its BSD 2-Clause licence; README.md and LICENSE.txt beside them).
 #
 # One floor mass on one shear story over the moving table: base excitation from the table's
 # Xsens Acc_X, the top sensor's Acc_X compared sample by sample (absolute acceleration, which is
@@ -26,8 +25,8 @@ excitation:
   - {base: x, channel: table.Acc_X, interpolate: bandlimited}
 measurement:
   file:
-    table: ../../shared/data/real/berkeley_shake_table/Stiff_1_story__El_Centro_Trial_1__Ground_Floor.csv
-    top: ../../shared/data/real/berkeley_shake_table/Stiff_1_story__El_Centro_Trial_1__Top_Floor.csv
+    table: ../measurements/real/berkeley_shake_table/Stiff_1_story__El_Centro_Trial_1__Ground_Floor.csv
+    top: ../measurements/real/berkeley_shake_table/Stiff_1_story__El_Centro_Trial_1__Top_Floor.csv
   units: m/s2
   detrend: mean                  # Acc_X carries a small tilt/gravity offset on each sensor
   segment: {start_s: 2.0, duration_s: 18.0}

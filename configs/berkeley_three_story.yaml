@@ -1,7 +1,6 @@
 # Real data: the Berkeley mini shake table, stiff 3-story model, "Bonus Event" record.
-# The logs live OUTSIDE this repository, in /work/shared beside it (/work/main/configs/../..):
-# ../../shared/data/real/berkeley_shake_table/ (README and BSD licence there). Without that
-# folder this config does not run (tests/fit/test_real_data.py then skips, saying why).
+# The logs are in this repository: measurements/real/berkeley_shake_table/ (copied from
+# the public source under its BSD 2-Clause licence; README.md and LICENSE.txt beside them).
 #
 # A 3-DOF shear chain over the moving table: base excitation from the table's Xsens Acc_X,
 # each floor's Acc_X compared sample by sample (absolute acceleration). Lumped masses from the
@@ -30,10 +29,10 @@ excitation:
   - {base: x, channel: table.Acc_X, interpolate: bandlimited}  # see berkeley_one_story.yaml
 measurement:
   file:
-    table: ../../shared/data/real/berkeley_shake_table/Stiff_3_story__Bonus_Event__Ground_Floor.csv
-    f1: ../../shared/data/real/berkeley_shake_table/Stiff_3_story__Bonus_Event__1st_Floor.csv
-    f2: ../../shared/data/real/berkeley_shake_table/Stiff_3_story__Bonus_Event__2nd_Floor.csv
-    f3: ../../shared/data/real/berkeley_shake_table/Stiff_3_story__Bonus_Event__3rd_Floor.csv
+    table: ../measurements/real/berkeley_shake_table/Stiff_3_story__Bonus_Event__Ground_Floor.csv
+    f1: ../measurements/real/berkeley_shake_table/Stiff_3_story__Bonus_Event__1st_Floor.csv
+    f2: ../measurements/real/berkeley_shake_table/Stiff_3_story__Bonus_Event__2nd_Floor.csv
+    f3: ../measurements/real/berkeley_shake_table/Stiff_3_story__Bonus_Event__3rd_Floor.csv
   units: m/s2
   detrend: mean
   segment: {start_s: 2.0, duration_s: 19.0}

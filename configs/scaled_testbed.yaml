@@ -1,7 +1,7 @@
-# The scaled test-bed calibration of [A] (DOMAIN.md §5): its four published acceleration RMS
-# values (in g) are the targets, its four stiffnesses (four-point totals for the axial flanges)
-# are calibrated within its bounds. The reduced template stands in for the test bed and the
-# statistical cutterhead loads (DOMAIN.md table 4 at 5 mm/rev) for its excitation, which [A]
+# The scaled test-bed calibration of [A] (docs/references.md): its four published acceleration
+# RMS values (in g) are the targets, its four stiffnesses (four-point totals for the axial
+# flanges) are calibrated within its bounds. The reduced template stands in for the test bed
+# and the statistical cutterhead loads ([A] table 4 at 5 mm/rev) for its excitation, which [A]
 # does not publish; see README ("The scaled test bed") for what this comparison shows.
 name: scaled-testbed
 model:

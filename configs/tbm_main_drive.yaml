@@ -1,6 +1,7 @@
-# Reference machine of DOMAIN.md §6 ([A] table 3: 8.53 m head, 174/14 teeth, module 22 mm,
-# 20°, internal mesh, reducer 1:22, eight drive units) boring class II rock at 5 mm/rev, 5 rpm,
-# with [A]'s calibrated stiffnesses. Loads: [A] table 4 levels at 5 mm/rev (statistical mode).
+# Reference machine of [A] (sources: docs/references.md), its table 3: 8.53 m head, 174/14
+# teeth, module 22 mm, 20°, internal mesh, reducer 1:22, eight drive units; boring class II
+# rock at 5 mm/rev, 5 rpm, with [A]'s calibrated stiffnesses. Loads: [A] table 4 levels at
+# 5 mm/rev (statistical mode).
 # Every parameter and its source or engineering estimate: docs/templates.md.
 name: tbm_main_drive
 model:
@@ -30,4 +31,3 @@ sensors:
   - {name: beam_front_x, dof: beam_front.x}
   - {name: beam_front_y, dof: beam_front.y}
   - {name: beam_front_axial, dof: beam_front.z}
-output: {dir: reports/tbm_main_drive}

@@ -33,4 +33,3 @@ sensors:
   - {name: beam_front_x, dof: beam_front.x}
   - {name: beam_front_y, dof: beam_front.y}
   - {name: beam_front_axial, dof: beam_front.z}
-output: {dir: reports/tbm_reduced}

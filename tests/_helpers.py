@@ -9,8 +9,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
-SHARED = ROOT.parent / "shared"
-REAL_DATA = SHARED / "data" / "real" / "berkeley_shake_table"
+#: the Berkeley shake-table logs, copied into the repository (BSD 2-Clause, README beside them)
+REAL_DATA = ROOT / "measurements" / "real" / "berkeley_shake_table"
 
 
 def run_cli(

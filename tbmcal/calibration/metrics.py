@@ -187,8 +187,8 @@ class RainflowIntervalStats(NamedTuple):
 def rainflow_interval_stats(
     x: np.ndarray, fs: float, *, interval_s: float | None = None, n_intervals: int | None = None
 ) -> RainflowIntervalStats:
-    """Rainflow-interval statistics ([C], DOMAIN.md §4): split the signal (last axis) into
-    equal intervals (``interval_s`` long, or ``n_intervals``; a short remainder is left
+    """Rainflow-interval statistics (after [C], docs/references.md): split the signal (last
+    axis) into equal intervals (``interval_s`` long, or ``n_intervals``; a short remainder is left
     out), rainflow-count each, and take per interval the peak and the mean amplitude, then
     their mean and spread (std, ddof=0) over the intervals. Robust to a few impacts
     dominating the global peak."""

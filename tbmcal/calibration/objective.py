@@ -8,8 +8,8 @@
   signals are compared sample by sample); the table shows both RMS values;
 - ``psd_bands``: band RMS from the Welch PSD in each of ``bands`` ([lo, hi] Hz); relative
   error per band;
-- ``rainflow``: rainflow-interval statistics ([C], DOMAIN.md §4): the mean over intervals of
-  the interval peak and of the interval mean amplitude; relative error of each.
+- ``rainflow``: rainflow-interval statistics (after [C], docs/references.md): the mean over
+  intervals of the interval peak and of the interval mean amplitude; relative error of each.
 
 ``relative_abs_sum`` is Σ wᵢ|eᵢ| ([A] eq. 8), ``relative_rms`` sqrt(Σ wᵢ eᵢ² / Σ wᵢ),
 ``max_relative`` max wᵢ|eᵢ|. The residual vector handed to least squares is sqrt(wᵢ)·eᵢ, or for

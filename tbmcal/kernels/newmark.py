@@ -3,7 +3,8 @@
 The equations are M ü + C u̇ + K u + Gᵀ φ(G u − e(t), t) = B p(t), with linear M, C, K (K holding
 the nonlinear springs' nominal stiffness k_j) and a few nonlinear springs j whose correction
 force is φ_j(d) = k_j(t)·f_b(d) − k_j·(d + e_j), k_j(t) = k_j(1 + ε_j cos(ω_j t + ϕ_j)), f_b the
-backlash function (d − b for d > b, 0 for |d| ≤ b, d + b for d < −b) [DOMAIN.md §2].
+backlash function (d − b for d > b, 0 for |d| ≤ b, d + b for d < −b), as in [A]'s gear mesh
+(docs/references.md).
 
 Each step solves for the new acceleration a with the Newmark predictors
 ũ = u + dt u̇ + (½ − β) dt² a_n, ṽ = u̇ + (1 − γ) dt a_n (Newmark 1959; e.g. Chopra, Dynamics of

@@ -1,4 +1,4 @@
-"""Stiffness and damping formulas the users compute before calibrating (DOMAIN.md §2).
+"""Stiffness and damping formulas users compute before calibrating ([C], [D]; docs/references.md).
 
 Plain functions of floats, SI units throughout. The templates use them to turn physical
 parameters (cylinder bore and stroke, shaft diameter, damping ratio) into spring constants.

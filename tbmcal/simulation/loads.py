@@ -2,7 +2,7 @@
 
 ``generate_loads(spec, t)`` maps DOF names (``cutterhead.x`` … ``cutterhead.rz``,
 ``motor_1.rz`` …) to force (N) and moment (N·m) series on the uniform time grid ``t`` (s),
-deterministic for a given ``seed``. Two modes (DOMAIN.md §3):
+deterministic for a given ``seed``. Two modes (docs/templates.md, "Cutterhead loads"):
 
 - ``cutters`` (default): every disc cutter of a layout gets its CSM force (Rostami, [E]) from
   the rock strength and the penetration, a band-limited chipping fluctuation and occasional
@@ -108,7 +108,7 @@ def csm_forces(
     c: float = 2.12,
     psi: float = 0.2,
 ) -> tuple[float, float, float]:
-    """CSM cutter forces (total, normal, rolling) in N ([E], after Rostami; DOMAIN.md §3).
+    """CSM cutter forces (total, normal, rolling) in N ([E], after Rostami; docs/references.md).
 
     SI inputs: UCS σ_c and tensile strength σ_t in Pa, penetration p, cutter radius R, tip
     width T and spacing S in m. φ = arccos((R − p)/R); P0 = C·(S·σ_c²·σ_t/(φ·sqrt(R·T)))^(1/3);

@@ -8,14 +8,12 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-BERKELEY = (REPO / ".." / "shared" / "data" / "real" / "berkeley_shake_table").resolve()
+BERKELEY = REPO / "measurements" / "real" / "berkeley_shake_table"
 
 
 @pytest.fixture
 def berkeley() -> Path:
-    """The real Xsens shake-table logs (skip when ../shared is not present)."""
-    if not BERKELEY.is_dir():
-        pytest.skip(f"real Berkeley shake-table logs not available at {BERKELEY}")
+    """The real Xsens shake-table logs (in the repository, measurements/real/)."""
     return BERKELEY
 
 

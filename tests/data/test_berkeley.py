@@ -1,4 +1,4 @@
-"""The real Xsens shake-table logs (../shared/data/real/berkeley_shake_table)."""
+"""The real Xsens shake-table logs (measurements/real/berkeley_shake_table)."""
 
 from __future__ import annotations
 

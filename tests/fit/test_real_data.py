@@ -1,4 +1,4 @@
-"""Calibration on real shake-table logs nobody here generated (../shared/data/real/...).
+"""Calibration on real shake-table logs nobody here generated (measurements/real/...).
 
 The Berkeley mini shake table (README beside the logs): one Xsens sensor per level, the table
 included, 120 Hz, separate clocks. configs/berkeley_one_story.yaml and
@@ -29,16 +29,6 @@ THREE = CONFIGS / "berkeley_three_story.yaml"
 ONE_STORY_HZ = 21.9
 THREE_STORY_HZ = (8.1, 25.2, 38.9)
 FLOOR_MASS = 0.179  # kg, the 1-story's lumped floor (README)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def real_data():
-    if not REAL_DATA.is_dir():
-        pytest.skip(
-            f"../shared/data/real not present: the Berkeley shake-table logs are read from "
-            f"{REAL_DATA} and are not part of this repository"
-        )
-    return REAL_DATA
 
 
 @pytest.fixture(scope="module")
@@ -220,19 +210,24 @@ def test_three_story_floors_aligned_to_the_table():
 @pytest.mark.slow
 def test_three_story_files_as_named_fit_worse(three_story, tmp_path):
     """The config crosses the 1st_Floor and 2nd_Floor files (see its sensors comment): as the
-    files are named, the best fit is clearly worse and the third mode leaves the band."""
+    files are named, the fit is clearly worse and no model mode matches the 38.9 Hz mode the
+    logs show, so the verdict is suspect. (The staged search ends at 0.645 with the third
+    mode at 43 Hz; a plain global search on the waveform reached 0.625 by pushing it out of
+    the band to 72-82 Hz: wrong either way, which is what the verdict says.)"""
 
     def as_named(d):
         d["sensors"][0]["channel"] = "f1.Acc_X"
         d["sensors"][1]["channel"] = "f2.Acc_X"
 
     named = fit(_variant(THREE, as_named), out=tmp_path, progress=False)
-    # measured 0.625 (modes 8.06, 25.2, 72 Hz) against 0.502
+    # measured 0.645 (modes 8.06, 25.2, 43.3 Hz) against 0.499
     assert named.summary["objective_after"] > three_story.summary["objective_after"] + 0.07
-    assert max(named.summary["natural_frequencies_hz"]) > 55.0
+    verdict = named.summary["verdict"]
+    assert verdict["status"] == "suspect"
+    assert any("38.9" in r or "38.87" in r for r in verdict["reasons"]), verdict
 
 
-def test_align_filter_is_validated(real_data):
+def test_align_filter_is_validated():
     """align.filter (the correlation band) has the keys and checks of measurement.filter."""
     from tbmcal.data import load_measurement
 
@@ -247,4 +242,4 @@ def test_align_filter_is_validated(real_data):
     ]:
         spec = {"file": files, "align": {"reference": "table.Acc_X", "filter": band}}
         with pytest.raises(tbmcal.ConfigError, match=re.escape(message)):
-            load_measurement(spec, base_dir=real_data)
+            load_measurement(spec, base_dir=REAL_DATA)

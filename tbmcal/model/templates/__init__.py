@@ -37,8 +37,8 @@ class Template:
 TEMPLATES: dict[str, Template] = {
     "tbm_main_drive": Template(
         "tbm_main_drive",
-        "coupled main drive (DOMAIN.md §2): cutterhead, ring gear, N pinions and motors, "
-        "support shell, main beam front and middle, gripper; 56 DOFs for N = 8",
+        "coupled main drive ([A], [B]; docs/templates.md): cutterhead, ring gear, N pinions and "
+        "motors, support shell, main beam front and middle, gripper; 56 DOFs for N = 8",
         MAIN_DRIVE_PARAMS,
         build_main_drive,
     ),

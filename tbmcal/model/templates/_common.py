@@ -142,7 +142,7 @@ def spring(
     masses: Mapping[str, float],
     **extra: Any,
 ) -> dict[str, Any]:
-    """A spring of the explicit form with c = 2ζ·sqrt(k·m_e) (DOMAIN §2/§6).
+    """A spring of the explicit form with c = 2ζ·sqrt(k·m_e) ([A], [C]; docs/templates.md).
 
     Two-DOF gauges {a: 1, b: −1} and one-DOF gauges {a: 1} are written as ``between``.
     """

@@ -2,9 +2,9 @@
 
 Directions: x lateral, y vertical, z axial (tunnelling direction); rx, ry overturning, rz
 torsion about the machine axis (right-handed; the cutterhead turns in +rz). Defaults are the
-reference machine of DOMAIN.md §5/§6 ([A] table 3, [A] calibrated stiffnesses, [D] main beam
-and cylinder); figures no study publishes are engineering estimates, listed with their
-reasoning in docs/templates.md.
+reference machine of [A] ([A] table 3, [A] calibrated stiffnesses, [D] main beam and
+cylinder; sources in docs/references.md); figures no study publishes are engineering
+estimates, listed with their reasoning in docs/templates.md.
 """
 
 from __future__ import annotations
@@ -250,8 +250,8 @@ def mesh_gauge(
     force on the ring when the pinion drives it in +rz):
 
     - internal mesh: δ = r_bp·θ_p − r_br·θ_r + (u_p − u_r)·n
-    - external mesh: δ = r_bp·θ_p + r_br·θ_r − (u_p − u_r)·n  (DOMAIN.md §2 with the pinion
-      coordinates in the global frame)
+    - external mesh: δ = r_bp·θ_p + r_br·θ_r − (u_p − u_r)·n  ([A]'s mesh deformation with the
+      pinion coordinates in the global frame; docs/templates.md, "Gear mesh")
 
     Both vanish for rigid translation, for conjugate rotation and (internal, centre distance
     r_r − r_p; external r_r + r_p) for rotation of the whole pair about the ring centre.
