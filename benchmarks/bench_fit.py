@@ -33,7 +33,7 @@ tbmcal.calibration.comparison, operators built once per condition) and with the 
 replaced (``before``: resample + filter designed and run on every evaluation, kept below as
 a reference). Batches of parameter sets as a fit evaluates them, interleaved, median over
 repeats; ``clock_drift_per_step_ratio`` = drifting / exact ms per evaluation (goal <= 1.2).
-Skipped (with the reason) without the Berkeley logs in ../shared/data/real/.
+The Berkeley logs are in measurements/real/berkeley_shake_table/.
 
 Usage: python benchmarks/bench_fit.py [--json] [--quick] [--only NAME] [--cap-s S]
        [--clock-only] [--no-clock]

@@ -15,7 +15,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from _helpers import CONFIGS, REAL_DATA
+from _helpers import CONFIGS
 from scipy import signal as sps
 
 from tbmcal.calibration.comparison import (
@@ -235,8 +235,6 @@ def test_probe_operator_recovers_a_banded_map():
 
 # -- the shake-table config's fit objective ------------------------------------------------------
 def _berkeley(dt=None):
-    if not REAL_DATA.is_dir():
-        pytest.skip(f"the Berkeley shake-table logs are not present ({REAL_DATA})")
     cfg = load_config(THREE)
     if dt is None:
         return cfg

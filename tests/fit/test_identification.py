@@ -13,7 +13,7 @@ import json
 
 import numpy as np
 import pytest
-from _helpers import CONFIGS, REAL_DATA
+from _helpers import CONFIGS
 from chain_logs import TRUTHS, chain_config, write_chain_log
 
 from tbmcal.config import load_config
@@ -102,7 +102,6 @@ def test_output_only_modal_fit(tmp_path, truth):
     assert list(rows["sensor"]) == ["mode 1", "mode 2", "mode 3", "mode 4"]
 
 
-@pytest.mark.skipif(not REAL_DATA.is_dir(), reason=f"real logs not found at {REAL_DATA}")
 def test_berkeley_widened_bounds_every_seed(tmp_path):
     """The shake-table config with stiffness bounds 100-30000 N/m: modes within 2 % of the
     transfer-function peaks 8.1 / 25.2 / 38.9 Hz and verdict good, seeds 1-5."""

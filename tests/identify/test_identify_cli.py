@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 import yaml
-from _helpers import CONFIGS, REAL_DATA, run_cli
+from _helpers import CONFIGS, run_cli
 from chain_logs import chain_config, write_chain_log
 from identify_cases import FREQ_TOL, ZETA_TOL, match
 
@@ -85,11 +85,6 @@ def test_empty_band_is_exit_1(chain, tmp_path, band):
 
 
 def test_shake_table_three_peaks(tmp_path):
-    if not REAL_DATA.is_dir():
-        pytest.skip(
-            f"../shared/data/real not present: the Berkeley shake-table logs are read from "
-            f"{REAL_DATA} and are not part of this repository"
-        )
     r = run_cli("identify", CONFIGS / "berkeley_three_story.yaml", "--json", "--out", tmp_path)
     assert r.returncode == 0, r.stderr
     rows = json.loads(r.stdout)["modes"]
