@@ -20,6 +20,9 @@ Incremental
     A rerun skips a log whose key is unchanged and whose last outcome is final (ok, or a
     failure caused by the log itself); it recalibrates changed logs, picks up new ones and
     retries logs that failed for another reason. ``force=True`` recalibrates everything.
+    summary.csv keeps a skipped log's outcome in ``status`` (ok logs read ``skipped``, failed
+    ones stay ``failed``); ``this_run`` says whether this run calibrated it or left it
+    unchanged. An unchanged log costs a stat and a sha256; its report is not rendered again.
     summary.csv is rewritten after every finished log, so an interrupted batch keeps what is
     done; ``resume=True`` also continues the interrupted log's fit (``fit(resume=True)``)
     instead of restarting it.
@@ -320,9 +323,7 @@ def _options(cfg: Config, overrides: Mapping[str, Any]) -> dict[str, Any]:
 def _optimizer_specs(
     cfg: Config, max_evals: int | None, warm: Any
 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(full, warm) optimizer specs, both validated (ConfigError names the key)."""
-    from .calibration.optimizers import get_optimizer
-
+    """(full, warm) optimizer specs (checked by :func:`_check_optimizer_specs`)."""
     cal = cfg.data.get("calibrate") or {}
     full = dict(cal.get("optimizer") or {"name": "auto"})
     if max_evals is not None:
@@ -339,12 +340,20 @@ def _optimizer_specs(
     else:
         warm_spec = {"name": warm} if isinstance(warm, str) else dict(warm)
         warm_spec.setdefault("max_evals", max(60, budget // 4))
+    return full, warm_spec
+
+
+def _check_optimizer_specs(cfg: Config, full: Mapping[str, Any], warm: Mapping[str, Any]) -> None:
+    """ConfigError naming the key for a wrong optimizer spec. Checked when a pass has a log to
+    calibrate: an unchanged log's key holds these specs, so they were checked when it ran (and
+    a rerun with nothing new does not import the optimizers)."""
+    from .calibration.optimizers import get_optimizer
+
     try:
         get_optimizer(full)
-        get_optimizer(warm_spec, key="batch.warm_optimizer")
+        get_optimizer(warm, key="batch.warm_optimizer")
     except ConfigError as exc:
         raise exc.located(file=cfg.file) from None
-    return full, warm_spec
 
 
 def _log_config(cfg: Config, log: Path, initial: Mapping[str, float] | None,
@@ -386,6 +395,7 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
 
     Never raises for a bad log or an interruption: the outcome says what happened.
     """
+    from ._lock import RunLocked
     from .fitting import FitInterrupted, fit
 
     cfg: Config = job["config"]
@@ -396,6 +406,7 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
     initial, attempt = job["initial"], "warm" if job["initial"] else "cold"
     if resume:
         initial, attempt = old.get("initial"), old.get("attempt", attempt)
+        resume = _fit_is_attempts(run_dir, job["log_sha256"], attempt)
     state: dict[str, Any] = {
         "version": STATE_VERSION,
         "key": job["key"],
@@ -449,6 +460,9 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
     except (FitInterrupted, KeyboardInterrupt) as exc:
         out.update(failure_kind="interrupted", reason=str(exc) or "interrupted")
         return out  # state stays 'running': resume continues this fit
+    except RunLocked as exc:  # another live process fits in this run directory: not final
+        out.update(failure_kind="error", reason=str(exc))
+        return out
     except (ConfigError, DataError) as exc:
         out.update(failure_kind="data", reason=str(exc))
     except Exception as exc:  # noqa: BLE001 - recorded per log; the batch goes on
@@ -463,6 +477,28 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
     )
     _write_state(run_dir, state)
     return out
+
+
+def _fit_is_attempts(run_dir: Path, log_sha256: str, attempt: str) -> bool:
+    """Whether the fit files in run_dir belong to the attempt batch.json names (so that
+    ``fit(resume=True)`` continues it). Not when a kill came after batch.json recorded the
+    attempt and before its fit wrote its first fit.json: fit.json is then still an earlier
+    log's, or the finished warm attempt's (copied to warm_attempt.json) for a cold fallback."""
+    fit_json = run_dir / "fit.json"
+    fit = _read_json(fit_json)
+    if fit is None:
+        return True
+    shas = fit.get("measurement_sha256")
+    if shas is None:
+        shas = [m.get("sha256") for m in fit.get("measurement") or [] if isinstance(m, dict)]
+    if shas and log_sha256 not in shas:
+        return False
+    if attempt == "cold-fallback":
+        try:
+            return (run_dir / "warm_attempt.json").read_bytes() != fit_json.read_bytes()
+        except OSError:
+            return True
+    return True
 
 
 def _finite(x: Any) -> bool:
@@ -576,6 +612,47 @@ def _executor(workers: int, scheduler: Any):
 
 
 # -- progress ----------------------------------------------------------------------------------
+class _LiveProgress:
+    """The batch's progress line: every log (unchanged ones count as finished), the logs this
+    run finished and failed, and the elapsed wall time, refreshed every second also while a
+    log is being fitted (a thread: the fits run in this process or wait on a pool)."""
+
+    def __init__(self, bar: Progress, unchanged: int):
+        import threading
+
+        self.bar, self.unchanged, self.done, self.failed = bar, unchanged, 0, 0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._show()
+        self._thread = None
+        if bar.enabled:
+            self._thread = threading.Thread(target=self._tick, daemon=True)
+            self._thread.start()
+
+    def _show(self) -> None:
+        with self._lock:
+            note = f"{self.done} calibrated this run, {self.failed} failed"
+            if self.unchanged:
+                note += f", {self.unchanged} unchanged"
+            self.bar.last = -1.0  # always redraw: the line is refreshed at most once a second
+            self.bar.update(self.unchanged + self.done, note, fresh=self.done)
+
+    def _tick(self) -> None:
+        while not self._stop.wait(1.0):
+            self._show()
+
+    def finished(self, failed: bool) -> None:
+        self.done += 1
+        self.failed += bool(failed)
+        self._show()
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        self.bar.close()
+
+
 # -- the batch ---------------------------------------------------------------------------------
 def run_batch(
     config: str | Path | Config,
@@ -653,6 +730,16 @@ def run_batch(
         "fallback_ratio": opts["fallback_ratio"],
     }
     ctx = _Context(cfg, data_dir, out, opts, full_spec, warm_spec, settings, seed)
+    if not watch and not ctx.listing():  # (watch waits for logs to arrive)
+        there = sorted(p.name for p in data_dir.iterdir() if p.is_file())
+        found = f"{len(there)} files there" + (f" ({', '.join(there[:5])}" + (
+            ", ...)" if len(there) > 5 else ")") if there else "")  # fmt: skip
+        raise ConfigError(
+            f"no log in {data_dir} matches the pattern {opts['pattern']!r}; found {found}; "
+            "give another --pattern (or batch.pattern)",
+            key="--pattern" if pattern is not None else "batch.pattern",
+            file=None if pattern is not None else cfg.file,
+        )
 
     if not watch:
         return ctx.run_pass(workers, scheduler, resume, force, progress, on_log)
@@ -723,7 +810,16 @@ class _Context:
         logs.sort(key=lambda lg: (lg.log_time, lg.name))
         return logs
 
-    def run_pass(self, workers, scheduler, resume, force, progress, on_log, only=None):
+    def run_pass(self, *args, **kwargs) -> BatchResult:
+        """One pass, holding ``<out>/.lock``: a second batch on the same folder is refused
+        (RunLocked names the holder's pid) while this one runs; each log's fit holds its run
+        directory's lock (see tbmcal._lock)."""
+        from ._lock import RunLock
+
+        with RunLock(self.out, "tbmcal batch"):
+            return self._run_pass(*args, **kwargs)
+
+    def _run_pass(self, workers, scheduler, resume, force, progress, on_log, only=None):
         t0 = time.monotonic()
         self.out.mkdir(parents=True, exist_ok=True)
         logs = self.plan(only)
@@ -750,7 +846,9 @@ class _Context:
                 lg.summary = summary if st["result"] == "ok" else None
             else:
                 todo.append(lg)
-        bar = Progress("batch", len(todo), "logs", progress)
+        if todo:
+            _check_optimizer_specs(self.cfg, self.full_spec, self.warm_spec)
+        bar = _LiveProgress(Progress("batch", len(logs), "logs", progress), len(logs) - len(todo))
         done = failed = 0
         ex = _executor(workers, scheduler)
         running: dict[Any, LogOutcome] = {}
@@ -785,7 +883,7 @@ class _Context:
                     lg.summary = res.get("summary")
                     lg.status = "ok" if lg.result == "ok" else "failed"
                     done, failed = done + 1, failed + (lg.status == "failed")
-                    bar.update(done, f"{failed} failed")
+                    bar.finished(failed=lg.status == "failed")
                     self._write_tables(logs, final=False)
                     if on_log is not None:
                         on_log(lg)
@@ -871,11 +969,12 @@ class _Context:
         ref = self._drift_reference(logs)
         drift = drift_frame(logs, ref, self.opts["threshold_pct"])
         files = {"summary": self.out / "summary.csv", "drift": self.out / "drift.csv"}
-        atomic_write_text(files["summary"], _csv(summary))
-        atomic_write_text(files["drift"], _csv(drift))
+        _write_if_changed(files["summary"], _csv(summary))
+        drift_changed = _write_if_changed(files["drift"], _csv(drift))
         if final:
             files["plot"] = self.out / "drift.png"
-            plot_drift(drift, files["plot"])
+            if drift_changed or not files["plot"].exists():
+                plot_drift(drift, files["plot"])
         return BatchResult(self.out, logs, summary, drift, reference=ref, files=files)
 
     def _drift_reference(self, logs: list[LogOutcome]) -> str | None:
@@ -885,6 +984,18 @@ class _Context:
             if ref is not None and ref in (lg.name, lg.file.stem):
                 return lg.name
         return ok[0].name if ok else None
+
+
+def _write_if_changed(path: Path, text: str) -> bool:
+    """Write ``text`` unless the file already holds it (a rerun with nothing new leaves the
+    tables, their modification times and the reports built on them alone)."""
+    try:
+        if path.read_text(encoding="utf-8") == text:
+            return False
+    except (OSError, ValueError):
+        pass
+    atomic_write_text(path, text)
+    return True
 
 
 def _read_json(path: Path) -> dict[str, Any] | None:
@@ -909,6 +1020,15 @@ def _error_column(row: Mapping[str, Any]) -> str:
     return f"error_{label}_pct"
 
 
+#: summary.csv ``this_run``: what this run did with the log
+_THIS_RUN = {
+    "ok": "calibrated",
+    "failed": "calibrated (failed)",
+    "skipped": "not retried (unchanged since the last run)",
+    "pending": "not reached (interrupted)",
+}
+
+
 def summary_frame(logs: list[LogOutcome]) -> pd.DataFrame:
     """summary.csv: one row per log (see the module docstring for the columns)."""
     rows = []
@@ -918,7 +1038,8 @@ def summary_frame(logs: list[LogOutcome]) -> pd.DataFrame:
             "file": lg.name,
             "sha256": lg.sha256,
             "log_time": lg.log_time.isoformat(),
-            "status": lg.status,
+            # a log that failed before and was not retried stays failed (this_run says why)
+            "status": "failed" if lg.status == "skipped" and lg.result == "failed" else lg.status,
             "reason": lg.reason,
             "objective": s.get("objective_after") if s else np.nan,
             "verdict": (s.get("verdict") or {}).get("status", "") if s else "",
@@ -933,6 +1054,7 @@ def summary_frame(logs: list[LogOutcome]) -> pd.DataFrame:
                 "failure_kind": lg.failure_kind,
                 "start": lg.start,
                 "nfev": s.get("nfev") if s else np.nan,
+                "this_run": _THIS_RUN.get(lg.status, lg.status),
                 "log_time_source": lg.log_time_source,
                 "run_dir": lg.run_dir.name,
             }
@@ -1038,7 +1160,8 @@ def plot_drift(drift: pd.DataFrame, path: str | Path) -> None:
             ax.set_yscale("log")
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="best", fontsize="small")
+    if params:  # (no calibrated log: nothing to label)
+        axes[0].legend(loc="best", fontsize="small")
     axes[-1].set_xlabel("log time (UTC)")
     fig.autofmt_xdate()
     buf = io.BytesIO()

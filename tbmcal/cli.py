@@ -28,8 +28,21 @@ def _common(
     p.add_argument("--debug", action="store_true", help="show tracebacks")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the CLI's one-line errors: ``tbmcal: error: fit: argument --seed: ...``
+    and a pointer to ``--help`` (exit 2), instead of the usage block plus a second line."""
+
+    def error(self, message: str):
+        sub = self.prog.split(" ", 1)[1] if " " in self.prog else ""
+        where = f"{sub}: " if sub else ""
+        self.exit(
+            EXIT_USAGE,
+            f"tbmcal: error: {where}{message} (see `{self.prog} --help`)\n",
+        )
+
+
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="tbmcal", description=__doc__)
+    ap = _Parser(prog="tbmcal", description=__doc__)
     ap.add_argument("--version", action="version", version=f"tbmcal {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -116,7 +129,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if not args.debug:
         warnings.showwarning = _show_warning
+    restore = _terminate_as_interrupt()
     try:
+        _check_args(args)
         return COMMANDS[args.command](args)
     except KeyboardInterrupt:
         print("tbmcal: interrupted", file=sys.stderr)
@@ -142,6 +157,104 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILED
+    finally:
+        restore()
+
+
+#: the package that provides a database driver module (what `pip install` needs)
+_DRIVER_PACKAGES = {
+    "MySQLdb": "mysqlclient",
+    "pymysql": "PyMySQL",
+    "mysql": "mysql-connector-python",
+    "psycopg": "psycopg[binary]",
+    "psycopg2": "psycopg2-binary",
+    "asyncpg": "asyncpg",
+    "pg8000": "pg8000",
+    "oracledb": "oracledb",
+    "pyodbc": "pyodbc",
+}
+#: --workers above this many times the cores is a typo, not a plan (each worker is a process
+#: or a thread that wants a core)
+WORKERS_PER_CORE = 4
+
+
+def _check_args(args) -> None:
+    """Options the commands would only fail on later (or silently accept): --out, --seed,
+    --workers, --storage. ConfigError (exit 1) naming the option, expected and found."""
+    from .config.schema import check_out_dir, check_seed
+    from .exceptions import ConfigError
+
+    if getattr(args, "out", None):
+        check_out_dir(args.out, "--out")
+    if getattr(args, "seed", None) is not None:
+        check_seed(args.seed, "--seed")
+    workers = getattr(args, "workers", None)
+    if workers is not None:
+        cores = os.cpu_count() or 1
+        if not 1 <= workers <= WORKERS_PER_CORE * cores:
+            raise ConfigError(
+                f"expected 1 .. {WORKERS_PER_CORE * cores} ({WORKERS_PER_CORE} x the {cores} "
+                f"cores of this machine), found {workers}",
+                key="--workers",
+            )
+    if getattr(args, "storage", None):
+        _check_storage(args.storage)
+
+
+def _check_storage(url: str) -> None:
+    """An optuna storage URL (journal:PATH, sqlite:///PATH or another database URL) whose
+    database driver is installed."""
+    from .exceptions import ConfigError
+
+    if url.startswith("journal:"):
+        if not url[len("journal:") :]:
+            raise ConfigError("expected journal:PATH, found no path", key="--storage")
+        return
+    try:
+        from sqlalchemy.engine import make_url
+        from sqlalchemy.exc import ArgumentError, NoSuchModuleError
+    except ImportError:  # optuna brings SQLAlchemy; without it only journal: works
+        raise ConfigError(
+            f"a database storage needs SQLAlchemy (pip install sqlalchemy), found {url!r}; "
+            "or use journal:PATH",
+            key="--storage",
+        ) from None
+    expected = "journal:PATH, sqlite:///PATH or a database URL such as mysql://USER@HOST/DB"
+    try:
+        dialect = make_url(url).get_dialect()
+    except ArgumentError:
+        raise ConfigError(f"expected {expected}, found {url!r}", key="--storage") from None
+    except NoSuchModuleError:
+        scheme = url.split(":", 1)[0]
+        raise ConfigError(
+            f"unknown database '{scheme}' in {url!r}; expected {expected}", key="--storage"
+        ) from None
+    try:
+        dialect.import_dbapi()
+    except ImportError as exc:
+        module = exc.name or str(exc)
+        package = _DRIVER_PACKAGES.get(module.split(".")[0], module)
+        raise ConfigError(
+            f"{url.split(':', 1)[0]} storage needs the database driver '{module}', which is "
+            f"not installed: pip install {package} (or use sqlite:///PATH or journal:PATH)",
+            key="--storage",
+        ) from None
+
+
+def _terminate_as_interrupt():
+    """SIGTERM (``kill``, a scheduler's stop) ends a command like Ctrl-C does: a fit writes
+    fit.json with ``status: interrupted`` and ``--resume`` continues it. Returns a function
+    that puts the previous handler back."""
+    import signal
+    import threading
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    return lambda: signal.signal(signal.SIGTERM, previous)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
@@ -250,6 +363,9 @@ def cmd_fit(args) -> int:
         print(f"tbmcal: {exc}", file=sys.stderr)
         return EXIT_FAILED
     s = res.summary
+    if res.note:  # --resume on a finished fit: nothing done
+        _emit(args, s, res.note)
+        return EXIT_OK
     lines = [
         f"fit {s['status']}: objective {s['objective_before']:.6g} -> "
         f"{s['objective_after']:.6g} in {s['nfev']} evaluations, {s['wall_time_s']:.1f} s"
@@ -370,10 +486,23 @@ def cmd_batch(args) -> int:
     text = res.text()
     if not args.no_report:
         from .report import render_report
+        from .report.render import report_is_current
 
-        rep = render_report(res.out)
-        text += f"\nwrote {rep.html}"
+        if res.fitted or not report_is_current(res.out):
+            text += f"\nwrote {render_report(res.out).html}"
+        else:
+            text += f"\n{res.out / 'report.html'} is up to date"
     _emit(args, res.to_dict(), text)
+    if res.logs and res.exit_code == EXIT_OK and not any(lg.result == "ok" for lg in res.logs):
+        # every log failed on its own data: nothing was calibrated, the input is wrong
+        first = next(lg for lg in res.logs if lg.result == "failed")
+        reason = " ".join(first.reason.split())
+        print(
+            f"tbmcal: error: {args.data_dir}: no log was calibrated: all {len(res.logs)} failed "
+            f"(see {res.out / 'summary.csv'}); the first, {first.name}: {reason}",
+            file=sys.stderr,
+        )
+        return EXIT_INPUT
     return res.exit_code
 
 

@@ -1,10 +1,13 @@
 """``tbmcal fit``: from a config to calibrated.yaml, errors.csv/.md, history.csv and fit.json.
 
 The run directory is always consistent: every file is written atomically, history.csv grows by
-whole batches, and ``resume=True`` replays the (deterministic) optimizer through the evaluation
-cache loaded from history.csv, so no finished evaluation is repeated (optuna resumes from its
-study storage). An interruption writes fit.json with ``status: interrupted`` and the best point
-so far, then raises :class:`FitInterrupted`.
+whole batches, and ``resume=True`` replays the (deterministic, seeded) optimizer through the
+evaluation cache loaded from history.csv (and history_residuals.bin), so no finished evaluation
+is repeated and the result is that of an uninterrupted run (optuna replays its seeded study).
+Resuming refuses another config, other data or another seed than the run's; on a finished fit
+it does nothing (``FitOutput.note`` says so). One live fit per run directory: ``.lock`` (see
+tbmcal._lock). An interruption (Ctrl-C, SIGTERM on the command line) writes fit.json with
+``status: interrupted`` and the best point so far, then raises :class:`FitInterrupted`.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import pandas as pd
 
 from . import __version__
 from ._io import atomic_write_text
+from ._lock import RunLock
 from ._progress import Progress
 from ._validate import check_keys, suggestion
 from .calibration.evaluations import Evaluations
@@ -40,9 +44,12 @@ from .calibration.objective import (
     parse_targets,
 )
 from .calibration.optimizers import get_optimizer
+from .calibration.optimizers.least_squares import LeastSquares
+from .calibration.optimizers.optuna_search import OptunaSearch, drop_study
+from .calibration.optimizers.staged import Staged
 from .calibration.space import ParameterSpace
 from .config import Config, Scenario, build_scenario, conditions_of, dump_yaml, load_config
-from .exceptions import ConfigError, DataError, FitWarning, TbmcalError
+from .exceptions import ConfigError, DataError, FitWarning, TbmcalError, TbmcalWarning
 from .model import modal_analysis
 from .model_metrics import judge_fit
 
@@ -61,6 +68,8 @@ class FitOutput:
     run_dir: Path
     summary: dict[str, Any]
     errors: pd.DataFrame
+    #: set when nothing was done (``resume`` on a finished fit): what the user is told
+    note: str = ""
 
     @property
     def parameters(self) -> dict[str, float]:
@@ -286,7 +295,6 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
             if opt_spec.get("name") == "optuna" and "n_trials" in opt_spec
             else "max_evals"
         ] = int(max_evals)
-    seed = seed if seed is not None else cal.get("seed")
     if opt_spec.get("name") == "optuna":
         opt_spec["storage"] = (
             storage or opt_spec.get("storage") or (f"sqlite:///{(run_dir / 'study.db').resolve()}")
@@ -297,66 +305,93 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         raise exc.located(file=cfg.file) from None
 
     opt = _staged(problem, opt)
-    _check_resume(run_dir, cfg, resume)
-    if seed is None:  # an unseeded fit draws one and records it: it can be rerun, and resumed
-        seed = _recorded_seed(run_dir) if resume else None
+    lock = RunLock(run_dir, "tbmcal fit").acquire()  # RunLocked when a live run holds it
+    try:
+        old = _check_resume(run_dir, cfg, problem, seed) if resume else None
+        if resume and old is None:  # (a history.csv without fit.json is not a run to continue)
+            warnings.warn(
+                f"--resume: no earlier run in {run_dir} (no fit.json): starting a fresh fit",
+                TbmcalWarning,
+                stacklevel=3,
+            )
+            resume = False
+        if old is not None and old.get("status") in ("ok", "failed") and old.get("finished_utc"):
+            return _finished_output(run_dir, old)
+        if seed is None and resume:  # a resumed run keeps its seed (another --seed is refused)
+            seed = _recorded_seed(run_dir)
         if seed is None:
+            seed = cal.get("seed")
+        if seed is None:  # an unseeded fit draws one and records it: it can be rerun, and resumed
             seed = int(np.random.SeedSequence().entropy % 2**31)
-    meas_sha = [sc.measurement.sha256 for sc in problem.scenarios if sc.measurement is not None]
-    state = {
-        "config_sha256": cfg.sha256,
-        "seed": seed,
-        "measurement_sha256": meas_sha,
-        "started_utc": started.isoformat(timespec="seconds"),
-        "status": "running",
-        "tbmcal_version": __version__,
-    }
-    if not resume or not (run_dir / "fit.json").exists():
+        if not resume:  # the earlier run's files go first, fit.json before history.csv: a kill
+            # in between never leaves one run's fit.json with another run's history
+            for name in ("fit.json", "history.csv", "history_residuals.bin"):
+                (run_dir / name).unlink(missing_ok=True)
+            if isinstance(opt, OptunaSearch):
+                _fresh_study(opt, run_dir)
+        meas_sha = [sc.measurement.sha256 for sc in problem.scenarios if sc.measurement is not None]
+        state = {
+            "config_sha256": cfg.sha256,
+            "seed": seed,
+            "measurement_sha256": meas_sha,
+            "started_utc": started.isoformat(timespec="seconds"),
+            "status": "running",
+            "tbmcal_version": __version__,
+        }
+        if old is not None:  # a resumed run: fit.json says running again (the lock tells whether
+            # it still is); the first start is kept
+            state["started_utc"] = old.get("started_utc") or state["started_utc"]
+            state["resumed_utc"] = started.isoformat(timespec="seconds")
         atomic_write_text(run_dir / "fit.json", json.dumps(state, indent=2))
 
-    space, objective = problem.space, problem.objective
-    total = opt.max_evals
-    bar = Progress("fit", total, "evaluations", progress)
-    evals: Evaluations | None = None
+        space, objective = problem.space, problem.objective
+        total = opt.max_evals
+        bar = Progress("fit", total, "evaluations", progress)
+        evals: Evaluations | None = None
 
-    def batch_fn(values: list[dict[str, float]]):
-        res = objective.batch_fn(values)
-        if evals is not None:
-            best = min(evals.best_objective, float(np.min(res[0])))
-            bar.update(
-                evals.count + len(values), f"best {best:.6g}", evals.n_evaluated + len(values)
-            )
-        return res
+        def batch_fn(values: list[dict[str, float]]):
+            res = objective.batch_fn(values)
+            if evals is not None:
+                best = min(evals.best_objective, float(np.min(res[0])))
+                bar.update(
+                    evals.count + len(values), f"best {best:.6g}", evals.n_evaluated + len(values)
+                )
+            return res
 
-    evals = Evaluations(
-        space,
-        batch_fn,
-        path=run_dir / "history.csv",
-        resume=resume,
-        residuals=True,
-        penalty=PENALTY,
-    )
-    status, message = "ok", ""
-    result = None
-    try:
-        result = opt.minimize(
-            evals, x0=space.x0(), seed=seed, checkpoint=run_dir / "optimizer_state.json"
+        # least squares asks for residual vectors of points evaluated earlier (the staged
+        # strategy: its candidates), and a resume must not simulate them again
+        evals = Evaluations(
+            space,
+            batch_fn,
+            path=run_dir / "history.csv",
+            resume=resume,
+            residuals=True,
+            penalty=PENALTY,
+            store_residuals=isinstance(opt, (LeastSquares, Staged)),
         )
-    except KeyboardInterrupt:
-        status, message = "interrupted", "interrupted; rerun with --resume to continue"
+        status, message = "ok", ""
+        result = None
+        try:
+            result = opt.minimize(
+                evals, x0=space.x0(), seed=seed, checkpoint=run_dir / "optimizer_state.json"
+            )
+        except KeyboardInterrupt:
+            status, message = "interrupted", "interrupted; rerun with --resume to continue"
+        finally:
+            bar.close()
+        if result is not None:
+            x_best = np.asarray(result.x)
+            message = result.message
+        elif evals.best_x is not None:
+            x_best = np.asarray(evals.best_x)
+        else:
+            x_best = space.x0()
+        summary, errors = _summarise(
+            problem, x_best, result, evals, status, message, opt, started, t0, seed
+        )
+        _write_outputs(problem, run_dir, summary, errors, x_best)
     finally:
-        bar.close()
-    if result is not None:
-        x_best = np.asarray(result.x)
-        message = result.message
-    elif evals.best_x is not None:
-        x_best = np.asarray(evals.best_x)
-    else:
-        x_best = space.x0()
-    summary, errors = _summarise(
-        problem, x_best, result, evals, status, message, opt, started, t0, seed
-    )
-    _write_outputs(problem, run_dir, summary, errors, x_best)
+        lock.release()
     if status == "interrupted":
         raise FitInterrupted(
             f"fit interrupted after {evals.count} evaluations; what is done "
@@ -365,19 +400,92 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
     return FitOutput(run_dir, summary, errors)
 
 
-def _check_resume(run_dir: Path, cfg: Config, resume: bool) -> None:
+def _finished_output(run_dir: Path, old: dict[str, Any]) -> FitOutput:
+    """``resume`` on a finished fit: its output as on disk, nothing written."""
+    try:
+        errors = pd.read_csv(run_dir / "errors.csv")
+    except (OSError, ValueError):
+        errors = pd.DataFrame(old.get("errors") or [])
+    note = (
+        f"nothing to resume: the fit in {run_dir} finished (status {old['status']}, "
+        f"{old.get('nfev', '?')} evaluations, {old['finished_utc']}); its files are unchanged. "
+        "Run without --resume to fit again."
+    )
+    return FitOutput(run_dir, old, errors, note=note)
+
+
+def _fresh_study(opt: OptunaSearch, run_dir: Path) -> None:
+    """A fresh (not resumed) optuna fit starts a new study: the run directory's study.db is
+    removed, a study of the same name in another storage is replaced (with a warning)."""
+    own = f"sqlite:///{(run_dir / 'study.db').resolve()}"
+    if opt.storage == own:
+        for suffix in ("", "-journal", "-wal", "-shm"):
+            (run_dir / f"study.db{suffix}").unlink(missing_ok=True)
+        return
+    n = drop_study(opt.storage, opt.study_name)
+    if n:
+        warnings.warn(
+            f"a fresh fit: replaced study '{opt.study_name}' ({n} trials) in {opt.storage}; "
+            "--resume continues a study instead",
+            TbmcalWarning,
+            stacklevel=4,
+        )
+
+
+def _check_resume(run_dir: Path, cfg: Config, problem: Problem, seed: int | None) -> dict | None:
+    """The earlier run's fit.json (None when there is none); ConfigError/DataError, naming the
+    file that changed, when resuming would mix two problems: another config, other data, or
+    another seed than the run's."""
     state_file = run_dir / "fit.json"
-    if resume and state_file.exists():
-        try:
-            old = json.loads(state_file.read_text())
-        except (OSError, ValueError):
-            return
-        if old.get("config_sha256") and cfg.sha256 and old["config_sha256"] != cfg.sha256:
-            raise ConfigError(
-                "the config changed since this run started (sha256 differs): --resume would mix "
-                f"two problems; run without --resume or use another --out than {run_dir}",
+    if not state_file.exists():
+        return None
+    try:
+        old = json.loads(state_file.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise DataError(
+            f"cannot resume: not readable ({exc}); run without --resume to start again",
+            file=str(state_file),
+        ) from None
+    if not isinstance(old, dict):
+        raise DataError(
+            "cannot resume: expected a JSON object; run without --resume to start again",
+            file=str(state_file),
+        )
+    again = f"run without --resume to start again, or use another --out than {run_dir}"
+    if old.get("config_sha256") and cfg.sha256 and old["config_sha256"] != cfg.sha256:
+        raise ConfigError(
+            "the config changed since this run started (sha256 differs): --resume would mix "
+            f"two problems; {again}",
+            file=cfg.file,
+        )
+    was = old.get("measurement_sha256")
+    if was is None and isinstance(old.get("measurement"), list):  # a summary (interrupted)
+        was = [m.get("sha256") for m in old["measurement"] if isinstance(m, dict)]
+    now = [sc.measurement for sc in problem.scenarios if sc.measurement is not None]
+    if isinstance(was, list) and was:
+        if len(was) != len(now):
+            raise DataError(
+                f"this run started with {len(was)} measurement(s), the config now has "
+                f"{len(now)}: --resume would mix two problems; {again}",
                 file=cfg.file,
             )
+        for m, sha in zip(now, was, strict=True):
+            if sha and sha != m.sha256:
+                raise DataError(
+                    f"the data changed since this run started (sha256 {m.sha256[:12]}… differs "
+                    f"from {str(sha)[:12]}… in {state_file.name}'s measurement_sha256): --resume "
+                    f"would mix two problems; {again}",
+                    file=str(m.record.source),
+                )
+    recorded = old.get("seed")
+    if seed is not None and isinstance(recorded, int) and int(seed) != recorded:
+        raise ConfigError(
+            f"seed {seed} (--seed) is not the seed {recorded} this run started with: --resume "
+            f"would mix two searches; resume with --seed {recorded} (or without --seed); or "
+            f"{again}",
+            file=str(state_file),
+        )
+    return old
 
 
 def _recorded_seed(run_dir: Path) -> int | None:

@@ -11,16 +11,21 @@ unit cube. Every evaluation becomes one row of ``history.csv``::
 row improved the best objective so far; ``elapsed_s`` is wall time since the run started (s);
 ``unit.*`` are the exact unit-cube coordinates (what resume reads back); ``residuals`` is the
 residual vector, space separated, when the problem has one and it is short (at most
-``HISTORY_RESIDUALS_MAX`` values; longer ones, such as waveform residuals, are kept in memory
-for the most recent points only). Rows are written whole and the file
+``HISTORY_RESIDUALS_MAX`` values). Longer ones, such as waveform residuals, are kept in memory
+for the most recent points only, and written to ``history_residuals.bin`` next to history.csv
+(raw float64 records, see ``RESIDUALS_MAGIC``) when an optimizer asks for them (least squares)
+or, with ``store_residuals``, for every evaluation: a resumed least-squares run reads them back
+instead of simulating those points again. Rows are written whole and the file
 is flushed after each batch (fsynced at most every FSYNC_INTERVAL_S), so a killed process loses
 at most the batch in flight, a power cut at most the last second, and a
 KeyboardInterrupt in a batch leaves only complete rows (a torn last line from a hard kill is
-dropped on resume).
+dropped on resume; any other row that does not read back is an error naming its line).
 
 Cache: a point is identified by its unit coordinates rounded to 12 decimals; it is evaluated at
 most once. ``resume=True`` loads an existing history.csv into the cache: replaying the same
-deterministic optimizer then reaches the state it was in without re-evaluating anything.
+deterministic optimizer then reaches the state it was in without re-evaluating anything. A
+point evaluated again only for a residual vector that is no longer at hand (neither in memory
+nor in history_residuals.bin) is not a new evaluation: it adds no row (``n_recomputed``).
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import csv
 import io
 import math
 import os
+import struct
 import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -38,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from tbmcal._io import atomic_write_text
-from tbmcal.exceptions import ConfigError
+from tbmcal.exceptions import ConfigError, DataError
 
 from .space import ParameterSpace
 
@@ -51,6 +57,10 @@ KEY_DECIMALS = 12
 HISTORY_RESIDUALS_MAX = 64
 FSYNC_INTERVAL_S = 1.0  # history.csv reaches the disk at least this often (s)
 RECENT_RESIDUALS = 256
+#: history_residuals.bin: this header, then records of (row index, n) as two little-endian
+#: int64 and n float64 values
+RESIDUALS_MAGIC = b"TBMCALR1"
+_RECORD = struct.Struct("<qq")
 _FIXED_COLS = ("index", "batch", "objective", "status", "best", "elapsed_s", "residuals")
 
 
@@ -71,7 +81,9 @@ class Evaluations:
     space: the ParameterSpace; batch_fn: called with one ``space.targets(x)`` dict per new point
     (every driven model name -> value, fixed parameters included); path: history.csv to write
     (None: no file); resume: load ``path`` first; residuals: batch_fn also returns residual
-    vectors (enables ``residuals_batch``); penalty: objectives >= penalty count as failed.
+    vectors (enables ``residuals_batch``); penalty: objectives >= penalty count as failed;
+    store_residuals: write every long residual vector to history_residuals.bin, not only those
+    an optimizer asks for (for optimizers that will ask for them later, from the cache).
     """
 
     def __init__(
@@ -83,6 +95,7 @@ class Evaluations:
         resume: bool = False,
         residuals: bool = False,
         penalty: float | None = None,
+        store_residuals: bool = False,
     ):
         self.space = space
         self.dim = space.dim
@@ -102,6 +115,13 @@ class Evaluations:
         ]  # fmt: skip
         self._cache: dict[bytes, tuple[float, np.ndarray | None]] = {}
         self._long_residuals: collections.deque[bytes] = collections.deque()
+        self._index: dict[bytes, int] = {}  # point -> its row in history.csv
+        self._stored: dict[bytes, tuple[int, int]] = {}  # point -> (offset, n) of its residuals
+        self.store_residuals = bool(store_residuals)
+        self.res_path = (
+            None if self.path is None else self.path.with_name(f"{self.path.stem}_residuals.bin")
+        )
+        self.n_recomputed = 0  # points evaluated again only for their residual vector
         self.count = 0  # rows in the log (loaded + new)
         self.n_loaded = 0
         self.n_evaluated = 0  # points evaluated by this process
@@ -114,9 +134,12 @@ class Evaluations:
         if self.path is not None:
             if resume and self.path.exists():
                 self._load()
+                self._load_residuals()
             else:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
                 atomic_write_text(self.path, _csv_line(self.columns))
+                assert self.res_path is not None
+                self.res_path.unlink(missing_ok=True)
 
     # -- problem interface -------------------------------------------------------------------
     def evaluate_batch(self, X: np.ndarray) -> np.ndarray:
@@ -127,7 +150,9 @@ class Evaluations:
     def _residuals_batch(self, X: np.ndarray) -> np.ndarray:
         X = self._prepare(X)
         keys = self._ensure(X, need_residuals=True)
-        return np.array([self._cache[k][1] for k in keys])
+        out = np.array([self._cache[k][1] for k in keys])
+        self._store(keys)
+        return out
 
     def lookup(self, x: Any) -> float | None:
         """The cached objective at x, or None."""
@@ -149,6 +174,12 @@ class Evaluations:
         todo: dict[bytes, np.ndarray] = {}
         for k, x in zip(keys, X, strict=True):
             hit = self._cache.get(k)
+            if hit is not None and need_residuals and hit[1] is None:
+                r = self._read_residuals(k)
+                if r is not None:
+                    self._cache[k] = (hit[0], r)
+                    self._remember_long(k)
+                    continue
             if hit is None or (need_residuals and hit[1] is None):
                 todo.setdefault(k, x)
         if todo:
@@ -160,12 +191,23 @@ class Evaluations:
         rows: list[list[str]] = []
         batch = self.n_batches
         self.n_batches += 1
+        new: list[bytes] = []
         try:
             out = self._fn(targets)
             for i, (f, r) in enumerate(self._results(out, len(X))):
+                hit = self._cache.get(keys[i])
+                if hit is not None:  # evaluated before, again only for its residual vector
+                    self._cache[keys[i]] = (hit[0], r)
+                    if r is not None and r.size > HISTORY_RESIDUALS_MAX:
+                        self._remember_long(keys[i])
+                    self.n_recomputed += 1
+                    continue
                 rows.append(self._record(keys[i], X[i], f, r, batch))
+                new.append(keys[i])
         finally:
             self._write(rows)
+            if self.store_residuals:
+                self._store(new)
 
     def _results(self, out: Any, k: int) -> Iterator[tuple[float, np.ndarray | None]]:
         if isinstance(out, Iterator):
@@ -205,12 +247,10 @@ class Evaluations:
         if best:
             self.best_objective, self.best_x = f, x.copy()
         self._cache[key] = (f, r)
+        self._index[key] = self.count
         long = r is not None and r.size > HISTORY_RESIDUALS_MAX
         if long:
-            self._long_residuals.append(key)
-            if len(self._long_residuals) > RECENT_RESIDUALS:
-                old = self._long_residuals.popleft()
-                self._cache[old] = (self._cache[old][0], None)
+            self._remember_long(key)
         row = [str(self.count), str(batch)]
         row += [repr(v) for v in self.space.values(x).values()]
         row += [repr(f), "ok" if ok else "failed", "1" if best else "0"]
@@ -220,6 +260,82 @@ class Evaluations:
         self.count += 1
         self.n_evaluated += 1
         return row
+
+    def _remember_long(self, key: bytes) -> None:
+        """Keep a long residual vector in memory among the most recent RECENT_RESIDUALS."""
+        self._long_residuals.append(key)
+        while len(self._long_residuals) > RECENT_RESIDUALS:
+            old = self._long_residuals.popleft()
+            if old not in self._long_residuals:
+                self._cache[old] = (self._cache[old][0], None)
+
+    def _store(self, keys: list[bytes]) -> None:
+        """Append the long residual vectors of keys (rows already in history.csv) that are not
+        stored yet to history_residuals.bin."""
+        if self.res_path is None:
+            return
+        todo = []
+        for k in dict.fromkeys(keys):
+            hit = self._cache.get(k)
+            r = None if hit is None else hit[1]
+            if r is None or r.size <= HISTORY_RESIDUALS_MAX or k in self._stored:
+                continue
+            if k in self._index:
+                todo.append((k, np.ascontiguousarray(r, dtype="<f8")))
+        if not todo:
+            return
+        with open(self.res_path, "ab") as f:
+            offset = f.tell()
+            if offset == 0:
+                f.write(RESIDUALS_MAGIC)
+                offset = len(RESIDUALS_MAGIC)
+            buf = io.BytesIO()
+            for k, r in todo:
+                buf.write(_RECORD.pack(self._index[k], r.size))
+                self._stored[k] = (offset + buf.tell(), r.size)
+                buf.write(r.tobytes())
+            f.write(buf.getvalue())
+            f.flush()
+
+    def _read_residuals(self, key: bytes) -> np.ndarray | None:
+        at = self._stored.get(key)
+        if at is None or self.res_path is None:
+            return None
+        offset, n = at
+        with open(self.res_path, "rb") as f:
+            f.seek(offset)
+            data = f.read(8 * n)
+        if len(data) != 8 * n:
+            return None
+        return np.frombuffer(data, dtype="<f8").astype(float)
+
+    def _load_residuals(self) -> None:
+        """Index history_residuals.bin (a torn last record from a hard kill is cut off)."""
+        path = self.res_path
+        if path is None or not path.exists():
+            return
+        by_index = {i: k for k, i in self._index.items()}
+        size = path.stat().st_size
+        with open(path, "rb") as f:
+            if f.read(len(RESIDUALS_MAGIC)) != RESIDUALS_MAGIC:
+                raise DataError(
+                    "not a residuals file written by tbmcal (delete it to resume without it: "
+                    "the points it held are then simulated again)",
+                    file=str(path),
+                )
+            pos = len(RESIDUALS_MAGIC)
+            while pos + _RECORD.size <= size:
+                f.seek(pos)
+                index, n = _RECORD.unpack(f.read(_RECORD.size))
+                end = pos + _RECORD.size + 8 * n
+                if n < 0 or end > size:
+                    break
+                key = by_index.get(index)
+                if key is not None:
+                    self._stored[key] = (pos + _RECORD.size, n)
+                pos = end
+        if pos < size:
+            os.truncate(path, pos)
 
     def _write(self, rows: list[list[str]]) -> None:
         if self.path is None or not rows:
@@ -249,21 +365,71 @@ class Evaluations:
             )
         col = {c: i for i, c in enumerate(self.columns)}
         ucols = [col[f"unit.{n}"] for n in self.space.free_names]
-        for line in lines[1:]:
-            if len(line) != len(self.columns):
-                continue
-            x = np.array([float(line[i]) for i in ucols])
-            f = float(line[col["objective"]])
-            r = line[col["residuals"]]
-            res = np.array([float(v) for v in r.split()]) if r else None
-            self._cache[point_key(x)] = (f, res)
-            ok = line[col["status"]] == "ok"
+        for lineno, line in enumerate(lines[1:], start=2):
+            try:
+                x, f, res, ok, batch, elapsed = self._parse_row(line, col, ucols)
+            except ValueError as exc:
+                raise DataError(
+                    f"line {lineno}: {exc}: not a row tbmcal wrote (the file was edited or "
+                    "damaged); delete that line and the ones after it to resume from the rows "
+                    "before it, or run without --resume to start again",
+                    file=str(self.path),
+                ) from None
+            key = point_key(x)
+            self._cache[key] = (f, res)
+            self._index.setdefault(key, self.count)
             if ok and f < self.best_objective:
                 self.best_objective, self.best_x = f, x
-            self.count = int(line[col["index"]]) + 1
-            self.n_batches = int(line[col["batch"]]) + 1
-            self._elapsed0 = float(line[col["elapsed_s"]])
+            self.count += 1
+            self.n_batches = batch + 1
+            self._elapsed0 = elapsed
         self.n_loaded = len(self._cache)
+
+    def _parse_row(self, line: list[str], col: dict[str, int], ucols: list[int]):
+        """One history.csv row: (x, objective, residuals, ok, batch, elapsed); ValueError
+        saying what is wrong."""
+        if len(line) != len(self.columns):
+            found = "an empty line" if not line else f"{len(line)} fields"
+            raise ValueError(f"expected {len(self.columns)} fields, found {found}")
+
+        def num(name: str, i: int | None = None) -> float:
+            text = line[col[name] if i is None else i]
+            try:
+                return float(text)
+            except ValueError:
+                raise ValueError(f"{name}: expected a number, found {text!r}") from None
+
+        def integer(name: str) -> int:
+            text = line[col[name]]
+            try:
+                return int(text)
+            except ValueError:
+                raise ValueError(f"{name}: expected an integer, found {text!r}") from None
+
+        index = integer("index")
+        if index != self.count:
+            raise ValueError(f"index {index} out of sequence (expected {self.count})")
+        batch = integer("batch")
+        if batch < 0 or batch < self.n_batches - 1:
+            raise ValueError(f"batch {batch} out of sequence (the row before is in batch "
+                             f"{self.n_batches - 1})")  # fmt: skip
+        for name in self.space.names:
+            num(name)
+        f = num("objective")
+        status = line[col["status"]]
+        if status not in ("ok", "failed"):
+            raise ValueError(f"status: expected ok or failed, found {status!r}")
+        x = np.array([num(f"unit.{n}", i) for n, i in zip(self.space.free_names, ucols,
+                                                          strict=True)])  # fmt: skip
+        if not np.all((x >= 0.0) & (x <= 1.0)):
+            raise ValueError("unit.*: expected unit-cube coordinates in [0, 1]")
+        elapsed = num("elapsed_s")
+        r = line[col["residuals"]]
+        try:
+            res = np.array([float(v) for v in r.split()]) if r else None
+        except ValueError:
+            raise ValueError("residuals: expected numbers separated by spaces") from None
+        return x, f, res, status == "ok", batch, elapsed
 
 
 def _csv_line(fields: Sequence[str]) -> str:

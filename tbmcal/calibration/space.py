@@ -135,6 +135,7 @@ class ParameterSpace:
                         f"'{t}' is not a parameter of the model; {suggestion(t, known)}",
                         key=tkey,
                     )
+                _check_sign(p, t, spec, pkey, known)
                 if t in driven_by:
                     other = driven_by[t]
                     where = "twice in this list" if other == name else f"also by '{other}'"
@@ -244,6 +245,59 @@ class ParameterSpace:
     def _check_shape(self, arr: np.ndarray) -> None:
         if arr.ndim == 0 or arr.shape[-1] != self.dim:
             raise ValueError(f"expected shape (..., {self.dim}), found {arr.shape}")
+
+
+#: the physical kind of a model name whose value has a sign rule
+_WHAT = {"positive": "> 0", "nonnegative": ">= 0"}
+
+
+def value_kind(target: str, known: Collection[str] | None) -> tuple[str, str] | None:
+    """(rule, what) for a model name a parameter drives: rule ``positive`` (stiffness, mass,
+    inertia: > 0) or ``nonnegative`` (damping, backlash: >= 0), what the quantity is; None
+    when the name has no sign rule (load_scale, a signed template parameter)."""
+    head, _, rest = target.partition(".")
+    if target in ("modal_zeta", "rayleigh.alpha", "rayleigh.beta"):
+        return "nonnegative", "a damping value"
+    if rest == "c":
+        return "nonnegative", "a damping coefficient"
+    if rest == "backlash":
+        return "nonnegative", "a backlash clearance"
+    if rest == "k" or (not rest and known is not None and f"{target}.k" in known):
+        return "positive", "a stiffness"
+    if rest == "mass":
+        return "positive", "a mass"
+    if rest.startswith("inertia."):
+        return "positive", "an inertia"
+    if not rest and (known is None or target in known):
+        from tbmcal.model.templates import TEMPLATES
+
+        for t in TEMPLATES.values():
+            p = t.parameters.get(target)
+            if p is not None and p.kind in ("positive", "nonnegative", "fraction", "int"):
+                rule = "positive" if p.kind in ("positive", "int") else "nonnegative"
+                return rule, f"a template parameter ({p.unit})" if p.unit else "a value"
+    return None
+
+
+def _check_sign(p: Parameter, target: str, spec: Any, key: str, known) -> None:
+    """Bounds (or a fixed value) that let a positive quantity go negative (or zero): an error
+    now, not a failed fit later."""
+    kind = value_kind(target, known)
+    if kind is None:
+        return
+    rule, what = kind
+    lo = p.lo / len(p.targets_names) if p.split == "equal" else p.lo
+    if lo > 0 or (rule == "nonnegative" and lo == 0):
+        return
+    about = "" if target == p.name else f" ('{target}' it drives)"
+    k = f"{key}.bounds" if "bounds" in spec else f"{key}.value"
+    found = f"[{p.lo:g}, {p.hi:g}]" if "bounds" in spec else f"{p.lo:g}"
+    raise ConfigError(
+        f"{what}{about} must be {_WHAT[rule]}, but the "
+        f"{'bounds reach' if 'bounds' in spec else 'value is'} {found}; "
+        "give a range above zero",
+        key=k,
+    )
 
 
 def _parse_parameter(name: str, spec: Any, key: str) -> Parameter:

@@ -207,6 +207,7 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     if measurement is not None:  # reach the window's last sample even when dt does not divide
         # the log's step; np.interp holds the last logged value for that fraction of a step
         duration = float(np.ceil(duration / model.dt - 1e-9)) * model.dt
+    check_time_grid(model, measurement, duration)
     t = time_grid(model.dt, duration, t0)
     scenario.t = t
 
@@ -244,6 +245,66 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     scenario.loads = loads
     scenario.sensors, scenario.channels = _sensors(model, data.get("sensors"), loads)
     return scenario
+
+
+#: model.dt above this many log steps: the simulation cannot follow the log's band
+DT_COARSE_FACTOR = 4.0
+#: time steps x DOFs of one simulation above this: minutes per simulation, hours per fit
+MAX_STEP_DOFS = 5e7
+#: the compared segment must hold this many periods of the lowest mode of interest
+MIN_PERIODS = 3.0
+
+
+def check_time_grid(model: Model, measurement: Any, duration: float) -> None:
+    """Reject a time grid that cannot work (ConfigError naming the key):
+
+    - ``model.dt`` more than DT_COARSE_FACTOR (4) times the log's sample step;
+    - more than MAX_STEP_DOFS (5e7) time steps x DOFs in one simulation (dt far too small);
+    - a compared segment shorter than MIN_PERIODS (3) periods of the model's lowest flexible
+      mode of interest (the lowest above ``measurement.filter.highpass_hz``, at the config's
+      values): the data cannot tell that mode's stiffness.
+    """
+    steps = int(np.ceil(duration / model.dt - 1e-9)) + 1
+    n = model.n_dofs
+    if measurement is not None and model.dt > DT_COARSE_FACTOR * measurement.dt * (1 + 1e-9):
+        raise ConfigError(
+            f"dt = {model.dt:g} s is {model.dt / measurement.dt:.3g} times the log's sample step "
+            f"({measurement.dt:.6g} s, {measurement.fs:.6g} Hz): the simulation would follow the "
+            f"log only up to {0.5 / model.dt:.4g} Hz; use dt <= {measurement.dt:.6g} s (at most "
+            f"{DT_COARSE_FACTOR:g} x the log step)",
+            key="model.dt",
+        )
+    if steps * n > MAX_STEP_DOFS:
+        raise ConfigError(
+            f"dt = {model.dt:g} s over the {duration:.6g} s simulation is {steps:.3g} time steps "
+            f"x {n} DOFs = {steps * n:.3g} (limit {MAX_STEP_DOFS:.0e}): one simulation would "
+            "take minutes and a fit hours; use a larger dt or a shorter segment",
+            key="model.dt",
+        )
+    if measurement is None:
+        return
+    from ..model.modal import undamped_modes
+
+    K, _ = model.stiffness_damping()
+    w, _ = undamped_modes(np.diag(model.mass_diagonal()), K)
+    f = np.sort(w[np.isfinite(w)]) / (2 * np.pi)
+    f = f[f > 1e-6 * max(float(f.max()) if f.size else 1.0, 1e-300)]
+    hp = measurement.spec.filter.highpass_hz
+    if hp is not None:
+        f = f[f >= hp]
+    if not f.size:
+        return
+    seg = measurement.segment_end_s - measurement.segment_start_s
+    need = MIN_PERIODS / float(f[0])
+    if seg < need * (1 - 1e-9):
+        raise ConfigError(
+            f"the compared segment is {seg:.4g} s, shorter than {MIN_PERIODS:g} periods "
+            f"({need:.4g} s) of the model's lowest mode of interest ({f[0]:.4g} Hz"
+            + (f", the lowest above highpass_hz = {hp:g}" if hp is not None else "")
+            + "): the data cannot tell its stiffness; give a longer segment "
+            f"(segment.duration_s >= {need:.3g}) or a highpass_hz above {f[0]:.3g} Hz",
+            key=f"{measurement.spec.key}.segment",
+        )
 
 
 def _measurement(cfg: Config, spec: Any) -> Any:

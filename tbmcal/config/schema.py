@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,13 +62,20 @@ class Config:
         raise ConfigError(f"file not found: {value} (looked for {tried})", key=key, file=self.file)
 
     def run_dir(self, out: str | None = None) -> Path:
-        """--out, else output.dir, else reports/<name>/ (relative to the working directory)."""
+        """--out (relative to the working directory), else output.dir (relative to the
+        config's folder), else reports/<name>/ (relative to the working directory).
+
+        ConfigError (naming ``--out`` or ``output.dir``) when the directory cannot be made:
+        the path or one of its parents is a file, or the nearest existing folder is not
+        writable."""
         if out:
-            return Path(out)
+            return check_out_dir(out, "--out")
         o = self.data.get("output") or {}
         if o.get("dir"):
-            return Path(o["dir"])
-        return Path("reports") / self.name
+            d = Path(o["dir"])
+            return check_out_dir(d if d.is_absolute() else self.base_dir / d, "output.dir",
+                                 file=self.file)  # fmt: skip
+        return check_out_dir(Path("reports") / self.name, "name", file=self.file)
 
     def with_data(self, data: Mapping[str, Any]) -> Config:
         return Config(data, self.path, self.sha256)
@@ -83,9 +91,7 @@ def load_config(path: str | Path) -> Config:
         )
     try:
         check_keys(data, "", TOP_KEYS, required=("model",))
-        if "name" in data:
-            as_str(data["name"], "name")
-        check_keys(data.get("output") or {}, "output", ("dir",))
+        check_top_values(data)
     except (ConfigError, DataError) as exc:
         raise exc.located(file=str(path)) from None
     return Config(data, path, hashlib.sha256(path.read_bytes()).hexdigest())
@@ -94,5 +100,62 @@ def load_config(path: str | Path) -> Config:
 def config_from_dict(data: Mapping[str, Any], base_dir: str | Path | None = None) -> Config:
     """A Config from an in-memory mapping (paths relative to ``base_dir`` or the cwd)."""
     check_keys(data, "", TOP_KEYS, required=("model",))
+    check_top_values(data)
     path = Path(base_dir) / "<memory>.yaml" if base_dir else None
     return Config(data, path, "")
+
+
+SEED_MAX = 2**32 - 1  # numpy's SeedSequence/RandomState take 0 .. 2**32 - 1
+
+
+def check_seed(value: Any, key: str) -> int:
+    """A seed: an integer 0 .. 2**32 - 1 (ConfigError naming ``key`` otherwise)."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= SEED_MAX:
+        raise ConfigError(f"expected a whole number 0 .. {SEED_MAX}, found {value!r}", key=key)
+    return int(value)
+
+
+def check_top_values(data: Mapping[str, Any]) -> None:
+    """``name`` (a plain name: it becomes the folder reports/<name>/), ``output.dir`` (inside
+    the config's folder, or absolute) and ``calibrate.seed``."""
+    if "name" in data:
+        name = as_str(data["name"], "name")
+        if name.strip() in (".", "..") or any(c in name for c in "/\\\0"):
+            raise ConfigError(
+                f"expected a plain name (it becomes the folder reports/<name>/), found {name!r}; "
+                "to write elsewhere use output.dir or --out",
+                key="name",
+            )
+    out = data.get("output") or {}
+    check_keys(out, "output", ("dir",))
+    if out.get("dir") is not None:
+        d = as_str(out["dir"], "output.dir")
+        if not Path(d).is_absolute() and os.path.normpath(d).split(os.sep)[0] == "..":
+            raise ConfigError(
+                f"{d!r} leaves the config's folder (a relative output.dir is taken from the "
+                "config's folder); give a folder inside it, an absolute path, or --out",
+                key="output.dir",
+            )
+    cal = data.get("calibrate")
+    if isinstance(cal, Mapping) and cal.get("seed") is not None:
+        check_seed(cal["seed"], "calibrate.seed")
+
+
+def check_out_dir(path: str | Path, key: str, file: str | None = None) -> Path:
+    """``path`` as an output directory that can be created and written; ConfigError naming
+    ``key`` (and the config ``file``) when it is a file, lies under a file or is read-only."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ConfigError(
+            f"{p}: expected a directory to write into, found a file", key=key, file=file
+        )
+    parent = p
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if parent.exists() and not parent.is_dir():
+        raise ConfigError(
+            f"{p}: cannot create the directory: {parent} is a file", key=key, file=file
+        )
+    if parent.exists() and not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(f"{p}: cannot write there: {parent} is not writable", key=key, file=file)
+    return p

@@ -355,6 +355,20 @@ def _nan_runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return starts, ends - starts
 
 
+def _bad_values(n_nan: int, n_inf: int) -> str:
+    """'3 NaN/missing values', '2 infinite values (inf: an overflow or an error code of the
+    logger?)' or both."""
+    parts = []
+    if n_nan or not n_inf:
+        parts.append(f"{n_nan} NaN/missing values")
+    if n_inf:
+        parts.append(
+            f"{n_inf} infinite value{'s' if n_inf != 1 else ''} (inf: an overflow or an "
+            "error code of the logger?)"
+        )
+    return " and ".join(parts)
+
+
 def clip_fraction(x: np.ndarray) -> float:
     """Fraction of samples sitting at the min or max rail: samples within 1e-9 of the range
     from a rail that belong to a run of at least 2 consecutive rail samples (a clipped
@@ -400,6 +414,31 @@ class Measurement:
                 raise self._unknown(c, f"{spec.key}.channels.{c}")
         if spec.align is not None:
             self._align()
+            if spec.start_s == 0 and spec.duration_s is None and spec.warmup_s is None:
+                self._aligned_window()
+
+    def _aligned_window(self) -> None:
+        """Without a segment, an aligned log is compared over the span every channel covers
+        after its time offset (a channel moved later by d has no data in its first d seconds;
+        moved earlier, in its last)."""
+        shifts = [o * self.fs for o in self.offsets.values() if o]
+        if not shifts:
+            return
+        i0 = max(0, int(np.ceil(max(shifts) - 1e-6)))
+        i1 = min(self.n, int(np.floor(self.n - 1 + min(0.0, min(shifts)) + 1e-6)) + 1)
+        if i1 - i0 < 2:
+            raise DataError(
+                f"after alignment no span is covered by every channel (offsets "
+                f"{min(self.offsets.values()):.6g} .. {max(self.offsets.values()):.6g} s on a "
+                f"{self.time[-1]:.6g} s log); check {self.spec.key}.align",
+                key=f"{self.spec.key}.align",
+                file=self._src,
+            )
+        self.segment = self.simulation = slice(i0, i1)
+        self.notes.append(
+            f"align: no segment given: compared over {self.time[i0]:.6g}-{self.time[i1 - 1]:.6g} "
+            "s, the span every aligned channel covers"
+        )
 
     # ------------------------------------------------------------------ time base
     def _uniform_positions(self) -> tuple[np.ndarray | None, int]:
@@ -537,8 +576,10 @@ class Measurement:
             starts, lengths = _nan_runs(bad)
             inserted = 0 if self._positions is None else self.n - self.record.n_samples
             n_bad = int(bad.sum()) - inserted
+            n_inf = int(np.isinf(x).sum())
+            what = _bad_values(n_bad - n_inf, n_inf)
             desc = (
-                f"{n_bad} NaN/missing values in {starts.size} runs; first at sample "
+                f"{what} in {starts.size} runs; first at sample "
                 f"{starts[0]} (t = {self.time[starts[0]]:.6g} s), longest run "
                 f"{lengths.max()} samples"
             )

@@ -60,7 +60,13 @@ def quality_table(record: Record, *, unit_ratio_tolerance: float = 0.25) -> pd.D
         elif r["clip_fraction"] > 0.01:
             w.append(f"clipped ({100 * r['clip_fraction']:.3g} % at rails)")
         if r["nan_count"]:
-            w.append(f"NaN ({r['nan_count']} in {r['nan_runs']} runs)")
+            n_inf = int(np.isinf(record.channels[df.at[i, "channel"]]).sum())
+            if n_inf < r["nan_count"]:
+                w.append(f"NaN ({r['nan_count'] - n_inf} of {r['nan_count']} bad values in "
+                         f"{r['nan_runs']} runs)" if n_inf else
+                         f"NaN ({r['nan_count']} in {r['nan_runs']} runs)")  # fmt: skip
+            if n_inf:
+                w.append(f"inf ({n_inf} infinite values)")
         others = [df.at[j, "rms_ac"] for j in cand if j != i]
         if i in cand and len(others) >= 1:
             ratio = r["rms_ac"] / float(np.median(others))

@@ -258,6 +258,22 @@ def _is_number(s: str, decimal: str) -> bool:
     return True
 
 
+def _utf16(head: bytes) -> str | None:
+    """The UTF-16 codec of a file's first bytes: its byte-order mark, else ASCII-range text
+    with a NUL in every other byte (little or big endian); None for anything else."""
+    if head.startswith((b"\xff\xfe", b"\xfe\xff")):
+        return "utf-16"
+    n = min(len(head), 4096) // 2 * 2
+    if n < 8:
+        return None
+    even, odd = head[0:n:2], head[1:n:2]
+    if odd.count(0) > 0.95 * len(odd) and even.count(0) < 0.05 * len(even):
+        return "utf-16-le"
+    if even.count(0) > 0.95 * len(even) and odd.count(0) < 0.05 * len(odd):
+        return "utf-16-be"
+    return None
+
+
 def _sniff_csv(path: Path, delimiter: str | None) -> _CsvLayout:
     src = str(path)
     limit = 1 << 18
@@ -269,17 +285,32 @@ def _sniff_csv(path: Path, delimiter: str | None) -> _CsvLayout:
         "this is not a text (CSV) file: it contains binary bytes; check the file and its extension",
         file=src,
     )
-    if b"\x00" in head:
+    utf16 = _utf16(head)
+    if utf16 is None and b"\x00" in head:
         raise binary
     encoding = "utf-8"
-    try:
-        text = head.decode("utf-8")
-    except UnicodeDecodeError as e:
-        if e.start < len(head) - 4:
-            encoding = "latin-1"
-            text = head.decode("latin-1")
-        else:
-            text = head[: e.start].decode("utf-8")
+    if utf16 is not None:  # a spreadsheet's "Unicode text" export
+        encoding = utf16
+        text = head[: len(head) // 2 * 2].decode(utf16, errors="ignore")
+        if len(head) == limit:
+            text = text[:-1]  # possibly half a surrogate pair
+        if text.startswith("\ufeff"):
+            text = text[1:]
+        if "\x00" in text:
+            raise DataError(
+                f"this looks like a UTF-16 text file ({utf16}) but holds NUL characters; "
+                "save it again as UTF-8 CSV",
+                file=src,
+            )
+    else:
+        try:
+            text = head.decode("utf-8")
+        except UnicodeDecodeError as e:
+            if e.start < len(head) - 4:
+                encoding = "latin-1"
+                text = head.decode("latin-1")
+            else:
+                text = head[: e.start].decode("utf-8")
     ctrl = sum(1 for c in text if ord(c) < 32 and c not in "\r\n\t\f\v")
     if ctrl > 0.01 * len(text):
         raise binary
@@ -377,6 +408,26 @@ def _pandas_csv(path: Path, lay: _CsvLayout, names: list[str] | None) -> pd.Data
     return pd.read_csv(path, engine="c", **kw)
 
 
+def _check_header(lay: _CsvLayout, path: Path, src: str) -> None:
+    """A column name given twice in the header is an error naming it (pandas would rename
+    the second one 'A1.1' and the config would silently read the first)."""
+    with open(path, encoding=lay.encoding, errors="replace") as f:
+        for _ in range(lay.header_line):
+            f.readline()
+        line = f.readline().rstrip("\r\n").lstrip("\ufeff")
+    fields = [c.strip().strip('"').strip() for c in _split(line, lay.delimiter)]
+    seen: dict[str, int] = {}
+    for i, c in enumerate(fields):
+        if c and c in seen:
+            raise DataError(
+                f"column '{c}' appears twice in the header (columns {seen[c] + 1} and {i + 1}, "
+                f"file line {lay.header_line + 1}); give each column its own name",
+                key=c,
+                file=src,
+            )
+        seen[c] = i
+
+
 def _xsens_units(name: str) -> str:
     for p, u in _XSENS_UNITS.items():
         if name.startswith(p):
@@ -416,6 +467,8 @@ def read_csv(path: str | Path, opts: ReadOptions | None = None) -> Record:
         df = _pandas_csv(path, lay, names)
     except (pd.errors.ParserError, UnicodeDecodeError) as e:
         raise DataError(f"cannot parse as CSV: {e}", file=src) from None
+    if lay.header_line is not None and names is None:
+        _check_header(lay, path, src)
     df.columns = [str(c).strip() for c in df.columns]
     dup = [c for c, k in Counter(df.columns).items() if k > 1]
     if dup:

@@ -252,21 +252,75 @@ def _damping(d: Any, key: str) -> Damping:
 
 
 def rigid_body_dofs(model: Model) -> list[list[str]]:
-    """DOF groups that move freely: one list of dominant DOFs per zero-stiffness mode."""
-    K, _ = model.stiffness_damping()
+    """DOF groups that move freely: one list of dominant DOFs per zero-stiffness mode.
+
+    Structural: the null space of the springs' gauges with k > 0 (each spring at unit
+    stiffness), so a very stiff spring or a very light body does not hide a path to ground
+    (that is an ill-conditioned model, :func:`check_conditioning`)."""
+    G = model.gauge_matrix()
+    k = np.array([s.k for s in model.springs], dtype=float)
+    active = G[k > 0] if len(k) else np.zeros((0, model.n_dofs))
+    w2, v = np.linalg.eigh(active.T @ active)
+    scale = max(float(np.max(np.abs(w2))), 1.0) if w2.size else 1.0
     m = model.mass_diagonal()
-    Kn = K / np.sqrt(np.outer(m, m))
-    w2, v = np.linalg.eigh(Kn)
-    scale = max(float(np.max(np.abs(w2))), 1.0)
     names = model.dof_names
     groups = []
     for j in np.flatnonzero(w2 < 1e-10 * scale):
-        share = v[:, j] ** 2
+        share = (np.sqrt(m) * v[:, j]) ** 2
         groups.append([names[i] for i in np.flatnonzero(share > 0.1 * share.max())])
     return groups
 
 
+#: eigenvalues of M^-1/2 K M^-1/2 below this fraction of the largest cannot be told from zero
+_RELATIVE_ZERO = 1e-10
+
+
+def check_conditioning(model: Model, key: str = "model") -> None:
+    """ConfigError when the stiffness-to-mass ratios span so many orders of magnitude that the
+    lowest (flexible) modes cannot be told from a rigid-body mode (k = 1e30 N/m, a 1e-30 kg
+    body): naming the most extreme value, a likely typo."""
+    K, _ = model.stiffness_damping()
+    m = model.mass_diagonal()
+    w2 = np.linalg.eigvalsh(K / np.sqrt(np.outer(m, m)))
+    scale = max(float(np.max(np.abs(w2))), 1.0)
+    numeric = int(np.sum(w2 < _RELATIVE_ZERO * scale))
+    if numeric <= len(rigid_body_dofs(model)):
+        return
+    values: list[tuple[str, float, str]] = []
+    explicit = model.template is None
+    for i, s in enumerate(model.springs):
+        if s.k > 0:
+            where = f"{key}.springs[{i}].k" if explicit else f"{key} (spring '{s.name}'.k)"
+            values.append((where, s.k, "N/m"))
+    for i, b in enumerate(model.bodies):
+        where = f"{key}.bodies[{i}].mass" if explicit else f"{key} (body '{b.name}'.mass)"
+        values.append((where, b.mass, "kg"))
+        for d, j in sorted(b.inertia.items()):
+            if j and j > 0:
+                w = f"{key}.bodies[{i}].inertia.{d}" if explicit else f"{key} (body '{b.name}')"
+                values.append((w, float(j), "kg·m²"))
+    by_unit: dict[str, list[float]] = {}
+    for _, v, u in values:
+        by_unit.setdefault(u, []).append(np.log10(v))
+    med = {u: float(np.median(x)) for u, x in by_unit.items()}
+    # what makes a mode too fast to resolve: a stiffness far above the others, a mass far below
+    sign = {"N/m": 1.0, "kg": -1.0, "kg·m²": -1.0}
+    where, v, u = max(values, key=lambda t: sign[t[2]] * (np.log10(t[1]) - med[t[2]]))
+    others = [10**x for x in by_unit[u]]
+    span = np.log10(scale / max(float(np.min(w2[w2 > 0])) if np.any(w2 > 0) else 1e-300, 1e-300))
+    raise ConfigError(
+        f"the model is numerically ill-conditioned: its stiffness/mass ratios span about "
+        f"{span:.0f} orders of magnitude, so its lowest modes cannot be told from a rigid-body "
+        f"mode; the most extreme value is {v:g} {u}"
+        + ("" if explicit else f" ({where.split(' (', 1)[1]}")
+        + f" (the model's values in {u} range "
+        f"{min(others):g} .. {max(others):g}); is it mistyped?",
+        key=where if explicit else f"{key}.parameters",
+    )
+
+
 def warn_rigid_body_modes(model: Model) -> None:
+    check_conditioning(model)
     for group in rigid_body_dofs(model):
         warnings.warn(
             f"no stiffness path to ground for {', '.join(group)}: the model has a "

@@ -142,10 +142,11 @@ def time_series(
         ae = fig.add_subplot(gs[i, 1])
         for ax, kind in ((az, "zoom"), (ae, "env")):
             for sig, name, style in (
-                # measured wide and underneath, so a close fit still shows both lines
-                (meas, "measured", {"color": C_MEAS, "lw": 2.2, "alpha": 0.55}),
-                (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": "--"}),
-                (after, "after", {"color": C_AFTER, "lw": 1.1}),
+                # the fit wide and underneath, the measured trace thin and on top: a close fit
+                # still shows both lines, and the data are never hidden by the model
+                (meas, "measured", {"color": C_MEAS, "lw": 0.9, "zorder": 4}),
+                (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": "--", "zorder": 2}),
+                (after, "after", {"color": C_AFTER, "lw": 2.4, "alpha": 0.6, "zorder": 3}),
             ):
                 if sig is None:
                     continue
@@ -191,13 +192,13 @@ def psd_overlay(
     axes = fig.subplots(rows, cols, squeeze=False)
     nper = int(min(len(t), 2 ** int(np.ceil(np.log2(max(fs * 4.0, 256))))))
     fmax = fs / 2
-    nat = [f for f in natural_hz if f is not None and 0 < f < fmax]
     for k, (label, meas, before, after) in enumerate(channels):
         ax = axes[k // cols][k % cols]
+        spectra: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for sig, name, style in (
-            (meas, "measured", {"color": C_MEAS, "lw": 1.1}),
-            (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": "--"}),
-            (after, "after", {"color": C_AFTER, "lw": 1.1}),
+            (meas, "measured", {"color": C_MEAS, "lw": 0.9, "zorder": 4}),
+            (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": "--", "zorder": 2}),
+            (after, "after", {"color": C_AFTER, "lw": 2.0, "alpha": 0.6, "zorder": 3}),
         ):
             if sig is None:
                 continue
@@ -205,12 +206,17 @@ def psd_overlay(
             if not np.isfinite(x).all() or not np.any(x):
                 continue
             f, p = welch(x, fs=fs, nperseg=nper)
+            spectra[name] = (f[1:], p[1:])
             ax.semilogy(f[1:], p[1:], label=name, **style)
+        (ylo, yhi), xhi = psd_limits(spectra, fmax)
+        nat = [f for f in natural_hz if f is not None and 0 < f < xhi]
         for j, fn in enumerate(nat):
             ax.axvline(
                 fn, color=C_TARGET, lw=0.8, ls=":", label="natural frequencies" if j == 0 else None
             )
-        ax.set_xlim(0, fmax)
+        ax.set_xlim(0, xhi)
+        if yhi > ylo > 0:
+            ax.set_ylim(ylo, yhi)
         ax.set_title(label)
         ax.set_xlabel("frequency (Hz)")
         ax.set_ylabel(f"PSD (({unit})²/Hz)")
@@ -219,6 +225,35 @@ def psd_overlay(
     for k in range(n, rows * cols):
         axes[k // cols][k % cols].set_visible(False)
     return _png(fig)
+
+
+#: decades of PSD shown below the data's peak (the dynamic range of a good accelerometer log)
+PSD_DECADES = 7.0
+
+
+def psd_limits(
+    spectra: Mapping[str, tuple[np.ndarray, np.ndarray]], fmax: float
+) -> tuple[tuple[float, float], float]:
+    """((y low, y high), x high) of a PSD panel: y from the data's (measured, else every
+    curve's) peak down to its floor, at most PSD_DECADES decades, so a filtered band's
+    roll-off or a model's 1e-20 tail does not squash the data to a line; x up to where the
+    data leave that range for good (a filter's stop band), else Nyquist."""
+    ref = [spectra["measured"]] if "measured" in spectra else list(spectra.values())
+    p_all = np.concatenate([p for _, p in spectra.values()]) if spectra else np.zeros(0)
+    p_ref = np.concatenate([p for _, p in ref]) if ref else np.zeros(0)
+    p_ref = p_ref[np.isfinite(p_ref) & (p_ref > 0)]
+    p_all = p_all[np.isfinite(p_all) & (p_all > 0)]
+    if not p_ref.size:
+        return (0.0, 0.0), fmax
+    hi = float(max(p_ref.max(), p_all.max())) * 3.0
+    floor = float(np.percentile(p_ref, 2)) / 3.0
+    lo = max(floor, hi * 10.0**-PSD_DECADES)
+    xhi = fmax
+    f, p = ref[0]
+    inside = f[p > hi * 10.0**-PSD_DECADES]  # beyond: a stop band below the range shown
+    if inside.size and inside.max() < 0.8 * fmax:
+        xhi = float(min(fmax, 1.15 * inside.max()))
+    return (lo, hi), xhi
 
 
 @_styled

@@ -20,9 +20,10 @@ import pandas as pd
 
 from tbmcal import __version__
 from tbmcal._io import atomic_write_bytes, atomic_write_text
+from tbmcal.exceptions import DataError
 
 from . import format as fm
-from .rundir import RUN_FILES, RunData, finite, load_run
+from .rundir import BATCH_FILES, RUN_FILES, RunData, finite, load_run
 
 IMAGE_DIR = "report_files"
 MAX_SIGNAL_PANELS = 12
@@ -154,6 +155,16 @@ def _status_notices(b: _Builder, run: RunData) -> None:
         msg = fit.get("message") or "no message recorded"
         items = tuple(f"missing: {f}" for f in missing)
         b.add(fm.Notice("error", "The fit failed.", f" {msg}", items))
+    elif status == "interrupted" and run.killed:  # fit.json says running, nobody holds the lock
+        n, best, _ = _best_so_far(run.history)
+        who = run.stale_lock or {}
+        text = f" Started {_utc(fit.get('started_utc'))}; the process"
+        text += f" (pid {who['pid']})" if who.get("pid") else ""
+        text += f" stopped without finishing (killed?) after {n} evaluations"
+        text += f", best objective {fm.fmt_num(best)}." if best is not None else "."
+        text += " Nothing finished is lost: rerun tbmcal fit with --resume to continue."
+        items = tuple(f"missing: {f}" for f in missing if f != "fit.json")
+        b.add(fm.Notice("warning", "The fit was interrupted (its process is gone).", text, items))
     elif status == "interrupted":
         msg = fit.get("message") or "interrupted"
         items = tuple(f"missing: {f}" for f in missing)
@@ -186,7 +197,7 @@ def _status_notices(b: _Builder, run: RunData) -> None:
         )
     for p in run.problems:
         b.add(fm.Notice("warning", "A file could not be read.", f" {p}"))
-    if status not in ("unknown", "running") and missing:
+    if status not in ("unknown", "running") and not run.killed and missing:
         b.warnings.extend(f"missing {f}" for f in missing)
     b.warnings.extend(run.problems)
 
@@ -273,11 +284,15 @@ def _summary(b: _Builder, run: RunData) -> None:
         n, best, _ = _best_so_far(run.history)
         rows.append(("evaluations so far", f"{n} (best objective {fm.fmt_num(best)})"))
     if "wall_time_s" in fit:
-        rows.append(("wall time", fm.fmt_duration(fit["wall_time_s"])))
+        rows.append(("wall time", fm.fmt_duration(fit["wall_time_s"]) + " (start to end of the "
+                     "fit: includes reading the data and, in a fresh process, the one-time "
+                     "numba compile of the kernels)"))  # fmt: skip
     ob, oa = finite(fit.get("objective_before")), finite(fit.get("objective_after"))
     if ob is not None or oa is not None:
         change = f" ({100 * (oa - ob) / ob:+.1f} %)" if ob and oa is not None else ""
-        rows.append(("objective before → after", f"{fm.fmt_num(ob)} → {fm.fmt_num(oa)}{change}"))
+        rows.append(("objective before → after",
+                     f"{fm.fmt_num(ob)} → {fm.fmt_num(oa)}{change} (before: the model at the "
+                     "config's own values; after: calibrated)"))  # fmt: skip
     if fit.get("config") or fit.get("config_sha256"):
         rows.append(
             ("config", f"{fit.get('config', '–')} (sha256 {_short_sha(fit.get('config_sha256'))})")
@@ -333,6 +348,8 @@ def _errors(b: _Builder, run: RunData, published: bool) -> None:
         )
     note = _METRIC_NOTES.get(str(run.fit.get("metric")), "")
     cap = f"{note}." if note else ""
+    cap += (" Before: the model with the config's own values (its model: section), not the "
+            "search start of the parameter table; after: the calibrated values.")  # fmt: skip
     if flagged:
         cap += " Highlighted rows got worse after calibration."
     b.add(
@@ -434,7 +451,7 @@ def _parameters(b: _Builder, run: RunData) -> None:
             (
                 "parameter",
                 "calibrated",
-                "initial",
+                "search start",
                 "lower",
                 "upper",
                 "scale",
@@ -444,9 +461,12 @@ def _parameters(b: _Builder, run: RunData) -> None:
             ),
             tuple(rows),
             "lrrrrllrl",
-            "Values in SI units. Bar: calibrated value (blue; red when flagged) and initial value "
-            "(circle) within the bounds, on a log axis for log-scale parameters. Sensitivity: "
-            "norm of the residuals' derivative in the optimizer's unit space.",
+            "Values in SI units. Search start: where the optimizer began (the parameter's "
+            "initial, else the middle of its bounds); it may differ from the config's model "
+            "value, which is what the error table's 'before' simulates. Bar: calibrated value "
+            "(blue; red when flagged) and search start (circle) within the bounds, on a log axis "
+            "for log-scale parameters. Sensitivity: norm of the residuals' derivative in the "
+            "optimizer's unit space.",
             frozenset(flagged),
             css_class="params",
         )
@@ -555,7 +575,8 @@ def _signals(b: _Builder, run: RunData, published: bool) -> None:
         what = (
             "simulated before (dashed) and after"
             if published
-            else "measured (black), simulated before (grey, dashed) and after (red)"
+            else "measured (thin black, drawn on top), simulated before (grey, dashed) and "
+            "after (wide red, underneath)"
         )
         b.figure(
             f"timeseries{suffix}",
@@ -631,7 +652,7 @@ def _batch(b: _Builder, run: RunData, render_runs: bool) -> None:
         b.figure(
             "drift",
             "Calibrated value of each parameter per log (shaded: lower–upper; red: flagged).",
-            lambda: _plots().drift(d),
+            lambda: _cached_png(run.path, "drift", "drift.csv") or _plots().drift(d),
         )
         if "flagged" in d:
             fl = d[d["flagged"].astype(str).str.lower().isin(["1", "true", "yes"])]
@@ -671,8 +692,10 @@ def _batch(b: _Builder, run: RunData, render_runs: bool) -> None:
         for rd in run.runs:
             status = "–"
             try:
-                sub = render_report(rd) if render_runs else None
-                status = sub.status if sub else load_run(rd).status
+                if render_runs and not report_is_current(rd):
+                    status = render_report(rd).status
+                else:  # unchanged since its report was rendered (a batch rerun): keep it
+                    status = _fit_status(rd)
                 rel = os.path.relpath(rd / "report.html", run.path)
                 link = fm.Link(rel, rel) if render_runs else "–"
             except Exception as exc:  # noqa: BLE001 - a broken run is listed, not fatal
@@ -680,6 +703,57 @@ def _batch(b: _Builder, run: RunData, render_runs: bool) -> None:
                 link = "–"
             rows.append((rd.name, status, link))
         b.add(fm.Table(("run", "status", "report"), tuple(rows), "lll"))
+
+
+def _fit_status(rd: Path) -> str:
+    """The status in a run directory's fit.json (without reading its other files)."""
+    import json
+
+    try:
+        fit = json.loads((rd / "fit.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "unknown"
+    return str(fit.get("status") or "unknown") if isinstance(fit, dict) else "unknown"
+
+
+def _cached_png(folder: Path, name: str, source: str) -> bytes | None:
+    """The figure ``name`` of the report already in ``folder`` when this tbmcal version drew
+    it after ``source`` (the file it is drawn from) last changed, else None (draw it)."""
+    png, src, html = folder / IMAGE_DIR / f"{name}.png", folder / source, folder / "report.html"
+    try:
+        if png.stat().st_mtime_ns < src.stat().st_mtime_ns or not _by_this_version(html):
+            return None
+        return png.read_bytes()
+    except OSError:
+        return None
+
+
+def _by_this_version(html: Path) -> bool:
+    """Whether report.html was generated by this tbmcal version (its footer says)."""
+    with open(html, "rb") as f:
+        f.seek(max(html.stat().st_size - 4096, 0))
+        tail = f.read().decode("utf-8", "replace")
+    return f"Generated by tbmcal {__version__} on" in tail
+
+
+def report_is_current(run_dir: str | Path) -> bool:
+    """True when ``run_dir``'s report.html and report.md were rendered by this tbmcal version
+    after every other file in the directory last changed (so rendering again would give the
+    same report, apart from its date)."""
+    d = Path(run_dir)
+    html, md = d / "report.html", d / "report.md"
+    try:
+        rendered = min(html.stat().st_mtime_ns, md.stat().st_mtime_ns)
+        if not _by_this_version(html):
+            return False
+        for p in d.iterdir():
+            if p.name in ("report.html", "report.md", IMAGE_DIR) or p.is_dir():
+                continue
+            if p.stat().st_mtime_ns > rendered:
+                return False
+    except OSError:
+        return False
+    return True
 
 
 # summary.csv columns the batch report leaves to the CSV (bookkeeping, not results)
@@ -727,6 +801,13 @@ def render_report(
     Raises DataError naming the path when run_dir does not exist.
     """
     run = load_run(run_dir)
+    known = (*RUN_FILES, *BATCH_FILES)
+    if not run.is_batch and not any((run.path / f).exists() for f in known):
+        raise DataError(
+            "not a run directory: it holds none of " + ", ".join(known) + " (expected a folder "
+            "written by tbmcal fit or tbmcal batch; an unfinished fit has at least fit.json)",
+            file=str(run.path),
+        )
     out_dir = Path(out) if out is not None else run.path
     b = build(run, render_runs=render_runs)
     now = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")

@@ -3,6 +3,10 @@
 Reading never repairs anything and never fails on a missing or unreadable file inside the
 directory: what is absent is listed in ``missing``, what could not be read in ``problems``, so
 that a running, failed or interrupted fit still renders. Only a missing directory is an error.
+
+A fit.json that says ``running`` is believed only while the run directory's lock (``.lock``,
+see tbmcal._lock) is held by a live process: a run killed without a chance to write its
+status (``kill -9``, a crash, a power cut) reads as ``interrupted`` (``killed`` is then true).
 """
 
 from __future__ import annotations
@@ -40,6 +44,16 @@ class RunData:
     runs: list[Path] = field(default_factory=list)  # batch: the run directories inside
     missing: list[str] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
+    #: the live process holding the run directory's lock (pid, host, ...), None when none does
+    holder: dict[str, Any] | None = None
+    #: the dead process's lock when a fit.json that says running was left by a killed run
+    stale_lock: dict[str, Any] | None = None
+
+    @property
+    def killed(self) -> bool:
+        """fit.json says running, but no live process holds the run directory: the run ended
+        without writing its status (killed)."""
+        return self.fit.get("status") == "running" and self.holder is None
 
     @property
     def is_batch(self) -> bool:
@@ -47,7 +61,10 @@ class RunData:
 
     @property
     def status(self) -> str:
-        """ok | failed | interrupted | running | batch | unknown (no readable fit.json)."""
+        """ok | failed | interrupted | running | batch | unknown (no readable fit.json); a
+        killed run (see ``killed``) is interrupted."""
+        if self.killed:
+            return "interrupted"
         if self.fit.get("status"):
             return str(self.fit["status"])
         return "batch" if self.is_batch else "unknown"
@@ -153,6 +170,11 @@ def load_run(run_dir: str | Path) -> RunData:
         data.drift = _read_csv(path / "drift.csv", data)
         data.runs = sorted(p.parent for p in path.glob("*/fit.json"))
         return data
+    from tbmcal._lock import LOCK_NAME, holder, read_lock
+
+    data.holder = holder(path)  # before fit.json: a run that finishes meanwhile reads as done
+    if data.holder is None:
+        data.stale_lock = read_lock(path / LOCK_NAME) or None
     data.fit = _read_json(path / "fit.json", data)
     data.errors = _read_csv(path / "errors.csv", data)
     data.history = _read_csv(path / "history.csv", data)

@@ -64,7 +64,10 @@ def test_rerun_skips_everything(first_run):
     before = {p: p.stat().st_mtime_ns for p in out.glob("*/fit.json")}
     res = run_batch(cfg, data, out=out, progress=False)
     assert res.fitted == 0
-    assert set(res.summary["status"]) == {"skipped"}
+    # an unchanged ok log reads skipped; one that failed before stays failed (issue 14)
+    st = res.summary.set_index("file")["status"]
+    assert st[CORRUPT_LOG] == "failed" and set(st.drop(CORRUPT_LOG)) == {"skipped"}
+    assert set(res.summary["this_run"]) == {"not retried (unchanged since the last run)"}
     assert {p: p.stat().st_mtime_ns for p in out.glob("*/fit.json")} == before
     # skipped rows keep the calibrated values, so drift is unchanged
     assert list(res.drift[res.drift["flagged"]]["log"]) == [DRIFT_LOG]
@@ -85,7 +88,8 @@ def test_changed_and_new_logs_are_calibrated(first_run, tmp_path):
     st = res.summary.set_index("file")["status"]
     assert st[TRUTH_LOGS[2]] == "ok" and st["2026-12-06T0800_new.csv"] == "ok"
     assert res.fitted == 2
-    assert (st.drop([TRUTH_LOGS[2], "2026-12-06T0800_new.csv"]) == "skipped").all()
+    assert (st.drop([TRUTH_LOGS[2], "2026-12-06T0800_new.csv", CORRUPT_LOG]) == "skipped").all()
+    assert st[CORRUPT_LOG] == "failed"  # not retried, and still failed (issue 14)
     state = json.loads((out / Path(TRUTH_LOGS[2]).stem / "batch.json").read_text())
     assert state["state"] == "done" and state["start_from"] == TRUTH_LOGS[0]
 

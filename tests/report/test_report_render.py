@@ -123,7 +123,10 @@ def test_in_progress_run(run_copy):
     (run_copy / "fit.json").write_text(json.dumps(RUNNING))
     for f in ("errors.csv", "signals.csv", "calibrated.yaml"):
         (run_copy / f).unlink()
-    out = render_report(run_copy)
+    from tbmcal._lock import RunLock
+
+    with RunLock(run_copy):  # a live fit holds its run directory (without: a killed run)
+        out = render_report(run_copy)
     assert out.status == "running"
     page = _page(out)
     text = " ".join(page.text)
@@ -151,9 +154,20 @@ def test_failed_run_names_the_failure_and_missing_files(tmp_path):
 
 
 def test_directory_without_fit_json(tmp_path):
+    (tmp_path / "history.csv").write_text("index,objective,status\n0,0.5,ok\n")
     out = render_report(tmp_path)
     assert out.status == "unknown"
     assert "No readable fit.json" in out.html.read_text(encoding="utf-8")
+
+
+def test_empty_or_foreign_directory_is_a_data_error(tmp_path):
+    """Nothing a fit or a batch writes: not a run directory (was: an 'unknown' report)."""
+    with pytest.raises(DataError, match="not a run directory"):
+        render_report(tmp_path)
+    (tmp_path / "notes.txt").write_text("hello\n")
+    with pytest.raises(DataError, match="not a run directory"):
+        render_report(tmp_path)
+    assert not (tmp_path / "report.html").exists()
 
 
 def test_missing_run_dir_is_a_data_error(tmp_path):

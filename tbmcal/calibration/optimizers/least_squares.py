@@ -139,7 +139,21 @@ class LeastSquares(Optimizer):
             fun, x0, jac=jac, bounds=(0.0, 1.0), method=self.method,
             xtol=self.xtol, ftol=self.ftol, gtol=self.gtol, max_nfev=10 * tr.max_evals + 10,
         )  # fmt: skip
-        return STATUS_CONVERGED if sol.status > 0 else STATUS_MAX_EVALS, str(sol.message)
+        return STATUS_CONVERGED if sol.status > 0 else STATUS_MAX_EVALS, self._words(sol)
+
+    def _words(self, sol: Any) -> str:
+        """scipy's termination message in an engineer's words (the tolerance it met)."""
+        words = {
+            1: f"converged: the gradient is flat (below gtol = {self.gtol:g})",
+            2: "converged: the last step improved the objective by less than "
+            f"{self.ftol:g} of its value (ftol)",
+            3: "converged: the parameters changed by less than "
+            f"{self.xtol:g} of the search range in the last step (xtol)",
+            4: "converged: the last step changed neither the objective (ftol = "
+            f"{self.ftol:g}) nor the parameters (xtol = {self.xtol:g}) noticeably",
+            0: "stopped: the evaluation budget was used up before convergence",
+        }
+        return words.get(int(sol.status), str(sol.message))
 
     def _direct(self, tr: Tracker, x0: np.ndarray) -> tuple[int, str]:
         n = len(x0)

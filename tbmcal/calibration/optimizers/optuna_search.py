@@ -3,7 +3,16 @@
 Storage: None keeps the study in memory; ``sqlite:///path/study.db`` (or any optuna/SQLAlchemy
 URL) and ``journal:PATH`` (optuna's JournalStorage on a file, safe for several local processes)
 persist it. A study is created with ``load_if_exists``: resuming counts the finished trials
-(complete or failed) toward ``max_evals`` and continues. Each round asks ``batch_size`` trials,
+(complete or failed) toward ``max_evals`` and continues.
+
+Resume replays: a sampler's random state is not in the storage, so continuing the stored study
+with a fresh sampler would draw other trials than the uninterrupted run. With a seed, a study
+that already has trials is therefore rebuilt: its finished trials are read into the cache, the
+study is emptied and the seeded search runs again from its first trial. Every trial the earlier
+run finished comes out of the cache (nothing is evaluated twice; in a fit the evaluation log
+also holds the trials a killed process had evaluated but not told), so the resumed study, its
+trials and the result are those of an uninterrupted run. Without a seed the stored study is
+continued as it is. Each round asks ``batch_size`` trials,
 evaluates them in one ``evaluate_batch`` call and tells the results; a non-finite objective is
 told as a FAIL trial (samplers skip it), a finite penalty is told as its value. The start point
 is enqueued as the first trial of a new study.
@@ -12,8 +21,11 @@ is enqueued as the first trial of a new study.
 from __future__ import annotations
 
 import importlib.util
+import signal
+import threading
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +36,7 @@ from tbmcal.exceptions import ConfigError
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
 from .base import IterationState, Optimizer, StopRequested, Tracker
 
-__all__ = ["SAMPLERS", "OptunaSearch", "make_storage"]
+__all__ = ["SAMPLERS", "OptunaSearch", "drop_study", "make_storage"]
 
 #: sampler name -> (optuna class name, package it needs beyond optuna or None)
 SAMPLERS: dict[str, tuple[str, str | None]] = {
@@ -66,6 +78,23 @@ def make_storage(url: str | None):
     if url.startswith("sqlite:///"):
         Path(url[len("sqlite:///") :]).parent.mkdir(parents=True, exist_ok=True)
     return optuna.storages.RDBStorage(url)
+
+
+def drop_study(url: str | None, study_name: str) -> int:
+    """Delete ``study_name`` from the storage at url (a fresh fit must not continue an old
+    study); returns how many trials it had (0: there was none)."""
+    import optuna
+
+    if url is None:
+        return 0
+    storage = make_storage(url)
+    try:
+        study = optuna.load_study(study_name=study_name, storage=storage)
+    except KeyError:
+        return 0
+    n = len(study.get_trials(deepcopy=False))
+    optuna.delete_study(study_name=study_name, storage=storage)
+    return n
 
 
 class OptunaSearch(Optimizer):
@@ -146,33 +175,46 @@ class OptunaSearch(Optimizer):
         n = int(problem.dim)
         names = _param_names(problem, n)
         dist = {nm: optuna.distributions.FloatDistribution(0.0, 1.0) for nm in names}
-        study = optuna.create_study(
-            study_name=self.study_name,
-            storage=make_storage(self.storage),
-            sampler=self.make_sampler(seed),
-            direction="minimize",
-            load_if_exists=True,
-        )
+        storage = make_storage(self.storage)
+
+        def create():
+            return optuna.create_study(
+                study_name=self.study_name,
+                storage=storage,
+                sampler=self.make_sampler(seed),
+                direction="minimize",
+                load_if_exists=True,
+            )
+
+        study = create()
         finished = (TrialState.COMPLETE, TrialState.FAIL)
         trials = study.get_trials(deepcopy=False)
         done = sum(t.state in finished for t in trials)
+        replay = bool(trials) and seed is not None
+        tr = Tracker(problem, budget, callback=callback, nfev0=0 if replay else done,
+                     phase=self.name)  # fmt: skip
+        _seed_tracker(tr, study, names, finished)
+        if replay:  # the seeded search again from its first trial, through the cache
+            with _storage_section():
+                optuna.delete_study(study_name=self.study_name, storage=storage)
+                study, trials = create(), []
         if not trials:
             study.enqueue_trial(dict(zip(names, (float(v) for v in x), strict=True)))
-        tr = Tracker(problem, budget, callback=callback, nfev0=done, phase=self.name)
-        _seed_tracker(tr, study, names, finished)
         status, message = STATUS_MAX_EVALS, f"max_evals={budget} trials finished"
         try:
             while tr.nfev < budget:
                 k = min(self.batch_size, budget - tr.nfev)
-                asked = [study.ask(dist) for _ in range(k)]
+                with _storage_section():
+                    asked = [study.ask(dist) for _ in range(k)]
                 X = np.array([[t.params[nm] for nm in names] for t in asked])
                 F = tr.evaluate(X)  # k <= remaining: never exhausts the budget
-                for t, f in zip(asked, F, strict=True):
-                    if np.isfinite(f):
-                        study.tell(t, float(f))
-                    else:
-                        study.tell(t, state=TrialState.FAIL)
-                tr.nfev = _count(study, finished)  # trials, not distinct points, count
+                with _storage_section():
+                    for t, f in zip(asked, F, strict=True):
+                        if np.isfinite(f):
+                            study.tell(t, float(f))
+                        else:
+                            study.tell(t, state=TrialState.FAIL)
+                    tr.nfev = _count(study, finished)  # trials, not distinct points, count
                 tr.iteration()
         except StopRequested:
             status, message = STATUS_CALLBACK, "stopped by the callback"
@@ -186,6 +228,31 @@ class OptunaSearch(Optimizer):
             study_name=self.study_name,
             resumed_trials=done,
         )
+
+
+@contextmanager
+def _storage_section() -> Iterator[None]:
+    """Ctrl-C or SIGTERM during a storage call (ask, tell) waits until it is done: the signal
+    is raised again right after, so the interrupt lands between trials, never inside a
+    database transaction (SQLAlchemy would print a traceback, the study could be left
+    half-written). Only in the main thread (where signal handlers run)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    signals = (signal.SIGINT, signal.SIGTERM)
+    saved = {s: signal.getsignal(s) for s in signals}
+    for s in signals:
+        if saved[s] not in (signal.SIG_IGN, None):
+            signal.signal(s, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        for s in signals:
+            if saved[s] is not None:
+                signal.signal(s, saved[s])
+        if caught:
+            signal.raise_signal(caught[0])
 
 
 def _key(x):
@@ -206,7 +273,8 @@ def _param_names(problem: Any, n: int) -> list[str]:
 
 
 def _seed_tracker(tr: Tracker, study, names: list[str], finished) -> None:
-    """Best point of a resumed study, so the result covers the earlier trials too."""
+    """The finished trials of a resumed study into the tracker's cache (a replay takes them
+    from there), and its best point, so the result covers the earlier trials too."""
     from optuna.trial import TrialState
 
     for t in study.get_trials(deepcopy=False):

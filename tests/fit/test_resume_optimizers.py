@@ -1,0 +1,107 @@
+"""Every optimizer's fit killed mid-run (SIGKILL, SIGTERM) and resumed equals the uninterrupted
+fit, and no point is evaluated twice: optuna (the seeded study is replayed through the cache),
+least squares (its residual vectors are read back from history_residuals.bin) and ``auto``'s
+staged strategy on a waveform target (smooth stage recomputed, least squares from the cache).
+Hooke-Jeeves: tests/fit/test_resume.py."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+from _helpers import CONFIGS, ROOT, run_cli
+
+CONFIG = str(CONFIGS / "synthetic_recovery.yaml")
+#: optimizer -> (extra arguments, history rows after which the run is killed)
+CASES = {
+    "optuna": (["--optimizer", "optuna", "--max-evals", "60"], 25),
+    "least-squares": (["--optimizer", "least-squares"], 30),
+    "auto": ([], 12),
+}
+
+
+def _args(name, out):
+    return ["fit", CONFIG, *CASES[name][0], "--quiet", "--out", str(out)]
+
+
+def _rows(path):
+    try:
+        return max(len(path.read_text().splitlines()) - 1, 0)
+    except FileNotFoundError:
+        return 0
+
+
+def _kill_after(name, out, sig):
+    proc = subprocess.Popen([sys.executable, "-m", "tbmcal.cli", *_args(name, out)], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 300
+    while _rows(out / "history.csv") < CASES[name][1]:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.005)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=300)
+    return proc.returncode, err
+
+
+def _points(history):
+    cols = [c for c in history.columns if c.startswith("unit.")]
+    return [tuple(r) for r in history[cols].to_numpy()]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    runs = {}
+
+    def get(name):
+        if name not in runs:
+            out = tmp_path_factory.mktemp(f"whole-{name}")
+            proc = run_cli(*_args(name, out))
+            assert proc.returncode == 0, proc.stderr
+            runs[name] = out
+        return runs[name]
+
+    return get
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["kill-9", "sigterm"])
+@pytest.mark.parametrize("name", list(CASES))
+def test_killed_fit_resumes_to_the_uninterrupted_result(tmp_path, uninterrupted, name, sig):
+    whole_dir = uninterrupted(name)
+    out = tmp_path / "run"
+    code, err = _kill_after(name, out, sig)
+    if sig == signal.SIGTERM:  # handled like Ctrl-C
+        assert code == 3, err
+        assert "--resume" in err and "Traceback" not in err
+        assert json.loads((out / "fit.json").read_text())["status"] == "interrupted"
+    else:
+        assert code == -signal.SIGKILL
+        assert json.loads((out / "fit.json").read_text())["status"] == "running"
+    done = pd.read_csv(out / "history.csv")
+    assert len(done) >= CASES[name][1]
+
+    proc = run_cli(*_args(name, out), "--resume")
+    assert proc.returncode == 0, proc.stderr
+    if sig == signal.SIGKILL:  # the dead run's lock is taken over, with a note
+        assert "took over the lock" in proc.stderr
+    resumed = json.loads((out / "fit.json").read_text())
+    whole = json.loads((whole_dir / "fit.json").read_text())
+    assert resumed["status"] == "ok"
+    assert resumed["objective_after"] == whole["objective_after"]
+    for p, spec in whole["parameters"].items():
+        assert resumed["parameters"][p]["value"] == spec["value"], p
+    assert resumed["nfev"] == whole["nfev"]
+    assert resumed["evaluations_this_run"] == whole["nfev"] - len(done)
+    hist = pd.read_csv(out / "history.csv")
+    points = _points(hist)
+    assert len(points) == len(set(points)), "an evaluation was repeated"
+    assert points[: len(done)] == _points(done)  # the finished rows are kept as they were
+    assert points == _points(pd.read_csv(whole_dir / "history.csv"))
+    assert hist["index"].tolist() == list(range(len(hist)))
+    assert not (out / ".lock").exists()
