@@ -706,14 +706,18 @@ def _batch(b: _Builder, run: RunData, render_runs: bool) -> None:
 
 
 def _fit_status(rd: Path) -> str:
-    """The status in a run directory's fit.json (without reading its other files)."""
+    """The status in a run directory's fit.json (without reading its other files); a run that
+    says running while no live process holds its lock was killed: interrupted."""
     import json
+
+    from tbmcal._lock import holder
 
     try:
         fit = json.loads((rd / "fit.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return "unknown"
-    return str(fit.get("status") or "unknown") if isinstance(fit, dict) else "unknown"
+    status = str(fit.get("status") or "unknown") if isinstance(fit, dict) else "unknown"
+    return "interrupted" if status == "running" and holder(rd) is None else status
 
 
 def _cached_png(folder: Path, name: str, source: str) -> bytes | None:

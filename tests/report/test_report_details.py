@@ -115,3 +115,21 @@ def test_plot_functions_return_png_bytes():
     x = np.sin(t)
     png = plots.psd_overlay(t, [("a", x, None, x)], unit="g")
     assert io.BytesIO(png).read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_batch_listing_calls_a_killed_log_interrupted(tmp_path):
+    """A log's fit.json that still says running with no live lock holder was killed."""
+    import json
+
+    from tbmcal._lock import RunLock
+    from tbmcal.report.render import _fit_status
+
+    rd = tmp_path / "log1"
+    rd.mkdir()
+    (rd / "fit.json").write_text(json.dumps({"status": "running"}))
+    assert _fit_status(rd) == "interrupted"
+    lock = RunLock(rd, "test").acquire()
+    try:
+        assert _fit_status(rd) == "running"
+    finally:
+        lock.release()
