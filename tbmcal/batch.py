@@ -324,8 +324,13 @@ def _optimizer_specs(
     cfg: Config, max_evals: int | None, warm: Any
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """(full, warm) optimizer specs (checked by :func:`_check_optimizer_specs`)."""
+    from .calibration.optimizers import optimizer_spec
+
     cal = cfg.data.get("calibrate") or {}
-    full = dict(cal.get("optimizer") or {"name": "auto"})
+    try:
+        full = optimizer_spec(cal)
+    except ConfigError as exc:
+        raise exc.located(file=cfg.file) from None
     if max_evals is not None:
         full.pop("n_trials", None)
         full["max_evals"] = as_int(max_evals, "max_evals", minimum=1)

@@ -43,7 +43,7 @@ from .calibration.objective import (
     Targets,
     parse_targets,
 )
-from .calibration.optimizers import get_optimizer
+from .calibration.optimizers import get_optimizer, optimizer_spec
 from .calibration.optimizers.least_squares import LeastSquares
 from .calibration.optimizers.optuna_search import OptunaSearch, drop_study
 from .calibration.optimizers.staged import Staged
@@ -284,9 +284,11 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
     cfg = config if isinstance(config, Config) else load_config(config)
     problem = build_problem(cfg)
     run_dir = cfg.run_dir(str(out) if out else None)
-    run_dir.mkdir(parents=True, exist_ok=True)
     cal = cfg.data.get("calibrate") or {}
-    opt_spec = dict(cal.get("optimizer") or {"name": "auto"})
+    try:
+        opt_spec = optimizer_spec(cal)
+    except ConfigError as exc:
+        raise exc.located(file=cfg.file) from None
     if optimizer:
         opt_spec = {"name": optimizer}
     if max_evals is not None:
@@ -303,6 +305,7 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         opt = get_optimizer(opt_spec)
     except ConfigError as exc:
         raise exc.located(file=cfg.file) from None
+    run_dir.mkdir(parents=True, exist_ok=True)  # after every check of the input: nothing left
 
     opt = _staged(problem, opt)
     lock = RunLock(run_dir, "tbmcal fit").acquire()  # RunLocked when a live run holds it

@@ -186,6 +186,8 @@ CASES = [
     Case("seed true in the config", _check(_set("calibrate", "seed", True)),
          ["hostile.yaml", "calibrate.seed"]),
     Case("--seed -1", _fit(None, "--seed", "-1"), ["--seed", "-1"]),
+    Case("optimizer neither a name nor a mapping", _fit(_set("calibrate", "optimizer", 5)),
+         ["hostile.yaml", "calibrate.optimizer", "found 5"]),
     Case("--seed beyond 2**32", _fit(None, "--seed", str(2**32)), ["--seed", str(2**32)]),
     Case("--seed not a number", _fit(None, "--seed", "one"), ["--seed"], code=2),
     Case("--storage mysql without its driver", _fit(None, "--storage", "mysql://u@localhost/db"),
@@ -386,3 +388,14 @@ def test_least_squares_says_why_it_stopped_in_words(tmp_path, capsys):
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+def test_a_bare_optimizer_name_is_accepted(tmp_path):
+    """``calibrate.optimizer: hooke-jeeves`` (a name, not a mapping) runs that optimizer."""
+    cfg = _config(tmp_path, SYNTH, _set("calibrate", "optimizer", "hooke-jeeves"))
+    assert main(["fit", str(cfg), "--out", str(tmp_path / "run"), "--max-evals", "4",
+                 "--quiet"]) == 0  # fmt: skip
+    import json
+
+    fit = json.loads((tmp_path / "run" / "fit.json").read_text())
+    assert fit["optimizer"]["name"] == "hooke-jeeves"

@@ -38,6 +38,7 @@ __all__ = [
     "Tracker",
     "get_optimizer",
     "make_storage",
+    "optimizer_spec",
 ]
 
 OPTIMIZERS: dict[str, type[Optimizer]] = {
@@ -94,6 +95,20 @@ OPTIONS: dict[str, dict[str, Any]] = {
     },
 }
 OPTIONS["global+refine"] = OPTIONS["auto"]
+
+
+def optimizer_spec(calibrate: Mapping[str, Any], key: str = "calibrate.optimizer") -> dict:
+    """The config's ``calibrate.optimizer`` as a mapping: absent -> ``{name: auto}``, a bare
+    name -> ``{name: NAME}``; anything else is a ConfigError naming the key."""
+    spec = calibrate.get("optimizer")
+    if spec is None:
+        return {"name": "auto"}
+    if isinstance(spec, str):
+        return {"name": spec}
+    if not isinstance(spec, Mapping):
+        raise ConfigError(f"expected an optimizer name or a mapping {{name: ..., ...}}, found "
+                          f"{spec!r}", key=key)  # fmt: skip
+    return dict(spec)
 
 
 def get_optimizer(spec: Mapping[str, Any] | str, key: str = "calibrate.optimizer") -> Optimizer:
