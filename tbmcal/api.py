@@ -31,9 +31,33 @@ def _config(config: str | Path | Config) -> Config:
 
 
 def read_params(path: str | Path) -> dict[str, float]:
-    """Calibrated values from a ``calibrated.yaml`` (its ``calibration.parameters`` block) or
-    from a flat YAML mapping ``{name: value}``."""
-    data = load_yaml(path)
+    """Calibrated values from a ``calibrated.yaml`` (its ``calibration.parameters`` block), a
+    flat YAML mapping ``{name: value}`` or a calibrated run directory (its fit.json's
+    ``parameters.NAME.value``, else its calibrated.yaml)."""
+    if Path(path).is_dir():
+        run_dir = Path(path)
+        if (run_dir / "fit.json").is_file():
+            import json
+
+            try:
+                data = json.loads((run_dir / "fit.json").read_text(encoding="utf-8"))
+            except (OSError, ValueError) as exc:
+                raise ConfigError(
+                    f"cannot read fit.json: {exc}", file=str(run_dir / "fit.json")
+                ) from None
+            data = data.get("parameters") if isinstance(data, Mapping) else None
+            path = run_dir / "fit.json"
+        elif (run_dir / "calibrated.yaml").is_file():
+            return read_params(run_dir / "calibrated.yaml")
+        else:
+            raise ConfigError(
+                "expected a calibrated run directory (with fit.json or calibrated.yaml), "
+                "a calibrated.yaml or a {name: value} YAML file",
+                key="--params",
+                file=str(run_dir),
+            )
+    else:
+        data = load_yaml(path)
     if isinstance(data, Mapping) and isinstance(data.get("calibration"), Mapping):
         values = data["calibration"].get("parameters")
     else:

@@ -43,12 +43,20 @@ Warm start (``warm_start``: reference | previous | none; default reference)
     ``start`` column says cold, warm or cold-fallback.
 
 Drift
-    Per parameter and ok log: the value and a band from the identifiability analysis
-    (``unit_std`` mapped through the bounds: log scale value·(hi/lo)^(±std), linear
-    value ± std·(hi−lo); empty when the data do not determine it). ``change_pct`` is relative
-    to the reference log (``reference``, else the first ok log); ``flagged`` is true when the
-    change exceeds ``threshold_pct`` (default 10) AND the value lies outside the reference's
-    band.
+    drift.csv, per parameter and ok log: the value, its 95 % interval (``lower``, ``upper``;
+    ``reference_lower``, ``reference_upper`` the reference's), ``change_pct`` relative to the
+    reference log (``reference``, else the first ok log) and ``z``, the change in units of the
+    combined uncertainty of the two estimates: z = (v − v_ref) / sqrt(σ² + σ_ref²), in log
+    space (ln v − ln v_ref) for a log-scale parameter. σ comes from fit.json
+    ``parameters.NAME``: a log-scale parameter's ``interval_95`` (half its log width / 1.96),
+    else ``std``, else ``interval_95``'s half-width / 1.96; a summary with neither (an old run
+    directory) falls back to the Gauss-Newton ``identifiability.unit_std`` mapped through the
+    bounds (:func:`physical_band`), which is far narrower than log-to-log scatter.
+    ``interval_source`` says which. ``flagged`` is true when |z| > 1.96 AND
+    |change_pct| ≥ ``drift_min_pct`` (default 0: the intervals alone decide); a parameter
+    without an interval (z empty) is flagged only on ``drift_min_pct`` when that is set.
+    ``threshold_pct`` is a deprecated alias of ``drift_min_pct`` (a FutureWarning). drift.png
+    draws each estimate with its interval as an error bar.
 
 Failures
     A log that cannot be read, lacks a channel or makes the model diverge is recorded as
@@ -68,7 +76,7 @@ Parallel
 Config section (optional; function arguments override it)::
 
     batch: {pattern: "*.csv", warm_start: reference, reference: 2026-12-01T0800_run.csv,
-            threshold_pct: 10, fallback_ratio: 2.0, poll_s: 30,
+            drift_min_pct: 0, fallback_ratio: 2.0, poll_s: 30,
             warm_optimizer: {name: hooke-jeeves, step: 0.05, max_evals: 200}}
 
 Progress (logs done / total, ETA) goes to stderr on a terminal only. ``watch=True`` keeps
@@ -89,6 +97,7 @@ import os
 import re
 import shutil
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -110,6 +119,7 @@ __all__ = [
     "BatchResult",
     "LogOutcome",
     "log_time",
+    "parameter_sigma",
     "physical_band",
     "run_batch",
 ]
@@ -119,6 +129,7 @@ BATCH_KEYS = (
     "pattern",
     "warm_start",
     "reference",
+    "drift_min_pct",
     "threshold_pct",
     "fallback_ratio",
     "poll_s",
@@ -131,7 +142,8 @@ DEFAULTS: dict[str, Any] = {
     "pattern": "*.csv",
     "warm_start": "reference",
     "reference": None,
-    "threshold_pct": 10.0,
+    "drift_min_pct": 0.0,
+    "threshold_pct": None,  # deprecated alias of drift_min_pct
     "fallback_ratio": 2.0,
     "poll_s": 30.0,
     "warm_optimizer": None,
@@ -307,7 +319,20 @@ def _options(cfg: Config, overrides: Mapping[str, Any]) -> dict[str, Any]:
             )
         if opts["reference"] is not None:
             opts["reference"] = as_str(opts["reference"], "batch.reference")
-        opts["threshold_pct"] = as_float(opts["threshold_pct"], "batch.threshold_pct",
+        if opts["threshold_pct"] is not None:
+            if "drift_min_pct" in section or overrides.get("drift_min_pct") is not None:
+                raise ConfigError(
+                    "give drift_min_pct only (threshold_pct is its deprecated alias)",
+                    key="batch.threshold_pct",
+                )
+            warnings.warn(
+                "batch.threshold_pct is deprecated: drift is flagged by the intervals of the "
+                "estimates (z-score); batch.drift_min_pct is the optional minimum change",
+                FutureWarning,
+                stacklevel=3,
+            )
+            opts["drift_min_pct"] = opts["threshold_pct"]
+        opts["drift_min_pct"] = as_float(opts["drift_min_pct"], "batch.drift_min_pct",
                                          nonnegative=True)  # fmt: skip
         opts["fallback_ratio"] = as_float(opts["fallback_ratio"], "batch.fallback_ratio",
                                           positive=True)  # fmt: skip
@@ -676,6 +701,7 @@ def run_batch(
     poll_s: float | None = None,
     warm_start: str | None = None,
     reference: str | None = None,
+    drift_min_pct: float | None = None,
     threshold_pct: float | None = None,
     fallback_ratio: float | None = None,
     warm_optimizer: Mapping[str, Any] | str | None = None,
@@ -698,6 +724,7 @@ def run_batch(
             "pattern": pattern,
             "warm_start": warm_start,
             "reference": reference,
+            "drift_min_pct": drift_min_pct,
             "threshold_pct": threshold_pct,
             "fallback_ratio": fallback_ratio,
             "poll_s": poll_s,
@@ -972,7 +999,7 @@ class _Context:
     def _write_tables(self, logs: list[LogOutcome], final: bool) -> BatchResult:
         summary = summary_frame(logs)
         ref = self._drift_reference(logs)
-        drift = drift_frame(logs, ref, self.opts["threshold_pct"])
+        drift = drift_frame(logs, ref, self.opts["drift_min_pct"])
         files = {"summary": self.out / "summary.csv", "drift": self.out / "drift.csv"}
         _write_if_changed(files["summary"], _csv(summary))
         drift_changed = _write_if_changed(files["drift"], _csv(drift))
@@ -1087,15 +1114,70 @@ def physical_band(value: float, std: float | None, bounds, scale: str) -> tuple[
     return value - std * (hi - lo), value + std * (hi - lo)
 
 
+#: the two-sided 95 % quantile of the normal distribution
+Z_95 = 1.959963984540054
+
+
+def parameter_sigma(p: Mapping[str, Any], unit_std: Any = None) -> tuple[float, float, float, str]:
+    """(lower, upper, sigma, source) of one fit.json parameter: its 95 % interval (SI) and
+    its standard deviation in the space drift is judged in (natural log of the value for a
+    log-scale parameter, SI otherwise).
+
+    Sources, first found: a log-scale parameter's two-sided ``interval_95`` (sigma = half its
+    width in log space / 1.96), ``std`` (SI; sigma = std / value on a log scale),
+    ``interval_95`` (half-width / 1.96), else the Gauss-Newton ``unit_std`` of the
+    identifiability analysis (:func:`physical_band`; the interval is ±1.96 of it). All NaN and
+    source "" when none is known (an undetermined parameter, an old run directory).
+    """
+    v = float(p["value"])
+    log = p.get("scale") == "log" and v > 0
+    iv = p.get("interval_95")
+    lo = hi = math.nan
+    if isinstance(iv, list | tuple) and len(iv) == 2 and all(_finite(x) for x in iv):
+        lo, hi = sorted((float(iv[0]), float(iv[1])))
+    has_iv = _finite(lo) and _finite(hi) and hi > lo
+    std = float(p["std"]) if _finite(p.get("std")) and float(p["std"]) > 0 else math.nan
+    if log and has_iv and lo > 0 and not p.get("one_sided"):
+        return lo, hi, (math.log(hi) - math.log(lo)) / (2 * Z_95), "interval_95"
+    if _finite(std):
+        sigma = std / v if log else std
+        if not has_iv:
+            lo, hi = _interval(v, sigma, log)
+        return lo, hi, sigma, "std"
+    if has_iv:
+        if log and lo > 0:
+            return lo, hi, (math.log(hi) - math.log(lo)) / (2 * Z_95), "interval_95"
+        return lo, hi, (hi - lo) / (2 * Z_95), "interval_95"
+    if unit_std is not None and _finite(unit_std) and float(unit_std) > 0:
+        b_lo, b_hi = (float(b) for b in p["bounds"])
+        if log and b_lo > 0:
+            sigma = abs(float(unit_std)) * math.log(b_hi / b_lo)
+        else:
+            sigma = abs(float(unit_std)) * (b_hi - b_lo)
+        lo, hi = _interval(v, sigma, log)
+        return lo, hi, sigma, "identifiability"
+    return math.nan, math.nan, math.nan, ""
+
+
+def _interval(v: float, sigma: float, log: bool) -> tuple[float, float]:
+    """The 95 % interval of a value with std ``sigma`` (in log space when ``log``)."""
+    if log:
+        return v * math.exp(-Z_95 * sigma), v * math.exp(Z_95 * sigma)
+    return v - Z_95 * sigma, v + Z_95 * sigma
+
+
 def drift_frame(
-    logs: list[LogOutcome], reference: str | None, threshold_pct: float
+    logs: list[LogOutcome], reference: str | None, drift_min_pct: float = 0.0
 ) -> pd.DataFrame:
-    """drift.csv: per ok log and parameter the value, its band and the change vs the reference."""
+    """drift.csv: per ok log and parameter the value, its 95 % interval, the change vs the
+    reference, the z-score of the change and the flag (see the module docstring)."""
     cols = ["log", "log_time", "parameter", "value", "lower", "upper", "reference",
-            "change_pct", "flagged"]  # fmt: skip
+            "reference_lower", "reference_upper", "change_pct", "z", "flagged",
+            "interval_source"]  # fmt: skip
     ok = [lg for lg in logs if lg.result == "ok" and lg.summary]
     ref = next((lg for lg in ok if lg.name == reference), None)
-    ref_band: dict[str, tuple[float, float, float]] = {}
+    nan4 = (math.nan, math.nan, math.nan, math.nan)
+    ref_est: dict[str, tuple[float, float, float, float]] = {}
     rows = []
     for lg in ([ref] if ref else []) + [lg for lg in ok if lg is not ref]:
         s = lg.summary or {}
@@ -1104,15 +1186,25 @@ def drift_frame(
             if p.get("fixed"):
                 continue
             v = float(p["value"])
-            lower, upper = physical_band(v, unit_std.get(name), p["bounds"], p.get("scale", ""))
+            lower, upper, sigma, source = parameter_sigma(p, unit_std.get(name))
+            log = p.get("scale") == "log"
             if lg is ref:
-                ref_band[name] = (v, lower, upper)
-            rv, rlo, rhi = ref_band.get(name, (math.nan, math.nan, math.nan))
+                ref_est[name] = (v, lower, upper, sigma)
+            rv, rlo, rhi, rsigma = ref_est.get(name, nan4)
             change = 100.0 * (v / rv - 1.0) if _finite(rv) and rv != 0 else math.nan
-            outside = not (rlo <= v <= rhi) if _finite(rlo) and _finite(rhi) else True
-            flagged = bool(
-                lg is not ref and _finite(change) and abs(change) > threshold_pct and outside
-            )
+            z = math.nan
+            if lg is not ref and _finite(rv) and _finite(sigma) and _finite(rsigma):
+                scale = math.hypot(sigma, rsigma)
+                if log and v > 0 and rv > 0:
+                    diff = math.log(v) - math.log(rv)
+                else:
+                    diff = v - rv
+                z = diff / scale if scale > 0 else math.nan
+            big = _finite(change) and abs(change) >= drift_min_pct
+            if _finite(z):
+                flagged = big and abs(z) > Z_95
+            else:  # no interval to judge by: only a minimum change, when one is set
+                flagged = big and drift_min_pct > 0
             rows.append(
                 {
                     "log": lg.name,
@@ -1122,8 +1214,12 @@ def drift_frame(
                     "lower": lower,
                     "upper": upper,
                     "reference": rv,
+                    "reference_lower": rlo,
+                    "reference_upper": rhi,
                     "change_pct": change,
-                    "flagged": flagged,
+                    "z": z,
+                    "flagged": bool(lg is not ref and flagged),
+                    "interval_source": source,
                     "_order": (lg.log_time, lg.name),
                 }
             )
@@ -1135,7 +1231,8 @@ def drift_frame(
 
 
 def plot_drift(drift: pd.DataFrame, path: str | Path) -> None:
-    """drift.png: value vs log time per parameter, with its band, reference and flags."""
+    """drift.png: value vs log time per parameter, each with its 95 % interval as an error
+    bar, the reference (and its interval) and the flags."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -1149,13 +1246,24 @@ def plot_drift(drift: pd.DataFrame, path: str | Path) -> None:
         axes[0].set_axis_off()
     for ax, name in zip(axes, params, strict=False):
         d = drift[drift["parameter"] == name]
-        t = pd.to_datetime(d["log_time"])
-        ax.fill_between(t, d["lower"], d["upper"], color="C0", alpha=0.25, step=None,
-                        label="band (identifiability)")  # fmt: skip
-        ax.plot(t, d["value"], "o-", color="C0", label="calibrated")
+        t = pd.DatetimeIndex(pd.to_datetime(d["log_time"]))
+        v = d["value"].to_numpy(dtype=float)
+        lo, hi = d["lower"].to_numpy(dtype=float), d["upper"].to_numpy(dtype=float)
+        has = np.isfinite(lo) & np.isfinite(hi)
+        ax.plot(t, v, "-", color="C0", lw=1, alpha=0.6)
+        ax.errorbar(t[has], v[has], yerr=[np.maximum(v[has] - lo[has], 0),
+                    np.maximum(hi[has] - v[has], 0)], fmt="o", color="C0", capsize=3,
+                    label="calibrated, 95 % interval")  # fmt: skip
+        if (~has).any():
+            ax.plot(t[~has], v[~has], "o", color="C0", mfc="none",
+                    label="calibrated (no interval)")  # fmt: skip
         ref = d["reference"].iloc[0]
         if _finite(ref):
             ax.axhline(ref, color="0.4", ls="--", lw=1, label="reference")
+            rlo, rhi = d["reference_lower"].iloc[0], d["reference_upper"].iloc[0]
+            if _finite(rlo) and _finite(rhi):
+                ax.axhspan(rlo, rhi, color="0.5", alpha=0.15, lw=0,
+                           label="reference's 95 % interval")  # fmt: skip
         f = d[d["flagged"].astype(bool)]
         if len(f):
             ax.plot(pd.to_datetime(f["log_time"]), f["value"], "x", color="C3", ms=10, mew=2,

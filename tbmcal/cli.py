@@ -121,6 +121,19 @@ def parser() -> argparse.ArgumentParser:
         metavar="V1,V2,...",
         help="comma-separated values in the parameter's unit (negative first: --values=-1,2)",
     )
+    p.add_argument(
+        "--params",
+        metavar="PATH",
+        help="calibrated values: calibrated.yaml, {name: value} YAML or a calibrated run "
+        "directory (fit.json: each RMS also gets a 95%% band from the fit's intervals)",
+    )
+    p.add_argument(
+        "--draws",
+        type=int,
+        default=50,
+        metavar="N",
+        help="parameter sets drawn from the fit for the bands (default 50)",
+    )
     _common(p, out="where to write (default: reports/<name>/sweep/)", seed=False)
     return ap
 
@@ -513,6 +526,8 @@ def cmd_sweep(args) -> int:
         args.config,
         args.param,
         args.values,
+        params=args.params,
+        draws=args.draws,
         out=args.out,
         progress=None if not args.quiet else False,
     )

@@ -20,7 +20,7 @@ import os
 import time
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -32,7 +32,7 @@ from . import __version__
 from ._io import atomic_write_text
 from ._lock import RunLock
 from ._progress import Progress
-from ._validate import check_keys, suggestion
+from ._validate import as_int, check_keys, suggestion
 from .calibration.evaluations import Evaluations
 from .calibration.identifiability import Identifiability, analyse, jacobian
 from .calibration.objective import (
@@ -48,12 +48,17 @@ from .calibration.optimizers.least_squares import LeastSquares
 from .calibration.optimizers.optuna_search import OptunaSearch, drop_study
 from .calibration.optimizers.staged import Staged
 from .calibration.space import ParameterSpace
+from .calibration.uncertainty import Uncertainty
 from .config import Config, Scenario, build_scenario, conditions_of, dump_yaml, load_config
 from .exceptions import ConfigError, DataError, FitWarning, TbmcalError, TbmcalWarning
 from .model import modal_analysis
 from .model_metrics import judge_fit
 
-CALIBRATE_KEYS = ("parameters", "optimizer", "seed")
+CALIBRATE_KEYS = ("parameters", "optimizer", "seed", "uncertainty")
+UNCERTAINTY_METHODS = ("auto", "laplace", "mcmc")
+UNCERTAINTY_KEYS = ("method", "n_walkers", "n_steps")
+#: auto runs mcmc only when its estimated cost (mean evaluation time × walkers × steps) is below
+MCMC_BUDGET_S = 60.0
 G0 = 9.80665
 
 
@@ -185,12 +190,44 @@ def build_problem(cfg: Config) -> Problem:
         if scenarios[0].model.template:
             _check_template_names(scenarios[0], params)
         space = ParameterSpace.from_config(params, known_names=names)
+        uncertainty_spec(cfg.data.get("calibrate") or {}, dim=space.dim)
         labels = [f"run{i + 1}" for i in range(len(scenarios))]
         conds = [_condition(sc, targets, lab) for sc, lab in zip(scenarios, labels, strict=True)]
         objective = _objective(scenarios, conds, targets)
     except (ConfigError, DataError) as exc:
         raise exc.located(file=cfg.file) from None
     return Problem(cfg, scenarios, objective, space, unit, factor)
+
+
+def uncertainty_spec(cal: Mapping[str, Any], dim: int | None = None) -> dict[str, Any]:
+    """``calibrate.uncertainty`` validated: {method, n_walkers (None: the sampler's default),
+    n_steps}; ConfigError naming the key (and the nearest valid name) otherwise. dim: the
+    number of free parameters (n_walkers must be even and ≥ 2·dim)."""
+    key = "calibrate.uncertainty"
+    raw = cal.get("uncertainty")
+    raw = {} if raw is None else raw
+    if isinstance(raw, str):
+        raw = {"method": raw}
+    check_keys(raw, key, UNCERTAINTY_KEYS)
+    method = raw.get("method", "auto")
+    if method not in UNCERTAINTY_METHODS:
+        raise ConfigError(
+            f"unknown method {method!r}; {suggestion(str(method), UNCERTAINTY_METHODS)}",
+            key=f"{key}.method",
+        )
+    if method == "mcmc" and not _mcmc_available():
+        raise ConfigError("method mcmc is not available", key=f"{key}.method")
+    walkers = raw.get("n_walkers")
+    out = {
+        "method": method,
+        "n_walkers": None if walkers is None else as_int(walkers, f"{key}.n_walkers", minimum=2),
+        "n_steps": as_int(raw.get("n_steps", 1000), f"{key}.n_steps", minimum=1),
+    }
+    k = out["n_walkers"]
+    if k is not None and (k % 2 or (dim is not None and k < 2 * dim)):
+        need = f"an even number ≥ 2 × {dim} free parameters" if dim else "an even number"
+        raise ConfigError(f"n_walkers must be {need}, found {k}", key=f"{key}.n_walkers")
+    return out
 
 
 def _objective(scenarios: list[Scenario], conds: list[Condition], targets: Targets) -> Any:
@@ -390,7 +427,7 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         else:
             x_best = space.x0()
         summary, errors = _summarise(
-            problem, x_best, result, evals, status, message, opt, started, t0, seed
+            problem, x_best, result, evals, status, message, opt, started, t0, seed, run_dir
         )
         _write_outputs(problem, run_dir, summary, errors, x_best)
     finally:
@@ -511,6 +548,7 @@ def _summarise(
     started: datetime,
     t0: float,
     seed: Any,
+    run_dir: Path | None = None,
 ) -> tuple[dict, pd.DataFrame]:
     space, objective = problem.space, problem.objective
     before, after = objective.evaluate([{}, space.targets(x_best)])
@@ -519,9 +557,14 @@ def _summarise(
         return np.stack([e.residuals for e in objective.evaluate([space.targets(x) for x in X])])
 
     ident: Identifiability | None = None
+    unc: Uncertainty | None = None
     if after.ok and space.dim:
+        tj = time.monotonic()
         J = jacobian(residuals_batch, x_best)
+        eval_s = (time.monotonic() - tj) / (2 * space.dim)
         ident = analyse(space.free_names, x_best, J, after.residuals)
+        unc = _uncertainty(problem, x_best, J, after.residuals, ident, residuals_batch, eval_s,
+                           seed, run_dir if status == "ok" else None)  # fmt: skip
     values = space.values(x_best)
     params = {}
     for p in space.names:
@@ -537,6 +580,8 @@ def _summarise(
         if ident is not None and p in ident.names:
             params[p]["at_bound"] = p in ident.at_bound
             params[p]["determined"] = p in ident.determined
+        if unc is not None and p in unc.names:
+            params[p].update(unc.parameter(p))
     errors = _error_table(problem, before, after)
     ok = status == "ok" and after.ok
     residuals = None
@@ -589,12 +634,147 @@ def _summarise(
             "dt": problem.scenarios[0].model.dt,
         },
         "identifiability": ident.to_dict() if ident is not None else None,
+        "uncertainty": unc.to_dict() if unc is not None else None,
         "phases": _phases(space, result),
         "verdict": verdict.to_dict(),
         "natural_frequencies_hz": [round(float(f), 6) for f in freqs[:30]],
         "ok": ok,
     }
     return summary, errors
+
+
+def _uncertainty(
+    problem: Problem,
+    x: np.ndarray,
+    J: np.ndarray,
+    r: np.ndarray,
+    ident: Identifiability,
+    residuals_batch: Callable[[np.ndarray], np.ndarray],
+    eval_s: float,
+    seed: Any,
+    run_dir: Path | None,
+) -> Uncertainty:
+    """The parameters' intervals by ``calibrate.uncertainty.method`` (auto: laplace, and mcmc
+    when the posterior may be far from Gaussian and sampling fits MCMC_BUDGET_S). run_dir None
+    (an interrupted fit): laplace only."""
+    from .calibration import uncertainty as uq
+
+    space, obj = problem.space, problem.objective
+    spec = uncertainty_spec(problem.config.data.get("calibrate") or {})
+    blocks = None
+    if obj.targets.metric == "waveform":  # one block of samples per sensor and condition
+        blocks = [c.measured.shape[1] for c in obj.conditions for _ in c.sensors]
+    base = uq.laplace(space.free_names, x, J, r, space.from_unit, blocks=blocks,
+                      undetermined=ident.undetermined)  # fmt: skip
+    warns = list(base.warnings)
+    fs = [c.fs for c in obj.conditions if c.fs]
+    model = problem.scenarios[0].model
+    free = [space[n] for n in space.free_names]
+    lo_b, hi_b = np.array([p.lo for p in free]), np.array([p.hi for p in free])
+    bias = np.zeros(space.dim)
+    if fs and obj.targets.metric not in MODEL_METRICS:
+        bias = _step_bias(problem, x, J, r)
+        base = uq.widen(base, bias, lo_b, hi_b)
+        pct = {n: round(100 * float(b), 6) for n, b in zip(space.free_names, bias, strict=True)}
+        base = base.replace(extra={"discretisation": {"dt": model.dt, "bias_pct": pct}})
+        if np.max(np.abs(bias)) > uq.DISCRETISATION_LIMIT:
+            worst = max(pct, key=lambda n: abs(pct[n]))
+            warns.append(
+                f"the step model.dt = {model.dt:g} s biases the estimates (up to "
+                f"{pct[worst]:+.2g} % on {worst}, from a rerun at dt/2); the intervals include "
+                "it, a smaller model.dt removes it"
+            )
+    n_walkers = spec["n_walkers"] or max(2 * space.dim + 2, 16)  # mcmc.default_walkers
+    cost = eval_s * n_walkers * spec["n_steps"]
+    method, reason = spec["method"], "configured"
+    if run_dir is None and method != "laplace":
+        method, reason = "laplace", "the fit did not finish: laplace only"
+    if method == "auto":
+        why = uq.needs_sampling(base, x, ident.correlation)
+        if not why:
+            method = "laplace"
+            reason = "auto: near-Gaussian (nothing near a bound, no strong correlation)"
+        elif cost > MCMC_BUDGET_S:
+            method = "laplace"
+            reason = f"auto: {'; '.join(why)}; mcmc would take ~{cost:.0f} s (budget "
+            reason += f"{MCMC_BUDGET_S:g} s)"
+        elif not _mcmc_available():
+            method = "laplace"
+            reason = f"auto: {'; '.join(why)}, but mcmc is not available"
+        else:
+            method, reason = "mcmc", f"auto: {'; '.join(why)} (mcmc ~{cost:.0f} s)"
+    if method == "laplace":
+        return base.replace(reason=reason, warnings=tuple(warns))
+    if not _mcmc_available():
+        raise ConfigError("method mcmc is not available", key="calibrate.uncertainty.method",
+                          file=problem.config.file)  # fmt: skip
+    from .calibration import mcmc
+
+    m, s2 = base.n_residuals, base.noise_std**2
+    beta = base.n_effective / m / max(s2, 1e-300)
+
+    def log_prob_batch(X: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        out = np.full(X.shape[0], -np.inf)
+        inside = np.all((X >= 0.0) & (X <= 1.0), axis=1)
+        if inside.any():
+            R = residuals_batch(X[inside])
+            out[inside] = -0.5 * beta * np.sum(R**2, axis=1)
+        return out
+
+    state = run_dir / "mcmc_state.npz" if run_dir is not None else None
+    kw = {"n_walkers": spec["n_walkers"], "n_steps": spec["n_steps"],
+          "seed": seed if isinstance(seed, int) else None}  # fmt: skip
+    try:
+        post = mcmc.sample(log_prob_batch, np.asarray(x, dtype=float), checkpoint=state, **kw)
+    except ValueError:
+        if state is None or not state.exists():
+            raise
+        state.unlink()  # another run's chain (other optimum or settings): sample afresh
+        post = mcmc.sample(log_prob_batch, np.asarray(x, dtype=float), checkpoint=state, **kw)
+    u = uq.from_samples(space.free_names, x, post.samples, space.from_unit, base)
+    u = uq.widen(u, bias, lo_b, hi_b)
+    rhat = np.nan_to_num(np.asarray(post.rhat, dtype=float), nan=np.inf)
+    if rhat.size and rhat.max() > 1.1:
+        warns.append(f"mcmc has not converged (max R-hat {rhat.max():.3g} > 1.1): raise "
+                     "calibrate.uncertainty.n_steps")  # fmt: skip
+    extra = {**base.extra, "mcmc": post.to_dict()}
+    return u.replace(reason=reason, warnings=tuple(warns), extra=extra)
+
+
+def _step_bias(problem: Problem, x: np.ndarray, J: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Relative bias (n,) the step model.dt puts on each free parameter's estimate: the residuals
+    rerun at dt/2 give the discretisation error of the signals (Richardson, second order:
+    e(dt) ≈ 4/3 (r(dt) − r(dt/2))), mapped to the parameters by the Jacobian's pseudo-inverse.
+    From the Newmark period error of the highest mode below Nyquist when the rerun fails."""
+    from .calibration import uncertainty as uq
+
+    space, obj = problem.space, problem.objective
+    dt = problem.scenarios[0].model.dt
+    try:
+        data = copy.deepcopy(dict(problem.config.data))
+        data["model"]["dt"] = dt / 2
+        fine = build_problem(replace(problem.config, data=data))
+        ev = fine.objective.evaluate([space.targets(x)])[0]
+        if not ev.ok or ev.residuals.shape != r.shape:
+            raise ValueError(ev.message or "another residual size")
+    except (TbmcalError, ValueError, KeyError, TypeError):
+        model = problem.scenarios[0].model_for(space.targets(x))[0]
+        fs = min(c.fs for c in obj.conditions)
+        rel = uq.discretisation_bias(dt, modal_analysis(model).frequencies_hz, 0.5 * fs)
+        return np.full(space.dim, rel)
+    shift = np.linalg.pinv(J) @ (4.0 / 3.0 * (r - ev.residuals))
+    v0 = space.from_unit(x)
+    v1 = space.from_unit(np.clip(x + shift, 0.0, 1.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(v0 != 0, v1 / v0 - 1.0, 0.0)
+    return np.nan_to_num(rel)
+
+
+def _mcmc_available() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("tbmcal.calibration.mcmc") is not None
 
 
 def _phases(space: ParameterSpace, result: Any) -> list[dict[str, Any]]:
@@ -670,7 +850,7 @@ def signals_frame(problem: Problem, x_best: np.ndarray) -> pd.DataFrame:
     return df if len(obj.conditions) > 1 else df.drop(columns="condition")
 
 
-def _markdown(df: pd.DataFrame, title: str) -> str:
+def _markdown(df: pd.DataFrame, title: str, parameters: Mapping[str, Any] | None = None) -> str:
     cols = list(df.columns)
     lines = [
         f"# {title}",
@@ -687,7 +867,28 @@ def _markdown(df: pd.DataFrame, title: str) -> str:
             else:
                 cells.append(str(v))
         lines.append("| " + " | ".join(cells) + " |")
+    if parameters:
+        lines += _parameter_lines(parameters)
     return "\n".join(lines) + "\n"
+
+
+def _parameter_lines(parameters: Mapping[str, Any]) -> list[str]:
+    """errors.md's parameter table: value, 95 % interval, std and flags (SI)."""
+    lines = ["", "## Parameters", "", "| parameter | value | 95 % interval | std | note |",
+             "|---|---|---|---|---|"]  # fmt: skip
+    for name, p in parameters.items():
+        iv = p.get("interval_95")
+        interval = f"[{iv[0]:.6g}, {iv[1]:.6g}]" if iv and None not in iv else "–"
+        std = f"{p['std']:.3g}" if p.get("std") is not None else "–"
+        note = []
+        if p.get("fixed"):
+            note.append("fixed")
+        if p.get("one_sided"):
+            note.append(f"one-sided (reaches the {p['one_sided']} bound)")
+        if p.get("undetermined"):
+            note.append("not determined: interval = bounds")
+        lines.append(f"| {name} | {p['value']:.6g} | {interval} | {std} | {', '.join(note)} |")
+    return lines
 
 
 def calibrated_config(
@@ -787,12 +988,26 @@ def _write_outputs(
         "finished_utc": summary["finished_utc"],
         "verdict": {k: summary["verdict"][k] for k in ("status", "reasons")},
     }
+    params = summary["parameters"]
+    if any("interval_95" in v for v in params.values()):
+        calibration["interval_95"] = {
+            k: v["interval_95"] for k, v in params.items() if "interval_95" in v
+        }
+        sides = {k: v["one_sided"] for k, v in params.items() if v.get("one_sided")}
+        if sides:
+            calibration["one_sided"] = sides
+        u = summary.get("uncertainty") or {}
+        calibration["uncertainty"] = {
+            k: u[k] for k in ("method", "reason", "n_effective", "noise_std", "warnings") if k in u
+        }
     calibration = json.loads(json.dumps(calibration, default=_plain))
     cal = calibrated_config(problem, values, run_dir, calibration)
     buf = io.StringIO()
     errors.to_csv(buf, index=False, float_format="%.6g")
     atomic_write_text(run_dir / "errors.csv", buf.getvalue())
-    atomic_write_text(run_dir / "errors.md", _markdown(errors, f"Errors: {problem.config.name}"))
+    atomic_write_text(
+        run_dir / "errors.md", _markdown(errors, f"Errors: {problem.config.name}", params)
+    )
     atomic_write_text(run_dir / "calibrated.yaml", dump_yaml(cal))
     buf = io.StringIO()
     signals_frame(problem, x_best).to_csv(buf, index=False, float_format="%.7g")

@@ -22,12 +22,28 @@ parameter changes the excitation, so every value builds its own scenario. A valu
 simulation diverges is a row with status ``failed``; a value the model or generator rejects
 (a negative stiffness, a penetration above the cutter radius) is a ConfigError naming
 ``--values``.
+
+Calibrated values (``--params``): a calibrated.yaml, a YAML mapping ``{name: value}`` or a
+calibrated run directory (its fit.json) sets the model before the swept value is applied (the
+swept value wins when it is one of them). With a run directory, every swept RMS also gets a
+95 % prediction band: ``draws`` (default 50) parameter sets are drawn from the fit's Gaussian —
+per parameter the std of fit.json ``parameters.NAME`` (``interval_95`` / ``std``, else the
+identifiability ``unit_std``, as drift uses them: :func:`tbmcal.batch.parameter_sigma`), in
+log space for a log-scale parameter, correlated by ``identifiability.correlation`` when
+fit.json has it, clipped into the bounds; a parameter without a std stays at its value — and
+run with every value through the same batch evaluation. When the run directory holds the
+fit's MCMC samples (``mcmc_state.npz`` and fit.json ``uncertainty.mcmc``), the sets are picked
+from the posterior samples after burn-in instead (:func:`mcmc_parameters`). The band is the
+2.5 and 97.5 percentiles of the draws' RMS (``<sensor>_lo``, ``<sensor>_hi`` in sweep.csv,
+shaded in sweep.png; the line stays the calibrated values' RMS). ``seed`` makes the draws
+repeatable.
 """
 
 from __future__ import annotations
 
 import copy
 import io
+import json
 import math
 import re
 import time
@@ -378,6 +394,13 @@ class SweepResult:
     run_dir: Path
     files: list[Path] = field(default_factory=list)
     wall_time_s: float = 0.0
+    #: the 95 % band (2.5 / 97.5 percentiles of the drawn parameter sets' RMS), like rms
+    lo: np.ndarray | None = None
+    hi: np.ndarray | None = None
+    #: draws per value that ran (``n_draws[i]``) of ``draws``
+    n_draws: list[int] = field(default_factory=list)
+    draws: int = 0
+    params_source: str = ""
 
     @property
     def n_failed(self) -> int:
@@ -394,6 +417,17 @@ class SweepResult:
                 },
                 "status": self.status[i],
                 "message": self.messages[i],
+                **(
+                    {
+                        "band_95": {
+                            s: _pair(self.lo[i, j], self.hi[i, j])
+                            for j, s in enumerate(self.sensors)
+                        },
+                        "draws_ok": self.n_draws[i],
+                    }
+                    if self.lo is not None and self.hi is not None
+                    else {}
+                ),
             }
             for i, v in enumerate(self.values)
         ]
@@ -408,6 +442,8 @@ class SweepResult:
             "units": dict(zip(self.sensors, self.units, strict=True)),
             "rows": self.table(),
             "failed": self.n_failed,
+            "params": self.params_source or None,
+            "draws": self.draws,
             "wall_time_s": self.wall_time_s,
             "files": [str(f) for f in self.files],
         }
@@ -435,7 +471,20 @@ class SweepResult:
             ]
             status = self.status[i] + (f" ({self.messages[i]})" if self.messages[i] else "")
             lines.append(f"{v:>{w0}.6g} " + " ".join(cells) + "  " + status)
+        if self.lo is not None and self.hi is not None:
+            lines.append(f"95 % bands from {self.draws} parameter sets drawn from "
+                         f"the fit of {self.params_source}:")  # fmt: skip
+            for i, v in enumerate(self.values):
+                cells = [
+                    ("-" if not np.isfinite(a) else f"{a:.4g}-{b:.4g}").rjust(w)
+                    for a, b, w in zip(self.lo[i], self.hi[i], widths, strict=True)
+                ]
+                lines.append(f"{v:>{w0}.6g} " + " ".join(cells))
         return "\n".join(lines)
+
+
+def _pair(a: float, b: float) -> list[float] | None:
+    return [float(a), float(b)] if np.isfinite(a) and np.isfinite(b) else None
 
 
 def _as_number(p: SweepParam, v: float, cfg: Config) -> float | int:
@@ -495,11 +544,18 @@ def _rejected(p: SweepParam, v: float, exc: ConfigError | DataError, cfg: Config
     )
 
 
+#: parameter sets drawn from a fit for the prediction bands
+DRAWS = 50
+
+
 def sweep(
     config: str | Path | Config,
     param: str,
     values: str | Sequence[float],
     *,
+    params: str | Path | Mapping[str, float] | None = None,
+    draws: int = DRAWS,
+    seed: int = 0,
     out: str | Path | None = None,
     progress: bool | None = None,
     write: bool = True,
@@ -507,8 +563,11 @@ def sweep(
     """Simulate the config at every value of ``param`` and write ``sweep.csv``/``sweep.png``.
 
     ``values`` is a list or ``"V1,V2,..."`` in the parameter's unit (SI for model values, the
-    generator's own units for load keys: ``penetration_mm`` in mm/rev). ``out`` is the run
-    directory (default ``<config run dir>/sweep``); progress: None = on a terminal only.
+    generator's own units for load keys: ``penetration_mm`` in mm/rev). ``params``: calibrated
+    values (a calibrated.yaml, a ``{name: value}`` YAML or mapping, or a run directory with a
+    fit.json, which adds 95 % bands from ``draws`` parameter sets; module docstring). ``out``
+    is the run directory (default ``<config run dir>/sweep``); progress: None = on a terminal
+    only.
     """
     t0 = time.monotonic()
     cfg = config if isinstance(config, Config) else load_config(config)
@@ -518,39 +577,201 @@ def sweep(
         base = build_scenario(cfg)
     p = resolve_param(cfg, param, base)
     numbers = [_as_number(p, v, cfg) for v in vals]
+    base_values, samples, source = parameter_sets(params, draws, seed)
+    _check_names(base, base_values, cfg)
+    sets = [base_values, *samples]
 
     sensors = [s.name for s in base.sensors]
     units = [UNITS[s.quantity] for s in base.sensors]
-    rms = np.full((len(vals), len(sensors)), np.nan)
+    rms_all = np.full((len(vals), len(sets), len(sensors)), np.nan)
     status = ["ok"] * len(vals)
     messages = [""] * len(vals)
-    bar = Progress("sweep", len(vals), "values", progress)
+    bar = Progress("sweep", len(vals) * len(sets), "runs" if samples else "values", progress)
 
-    def record(i: int, sc: Scenario, res: SimulationResult) -> None:
+    def record(i: int, d: int, sc: Scenario, res: SimulationResult) -> None:
         if res.ok:
-            rms[i] = _rms(sc, res)
-        else:
+            rms_all[i, d] = _rms(sc, res)
+        elif d == 0:
             status[i], messages[i] = "failed", res.message
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         if p.kind == "model":
-            _run_model_sweep(cfg, base, p, numbers, record, bar, status)
+            _run_model_sweep(cfg, base, p, numbers, sets, record, bar, status)
         else:
-            _run_load_sweep(cfg, p, numbers, record, bar, status)
+            _run_load_sweep(cfg, p, numbers, sets, record, bar, status)
     bar.close()
     _rewarn([*early, *caught], len(vals))
 
+    lo = hi = None
+    n_draws: list[int] = []
+    if samples:
+        drawn = rms_all[:, 1:]
+        ok = np.all(np.isfinite(drawn), axis=2)  # (values, draws)
+        n_draws = [int(k) for k in ok.sum(axis=1)]
+        lo = np.full((len(vals), len(sensors)), np.nan)
+        hi = lo.copy()
+        for i in range(len(vals)):
+            if ok[i].any():
+                lo[i], hi[i] = np.percentile(drawn[i, ok[i]], [2.5, 97.5], axis=0)
+            if n_draws[i] < len(samples) and status[i] == "ok":
+                messages[i] = f"{len(samples) - n_draws[i]} of {len(samples)} draws failed"
     run_dir = Path(out) if out else cfg.run_dir() / "sweep"
     result = SweepResult(
-        p, vals, sensors, units, rms, status, messages, run_dir, [], time.monotonic() - t0
-    )
+        p, vals, sensors, units, rms_all[:, 0], status, messages, run_dir, [],
+        time.monotonic() - t0, lo, hi, n_draws, len(samples), source,
+    )  # fmt: skip
     if write:
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(run_dir / "sweep.csv", sweep_csv(result))
         atomic_write_bytes(run_dir / "sweep.png", sweep_plot(result))
         result = _with_files(result, [run_dir / "sweep.csv", run_dir / "sweep.png"])
     return result
+
+
+def parameter_sets(
+    params: str | Path | Mapping[str, float] | None, draws: int = DRAWS, seed: int = 0
+) -> tuple[dict[str, float], list[dict[str, float]], str]:
+    """(calibrated values, drawn parameter sets, where from) of ``--params``: no draws unless
+    it is a run directory with a fit.json (then ``draws`` sets, see :func:`draw_parameters`)."""
+    if params is None:
+        return {}, [], ""
+    if isinstance(params, Mapping):
+        return {str(k): float(v) for k, v in params.items()}, [], "mapping"
+    from .api import read_params
+
+    path = Path(params)
+    values = read_params(path)
+    fit_json = path / "fit.json"
+    if not path.is_dir() or not fit_json.is_file():
+        return values, [], str(path)
+    try:
+        fit_summary = json.loads(fit_json.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"cannot read {fit_json}: {exc}", key="--params") from None
+    n = int(draws)
+    if n < 0:
+        raise ConfigError(f"expected a number >= 0, found {draws!r}", key="--draws")
+    sets = mcmc_parameters(path, fit_summary, n, seed, values)
+    if sets is not None:
+        return values, sets, f"{path} (mcmc samples)"
+    return values, draw_parameters(fit_summary, n, seed, values), str(path)
+
+
+def mcmc_parameters(
+    run_dir: Path,
+    fit_summary: Mapping[str, Any],
+    n: int = DRAWS,
+    seed: int = 0,
+    values: Mapping[str, float] | None = None,
+) -> list[dict[str, float]] | None:
+    """``n`` parameter sets picked (without replacement) from the posterior samples of the
+    fit's MCMC (``mcmc_state.npz``: its chain after fit.json's ``uncertainty.mcmc.burn_in``,
+    thinned by ``thin``; unit-cube points of the free parameters in fit.json's order); None
+    when the run has no MCMC samples that match its fit.json."""
+    info = (fit_summary.get("uncertainty") or {}).get("mcmc")
+    npz = Path(run_dir) / "mcmc_state.npz"
+    if not isinstance(info, Mapping) or not npz.is_file() or n <= 0:
+        return None
+    params = fit_summary.get("parameters") or {}
+    free = [(k, q) for k, q in params.items() if not q.get("fixed")]
+    try:
+        with np.load(npz) as st:
+            chain = np.asarray(st["chain"], dtype=float)
+        steps = int(info.get("n_steps") or chain.shape[0])
+        burn, thin = int(info.get("burn_in") or 0), max(1, int(info.get("thin") or 1))
+        samples = chain[:steps][burn::thin].reshape(-1, chain.shape[-1])
+    except (OSError, ValueError, KeyError, TypeError, IndexError):
+        return None
+    if samples.shape[1] != len(free) or not len(samples):
+        return None
+    rng = np.random.default_rng(seed)
+    pick = np.sort(rng.choice(len(samples), size=min(n, len(samples)), replace=False))
+    base = dict(values) if values is not None else {k: float(q["value"]) for k, q in params.items()}
+    out = []
+    for u in samples[pick]:
+        d = dict(base)
+        for (name, q), ui in zip(free, np.clip(u, 0.0, 1.0), strict=True):
+            lo, hi = (float(b) for b in q["bounds"])
+            if q.get("scale") == "log" and lo > 0:
+                d[name] = float(math.exp(math.log(lo) + ui * (math.log(hi) - math.log(lo))))
+            else:
+                d[name] = float(lo + ui * (hi - lo))
+        out.append(d)
+    return out
+
+
+def draw_parameters(
+    fit_summary: Mapping[str, Any],
+    n: int = DRAWS,
+    seed: int = 0,
+    values: Mapping[str, float] | None = None,
+) -> list[dict[str, float]]:
+    """``n`` parameter sets from a fit summary's Gaussian: every free parameter with a std
+    (:func:`tbmcal.batch.parameter_sigma`) drawn around its value (in log space for a
+    log-scale one) with ``identifiability.correlation`` when present, clipped into its
+    bounds; every other name of ``values`` (default: the summary's values) as it is."""
+    from .batch import parameter_sigma
+
+    params = fit_summary.get("parameters") or {}
+    ident = fit_summary.get("identifiability") or {}
+    unit_std = ident.get("unit_std") or {}
+    base = dict(values) if values is not None else {k: float(q["value"]) for k, q in params.items()}
+    names, mu, sig, logs, bounds = [], [], [], [], []
+    for name, q in params.items():
+        if q.get("fixed") or n <= 0:
+            continue
+        sigma = parameter_sigma(q, unit_std.get(name))[2]
+        if not (math.isfinite(sigma) and sigma > 0):
+            continue
+        v = float(q["value"])
+        log = q.get("scale") == "log" and v > 0
+        names.append(name)
+        mu.append(math.log(v) if log else v)
+        sig.append(sigma)
+        logs.append(log)
+        bounds.append(tuple(float(b) for b in q.get("bounds") or (-np.inf, np.inf)))
+    if not names:
+        return []
+    k = len(names)
+    corr = np.eye(k)
+    order = list(ident.get("parameters") or [])
+    table = ident.get("correlation")
+    if order and isinstance(table, list):
+        idx = {nm: i for i, nm in enumerate(order)}
+        for a, na in enumerate(names):
+            for b, nb in enumerate(names):
+                if a != b and na in idx and nb in idx:
+                    try:
+                        r = float(table[idx[na]][idx[nb]])
+                    except (TypeError, ValueError, IndexError):
+                        r = math.nan
+                    corr[a, b] = r if math.isfinite(r) else 0.0
+    sd = np.asarray(sig)
+    w, vec = np.linalg.eigh(0.5 * (corr + corr.T) * np.outer(sd, sd))
+    factor = vec * np.sqrt(np.clip(w, 0.0, None))
+    z = np.random.default_rng(seed).standard_normal((n, k))
+    x = np.asarray(mu) + z @ factor.T
+    out = []
+    for row in x:
+        d = dict(base)
+        for name, xi, log, (b_lo, b_hi) in zip(names, row, logs, bounds, strict=True):
+            d[name] = float(min(max(math.exp(xi) if log else float(xi), b_lo), b_hi))
+        out.append(d)
+    return out
+
+
+def _check_names(sc: Scenario, values: Mapping[str, float], cfg: Config) -> None:
+    from ._validate import suggestion
+
+    valid = set(sc.value_names())
+    for name in values:
+        if name not in valid:
+            raise ConfigError(
+                f"unknown parameter '{name}'; {suggestion(name, valid)}",
+                key="--params",
+                file=cfg.file,
+            )
 
 
 def _with_files(r: SweepResult, files: list[Path]) -> SweepResult:
@@ -570,52 +791,68 @@ def _rewarn(caught: list[warnings.WarningMessage], n: int) -> None:
         warnings.warn(msg + extra, cat, stacklevel=3)
 
 
+Record = Callable[[int, int, Scenario, SimulationResult], None]
+
+
 def _run_model_sweep(
     cfg: Config,
     base: Scenario,
     p: SweepParam,
     numbers: list[float | int],
-    record: Callable[[int, Scenario, SimulationResult], None],
+    sets: list[dict[str, float]],
+    record: Record,
     bar: Progress,
     status: list[str],
 ) -> None:
-    models: list[tuple[Model, float]] = []
-    for v in numbers:
+    # runs: (value index, set index, model, load scale); set 0 is the calibrated values
+    runs: list[tuple[int, int, Model, float]] = []
+    for i, v in enumerate(numbers):
         _check_model_value(p, base, float(v), cfg)
-        try:
-            models.append(base.model_for({p.name: v}))
-        except (ConfigError, DataError) as exc:
-            raise _rejected(p, float(v), exc, cfg) from None
-    for model, _ in models:
-        check_time_step(modal_analysis(model).frequencies_hz, model.dt, band_upper_hz(base))
+        for d, values in enumerate(sets):
+            try:
+                model, scale = base.model_for({**values, p.name: v})
+            except (ConfigError, DataError) as exc:
+                if d == 0:
+                    raise _rejected(p, float(v), exc, cfg) from None
+                continue  # a draw the model rejects: it does not count in the band
+            runs.append((i, d, model, scale))
+    for _, d, model, _ in runs:
+        if d == 0:
+            check_time_step(modal_analysis(model).frequencies_hz, model.dt, band_upper_hz(base))
     solver = base.solver()
-    batchable = [i for i, (m, _) in enumerate(models) if _same_structure(solver, m)]
+    batchable = [k for k, r in enumerate(runs) if _same_structure(solver, r[2])]
     chunk = _threads()
     done = 0
+
+    def update() -> None:
+        bar.update(done, f"{sum(s != 'ok' for s in status)} failed")
+
     for start in range(0, len(batchable), chunk):
         idx = batchable[start : start + chunk]
-        results = solver.run_batch(
-            [models[i][0] for i in idx], load_scales=[models[i][1] for i in idx]
-        )
-        for i, res in zip(idx, results, strict=True):
-            record(i, base, res)
+        results = solver.run_batch([runs[k][2] for k in idx], load_scales=[runs[k][3] for k in idx])
+        for k, res in zip(idx, results, strict=True):
+            record(runs[k][0], runs[k][1], base, res)
         done += len(idx)
-        bar.update(done, f"{sum(s != 'ok' for s in status)} failed")
-    for i in sorted(set(range(len(models))) - set(batchable)):
+        update()
+    for k in sorted(set(range(len(runs))) - set(batchable)):
+        i, d, _, scale = runs[k]
         try:  # another structure (n_pinions, a spring turning nonlinear): its own scenario
-            sc = build_scenario(cfg, params={p.name: numbers[i]}, check=False)
+            sc = build_scenario(cfg, params={**sets[d], p.name: numbers[i]}, check=False)
         except (ConfigError, DataError) as exc:
-            raise _rejected(p, float(numbers[i]), exc, cfg) from None
-        record(i, sc, sc.solver().run(load_scale=models[i][1]))
+            if d == 0:
+                raise _rejected(p, float(numbers[i]), exc, cfg) from None
+            continue
+        record(i, d, sc, sc.solver().run(load_scale=scale))
         done += 1
-        bar.update(done, f"{sum(s != 'ok' for s in status)} failed")
+        update()
 
 
 def _run_load_sweep(
     cfg: Config,
     p: SweepParam,
     numbers: list[float | int],
-    record: Callable[[int, Scenario, SimulationResult], None],
+    sets: list[dict[str, float]],
+    record: Record,
     bar: Progress,
     status: list[str],
 ) -> None:
@@ -632,11 +869,38 @@ def _run_load_sweep(
             scenarios.append(build_scenario(cfg.with_data(data), check=False))
         except (ConfigError, DataError) as exc:
             raise _rejected(p, float(v), exc, cfg) from None
+    done = 0
     for i, sc in enumerate(scenarios):
+        runs: list[tuple[int, Model, float]] = []
+        for d, values in enumerate(sets):
+            try:
+                model, scale = sc.model_for(values) if values else (sc.model, 1.0)
+            except (ConfigError, DataError) as exc:
+                if d == 0:
+                    raise _rejected(p, float(numbers[i]), exc, cfg) from None
+                continue
+            runs.append((d, model, scale))
         if i == 0:
-            check_time_step(modal_analysis(sc.model).frequencies_hz, sc.model.dt, band_upper_hz(sc))
-        record(i, sc, sc.solver().run())
-        bar.update(i + 1, f"{sum(s != 'ok' for s in status)} failed")
+            m0 = runs[0][1]
+            check_time_step(modal_analysis(m0).frequencies_hz, m0.dt, band_upper_hz(sc))
+        solver = sc.solver()
+        batch = []
+        for d, model, scale in runs:
+            if model is sc.model:
+                record(i, d, sc, solver.run(load_scale=scale))
+            elif _same_structure(solver, model):
+                batch.append((d, model, scale))
+            else:
+                own = build_scenario(sc.config, params=sets[d], check=False)
+                record(i, d, own, own.solver().run(load_scale=scale))
+        chunk = _threads()
+        for start in range(0, len(batch), chunk):
+            part = batch[start : start + chunk]
+            results = solver.run_batch([m for _, m, _ in part], load_scales=[s for *_, s in part])
+            for (d, _, _), res in zip(part, results, strict=True):
+                record(i, d, sc, res)
+        done += len(sets)
+        bar.update(done, f"{sum(s != 'ok' for s in status)} failed")
 
 
 def _threads() -> int:
@@ -650,12 +914,18 @@ def _threads() -> int:
 
 # -- outputs ---------------------------------------------------------------------------------
 def sweep_csv(r: SweepResult) -> str:
-    """``sweep.csv``: the parameter, ``<sensor>_rms_<unit>`` per sensor, status, message."""
+    """``sweep.csv``: the parameter, ``<sensor>_rms_<unit>`` per sensor (with a 95 % band:
+    then ``<sensor>_lo``, ``<sensor>_hi`` after it, and ``draws_ok``), status, message."""
     import pandas as pd
 
     cols: dict[str, Any] = {r.param.name: r.values}
     for j, (s, u) in enumerate(zip(r.sensors, r.units, strict=True)):
         cols[f"{s}_rms_{u.replace('/', '_')}"] = r.rms[:, j]
+        if r.lo is not None and r.hi is not None:
+            cols[f"{s}_lo"] = r.lo[:, j]
+            cols[f"{s}_hi"] = r.hi[:, j]
+    if r.lo is not None:
+        cols["draws_ok"] = r.n_draws
     cols["status"] = r.status
     cols["message"] = r.messages
     buf = io.StringIO()
@@ -664,7 +934,8 @@ def sweep_csv(r: SweepResult) -> str:
 
 
 def sweep_plot(r: SweepResult) -> bytes:
-    """``sweep.png``: RMS per sensor against the value (one axis per sensor unit)."""
+    """``sweep.png``: RMS per sensor against the value (one axis per sensor unit), with the
+    95 % band shaded when there is one."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -680,7 +951,11 @@ def sweep_plot(r: SweepResult) -> bytes:
     for ax, unit in zip(axes, groups, strict=True):
         for j, s in enumerate(r.sensors):
             if r.units[j] == unit:
-                ax.plot(x[order], r.rms[order, j], marker="o", ms=4, label=s)
+                (line,) = ax.plot(x[order], r.rms[order, j], marker="o", ms=4, label=s)
+                if r.lo is not None and r.hi is not None:
+                    ax.fill_between(x[order], r.lo[order, j], r.hi[order, j], alpha=0.2, lw=0,
+                                    color=line.get_color(),
+                                    label=f"{s}: 95 % band ({r.draws} draws)")  # fmt: skip
         for k, xf in enumerate(failed):
             ax.axvline(xf, color="#d1242f", ls=":", lw=1, label="failed" if k == 0 else None)
         if logx:
@@ -701,6 +976,9 @@ __all__ = [
     "SweepResult",
     "load_names",
     "model_names",
+    "draw_parameters",
+    "mcmc_parameters",
+    "parameter_sets",
     "parse_values",
     "resolve_param",
     "sweep",

@@ -440,6 +440,77 @@ def correlation_heatmap(names: Sequence[str], corr: np.ndarray) -> bytes:
     return _png(fig)
 
 
+@_styled
+def corner_plot(
+    names: Sequence[str],
+    samples_si: np.ndarray,
+    truths: Sequence[float] | None = None,
+    *,
+    scales: Sequence[str] | None = None,
+) -> bytes:
+    """Posterior samples (k, n) in SI: marginal histograms on the diagonal, 2-D histograms of
+    each pair below it; log axes where ``scales`` says ``log``; ``truths`` drawn as lines."""
+    x = np.asarray(samples_si, dtype=float)
+    if x.ndim != 2 or x.shape[1] != len(names) or x.shape[0] < 2:
+        raise ValueError(f"samples must be (k >= 2, {len(names)}), got {x.shape}")
+    n = len(names)
+    sc = list(scales) if scales is not None else ["linear"] * n
+    logs = [s == "log" and bool(np.all(x[:, j] > 0)) for j, s in enumerate(sc)]
+    side = min(WIDTH, 1.2 + 2.2 * n)
+    fig = _figure(side, side)
+    axes = fig.subplots(n, n, squeeze=False)
+    nb = int(np.clip(np.sqrt(x.shape[0]) / 2, 10, 40))
+
+    def edges(j: int) -> np.ndarray:
+        lo, hi = float(np.min(x[:, j])), float(np.max(x[:, j]))
+        if logs[j]:
+            if hi <= lo:
+                lo, hi = lo / 1.001, hi * 1.001
+            return np.geomspace(lo, hi, nb + 1)
+        if hi <= lo:
+            lo, hi = lo - 0.5 * (abs(lo) or 1) * 1e-3, hi + 0.5 * (abs(hi) or 1) * 1e-3
+        return np.linspace(lo, hi, nb + 1)
+
+    e = [edges(j) for j in range(n)]
+    for i in range(n):
+        for j in range(n):
+            ax = axes[i][j]
+            if j > i:
+                ax.set_visible(False)
+                continue
+            if i == j:
+                ax.hist(x[:, j], bins=e[j], color=C_TARGET, histtype="stepfilled", alpha=0.6)
+                q = np.quantile(x[:, j], [0.025, 0.5, 0.975])
+                for v, ls in zip(q, (":", "-", ":"), strict=True):
+                    ax.axvline(v, color=C_MEAS, ls=ls, lw=0.8)
+                ax.set_yticks([])
+                ax.set_title(f"{names[j]} = {fmt_num(q[1], 3)}", fontsize=8)
+            else:
+                ax.hist2d(x[:, j], x[:, i], bins=[e[j], e[i]], cmap="Blues", cmin=1)
+                ax.set_yscale("log" if logs[i] else "linear")
+                if truths is not None:
+                    ax.axhline(truths[i], color=C_AFTER, lw=0.8)
+            ax.set_xscale("log" if logs[j] else "linear")
+            ax.set_xlim(e[j][0], e[j][-1])
+            if truths is not None:
+                ax.axvline(truths[j], color=C_AFTER, lw=0.8)
+            if i < n - 1:
+                ax.tick_params(labelbottom=False)
+            else:
+                ax.set_xlabel(names[j])
+            if j > 0 or i == 0:
+                ax.tick_params(labelleft=False)
+            else:
+                ax.set_ylabel(names[i])
+            ax.tick_params(labelsize=7)
+            ax.grid(False)
+    fig.suptitle(
+        f"posterior samples ({x.shape[0]}): 2.5 / 50 / 97.5 % quantiles"
+        + (", red: reference values" if truths is not None else "")
+    )
+    return _png(fig)
+
+
 # -- batch ---------------------------------------------------------------------------------------
 
 

@@ -435,6 +435,7 @@ def _parameters(b: _Builder, run: RunData) -> None:
                 fm.fmt_num(hi),
                 scale,
                 bar,
+                _interval_cell(p),
                 fm.fmt_num(sens.get(name), 3),
                 fm.tags(flags) if flags else "",
             )
@@ -456,17 +457,19 @@ def _parameters(b: _Builder, run: RunData) -> None:
                 "upper",
                 "scale",
                 "position in bounds",
+                "95 % interval",
                 "sensitivity",
                 "flags",
             ),
             tuple(rows),
-            "lrrrrllrl",
+            "lrrrrllrrl",
             "Values in SI units. Search start: where the optimizer began (the parameter's "
             "initial, else the middle of its bounds); it may differ from the config's model "
             "value, which is what the error table's 'before' simulates. Bar: calibrated value "
             "(blue; red when flagged) and search start (circle) within the bounds, on a log axis "
-            "for log-scale parameters. Sensitivity: norm of the residuals' derivative in the "
-            "optimizer's unit space.",
+            "for log-scale parameters. 95 % interval: fit.json's interval_95 (one-sided: it "
+            "reaches that bound; not determined: the bounds). Sensitivity: norm of the "
+            "residuals' derivative in the optimizer's unit space.",
             frozenset(flagged),
             css_class="params",
         )
@@ -478,6 +481,19 @@ def _parameters(b: _Builder, run: RunData) -> None:
             lambda: _plots().parameter_positions(**pos),
             only="md",
         )
+
+
+def _interval_cell(p: dict) -> str:
+    """A parameter's 95 % interval for the table: [lo, hi], and which bound it reaches."""
+    iv = p.get("interval_95")
+    if not iv or len(iv) != 2 or None in iv:
+        return "–"
+    text = f"[{fm.fmt_num(iv[0])}, {fm.fmt_num(iv[1])}]"
+    if p.get("undetermined"):
+        return text + " (not determined)"
+    if p.get("one_sided"):
+        return text + f" (one-sided, {p['one_sided']} bound)"
+    return text
 
 
 def _identifiability(b: _Builder, run: RunData) -> None:
@@ -503,6 +519,55 @@ def _identifiability(b: _Builder, run: RunData) -> None:
             "data constrain only a combination of the two parameters.",
             lambda: _plots().correlation_heatmap(names, c),
         )
+
+
+def _posterior(b: _Builder, run: RunData) -> None:
+    """The mcmc posterior's corner plot, from the run's ``mcmc_state.npz`` (the sampler's
+    checkpoint) with fit.json's ``uncertainty.mcmc`` burn-in and thinning."""
+    info = (run.fit.get("uncertainty") or {}).get("mcmc")
+    state = run.path / "mcmc_state.npz"
+    if not isinstance(info, dict) or not state.is_file():
+        return
+    params = run.fit.get("parameters") or {}
+    names = [k for k, v in params.items() if isinstance(v, dict) and not v.get("fixed")]
+    b.section("Posterior", "posterior")
+    try:
+        with np.load(state) as st:
+            chain = np.asarray(st["chain"], dtype=float)
+        burn, thin = int(info.get("burn_in") or 0), max(1, int(info.get("thin") or 1))
+        if chain.ndim != 3 or chain.shape[2] != len(names) or burn >= chain.shape[0]:
+            raise ValueError(f"chain of shape {chain.shape} does not match {len(names)} "
+                             f"free parameters and burn-in {burn}")  # fmt: skip
+    except (OSError, KeyError, ValueError, TypeError) as exc:
+        b.warnings.append(f"mcmc_state.npz unreadable: {exc}")
+        b.add(fm.Para(f"(posterior: mcmc_state.npz unreadable: {exc})", small=True))
+        return
+    u = chain[burn::thin].reshape(-1, len(names))
+    si = np.empty_like(u)
+    for j, nm in enumerate(names):
+        lo, hi = (float(v) for v in params[nm]["bounds"])
+        log = params[nm].get("scale") == "log"
+        si[:, j] = lo * (hi / lo) ** u[:, j] if log else lo + u[:, j] * (hi - lo)
+    scales = [params[nm].get("scale", "linear") for nm in names]
+    best = [params[nm].get("value") for nm in names]
+    truths = best if all(isinstance(v, int | float) for v in best) else None
+    rhat = [r for r in info.get("rhat") or [] if r is not None]
+    b.add(
+        fm.Para(
+            f"{info.get('n_walkers', '–')} walkers × {info.get('n_steps', '–')} steps, "
+            f"burn-in {burn}, thinned by {thin}: {u.shape[0]} samples, "
+            f"~{info.get('n_effective', '–')} effective; acceptance "
+            f"{fm.fmt_num(info.get('acceptance'), 2)}; max R-hat "
+            f"{fm.fmt_num(max(rhat), 3) if rhat else '–'}.",
+            small=True,
+        )
+    )
+    b.figure(
+        "posterior",
+        "Posterior samples (mcmc): marginals on the diagonal, pairs below; red lines: the "
+        "optimum. A ridge or a pile-up at an edge shows a correlated or bound-limited parameter.",
+        lambda: _plots().corner_plot(names, si, truths, scales=scales),
+    )
 
 
 def _verdict(b: _Builder, run: RunData) -> None:
@@ -789,6 +854,7 @@ def build(run: RunData, *, render_runs: bool = True) -> _Builder:
     _errors(b, run, published)
     _parameters(b, run)
     _identifiability(b, run)
+    _posterior(b, run)
     _signals(b, run, published)
     _search(b, run)
     return b
