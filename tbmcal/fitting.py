@@ -58,7 +58,7 @@ CALIBRATE_KEYS = ("parameters", "optimizer", "seed", "uncertainty")
 UNCERTAINTY_METHODS = ("auto", "laplace", "mcmc")
 UNCERTAINTY_KEYS = ("method", "n_walkers", "n_steps")
 #: auto runs mcmc only when its estimated cost (mean evaluation time × walkers × steps) is below
-MCMC_BUDGET_S = 60.0
+MCMC_BUDGET_S = 10.0  # about a fit: the shake table's ~41 s would quadruple a 5 s fit
 G0 = 9.80665
 
 
