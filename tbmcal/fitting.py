@@ -58,7 +58,10 @@ CALIBRATE_KEYS = ("parameters", "optimizer", "seed", "uncertainty")
 UNCERTAINTY_METHODS = ("auto", "laplace", "mcmc")
 UNCERTAINTY_KEYS = ("method", "n_walkers", "n_steps")
 #: auto runs mcmc only when its estimated cost (mean evaluation time × walkers × steps) is below
-MCMC_BUDGET_S = 10.0  # about a fit: the shake table's ~41 s would quadruple a 5 s fit
+#: auto samples with mcmc when walkers × steps × (model time steps × DOFs per evaluation) is at
+#: most this: about 10 s at the 1.8e7–3.3e7 DOF-steps/s measured on the chain and shake-table
+#: configs (a count, not a clock, so the choice is the same on every machine and every resume)
+MCMC_BUDGET_WORK = 2e8
 G0 = 9.80665
 
 
@@ -559,12 +562,10 @@ def _summarise(
     ident: Identifiability | None = None
     unc: Uncertainty | None = None
     if after.ok and space.dim:
-        tj = time.monotonic()
         J = jacobian(residuals_batch, x_best)
-        eval_s = (time.monotonic() - tj) / (2 * space.dim)
         ident = analyse(space.free_names, x_best, J, after.residuals)
-        unc = _uncertainty(problem, x_best, J, after.residuals, ident, residuals_batch, eval_s,
-                           seed, run_dir if status == "ok" else None)  # fmt: skip
+        unc = _uncertainty(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
+                           run_dir if status == "ok" else None)  # fmt: skip
     values = space.values(x_best)
     params = {}
     for p in space.names:
@@ -650,12 +651,11 @@ def _uncertainty(
     r: np.ndarray,
     ident: Identifiability,
     residuals_batch: Callable[[np.ndarray], np.ndarray],
-    eval_s: float,
     seed: Any,
     run_dir: Path | None,
 ) -> Uncertainty:
     """The parameters' intervals by ``calibrate.uncertainty.method`` (auto: laplace, and mcmc
-    when the posterior may be far from Gaussian and sampling fits MCMC_BUDGET_S). run_dir None
+    when the posterior may be far from Gaussian and sampling fits MCMC_BUDGET_WORK). run_dir None
     (an interrupted fit): laplace only."""
     from .calibration import uncertainty as uq
 
@@ -685,7 +685,10 @@ def _uncertainty(
                 "it, a smaller model.dt removes it"
             )
     n_walkers = spec["n_walkers"] or max(2 * space.dim + 2, 16)  # mcmc.default_walkers
-    cost = eval_s * n_walkers * spec["n_steps"]
+    # work of one evaluation: time steps × DOFs; the model metrics: residuals × DOFs
+    size = r.size if obj.targets.metric in MODEL_METRICS else None
+    per_eval = sum((size or c.solver.t.size) * c.solver.model.n_dofs for c in obj.conditions)
+    cost = n_walkers * spec["n_steps"] * per_eval / MCMC_BUDGET_WORK  # in budgets
     method, reason = spec["method"], "configured"
     if run_dir is None and method != "laplace":
         method, reason = "laplace", "the fit did not finish: laplace only"
@@ -694,15 +697,15 @@ def _uncertainty(
         if not why:
             method = "laplace"
             reason = "auto: near-Gaussian (nothing near a bound, no strong correlation)"
-        elif cost > MCMC_BUDGET_S:
+        elif cost > 1.0:
             method = "laplace"
-            reason = f"auto: {'; '.join(why)}; mcmc would take ~{cost:.0f} s (budget "
-            reason += f"{MCMC_BUDGET_S:g} s)"
+            reason = f"auto: {'; '.join(why)}; mcmc would cost {cost:.2g} × the budget "
+            reason += f"({MCMC_BUDGET_WORK:.0e} DOF-steps, about 10 s)"
         elif not _mcmc_available():
             method = "laplace"
             reason = f"auto: {'; '.join(why)}, but mcmc is not available"
         else:
-            method, reason = "mcmc", f"auto: {'; '.join(why)} (mcmc ~{cost:.0f} s)"
+            method, reason = "mcmc", f"auto: {'; '.join(why)} (mcmc {cost:.2g} × the budget)"
     if method == "laplace":
         return base.replace(reason=reason, warnings=tuple(warns))
     if not _mcmc_available():
