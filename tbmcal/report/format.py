@@ -109,12 +109,14 @@ class Notice:
 
 @dataclass(frozen=True)
 class Bar:
-    """A value's position within its bounds (0..1), drawn as a CSS bar in HTML."""
+    """A value's position within its bounds (0..1), drawn as a CSS bar in HTML; interval: its
+    95 % interval's (lo, hi) positions, drawn as a band."""
 
     position: float | None
     initial: float | None = None
     flagged: bool = False
     label: str = ""
+    interval: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -185,6 +187,8 @@ border-radius:7px;margin:2px 0}
 .bar .v{position:absolute;top:-2px;width:6px;height:18px;margin-left:-3px;border-radius:2px;
 background:#0969da}
 .bar.flag .v{background:#cf222e}
+.bar .ci{position:absolute;top:1px;height:12px;border-radius:6px;background:#0969da55}
+.bar.flag .ci{background:#cf222e55}
 .bar .i{position:absolute;top:3px;width:8px;height:8px;margin-left:-4px;border-radius:50%;
 border:2px solid #57606a;background:#fff}
 .tag{display:inline-block;padding:0 7px;border-radius:9px;font-size:12px;margin-right:3px;
@@ -208,6 +212,12 @@ def bar_html(b: Bar) -> str:
     if b.position is None:
         return _esc(b.label or "–")
     parts = [f'<div class="bar{" flag" if b.flagged else ""}" title="{_esc(b.label)}">']
+    if b.interval is not None:
+        lo, hi = b.interval
+        parts.append(
+            f'<span class="ci" style="left:{100 * lo:.1f}%;width:{100 * max(hi - lo, 0.005):.1f}%">'
+            "</span>"
+        )
     if b.initial is not None:
         parts.append(f'<span class="i" style="left:{100 * b.initial:.1f}%"></span>')
     parts.append(f'<span class="v" style="left:{100 * b.position:.1f}%"></span></div>')
@@ -334,7 +344,12 @@ def _md_cell(c: Any) -> str:
             return c.label or "–"
         n = 10
         k = min(int(round(c.position * n)), n)
-        return "`" + "─" * k + "●" + "─" * (n - k) + "`" + (" ⚑" if c.flagged else "")
+        line = ["─"] * (n + 1)
+        if c.interval is not None:  # the 95 % interval as ═ around the value
+            a, b = (min(int(round(v * n)), n) for v in c.interval)
+            line[a : b + 1] = ["═"] * (b + 1 - a)
+        line[k] = "●"
+        return "`" + "".join(line) + "`" + (" ⚑" if c.flagged else "")
     if isinstance(c, RawHTML):
         return c.text
     if isinstance(c, Link):

@@ -370,14 +370,23 @@ def parameter_positions(
     bounds: Sequence[tuple[float, float]],
     scales: Sequence[str],
     flagged: Sequence[bool],
+    intervals: Sequence[Sequence[float] | None] | None = None,
 ) -> bytes:
-    """Each parameter's calibrated (and initial) value as a position within its bounds."""
+    """Each parameter's calibrated (and initial) value as a position within its bounds, with its
+    95 % interval (SI [lo, hi] or None per parameter) as a band."""
     n = len(names)
     fig = _figure(WIDTH * 0.8, 0.8 + 0.42 * n)
     ax = fig.add_subplot()
     y = np.arange(n)[::-1]
-    for yi, v, v0, (lo, hi), sc, fl in zip(y, value, initial, bounds, scales, flagged, strict=True):
+    ivs = list(intervals) if intervals is not None else [None] * n
+    rows = zip(y, value, initial, bounds, scales, flagged, ivs, strict=True)
+    for yi, v, v0, (lo, hi), sc, fl, iv in rows:
         ax.barh(yi, 1.0, height=0.5, color="#eaeef2", edgecolor="#d0d7de")
+        band = [bound_position(e, lo, hi, sc) for e in iv] if iv is not None else [None]
+        if None not in band:
+            color = "#cf222e" if fl else C_TARGET
+            ax.barh(yi, max(band[1] - band[0], 0.004), left=band[0], height=0.32, color=color,
+                    alpha=0.35, linewidth=0)  # fmt: skip
         p = bound_position(v, lo, hi, sc)
         p0 = bound_position(v0, lo, hi, sc)
         if p0 is not None:
@@ -398,7 +407,9 @@ def parameter_positions(
     ax.set_xlim(-0.02, 1.02)
     ax.set_ylim(-0.7, n - 0.3)
     ax.set_xticks([0, 0.25, 0.5, 0.75, 1.0], ["lower", "", "middle", "", "upper"])
-    ax.set_xlabel("position within bounds (◇ calibrated, ○ initial; red: flagged)")
+    ax.set_xlabel(
+        "position within bounds (◇ calibrated, band 95 % interval, ○ initial; red: flagged)"
+    )
     ax.grid(axis="y", visible=False)
     for s in ("left", "bottom"):
         ax.spines[s].set_visible(False)

@@ -402,7 +402,8 @@ def _parameters(b: _Builder, run: RunData) -> None:
         return
     b.section("Calibrated parameters", "parameters")
     rows, flagged = [], set()
-    pos = {"names": [], "value": [], "initial": [], "bounds": [], "scales": [], "flagged": []}
+    pos: dict[str, list] = {"names": [], "value": [], "initial": [], "bounds": [], "scales": [],
+                            "flagged": [], "intervals": []}  # fmt: skip
     for k, (name, p) in enumerate(params.items()):
         lo, hi = (p.get("bounds") or [None, None])[:2]
         scale = p.get("scale", "linear")
@@ -420,11 +421,15 @@ def _parameters(b: _Builder, run: RunData) -> None:
         if drives and list(drives) != [name]:
             flags.append("drives " + ", ".join(drives))
         position = fm.bound_position(p.get("value"), lo, hi, scale)
+        iv = p.get("interval_95") or [None, None]
+        band = tuple(fm.bound_position(v, lo, hi, scale) for v in iv[:2])
+        band = band if len(band) == 2 and None not in band else None
         bar = fm.Bar(
             position,
             fm.bound_position(p.get("initial"), lo, hi, scale),
             bad,
             f"{100 * position:.0f} % of the {scale} range" if position is not None else "–",
+            band,
         )
         rows.append(
             (
@@ -447,6 +452,7 @@ def _parameters(b: _Builder, run: RunData) -> None:
             pos["bounds"].append((lo, hi))
             pos["scales"].append(scale)
             pos["flagged"].append(bad)
+            pos["intervals"].append(iv[:2] if band is not None else None)
     b.add(
         fm.Table(
             (
@@ -466,8 +472,9 @@ def _parameters(b: _Builder, run: RunData) -> None:
             "Values in SI units. Search start: where the optimizer began (the parameter's "
             "initial, else the middle of its bounds); it may differ from the config's model "
             "value, which is what the error table's 'before' simulates. Bar: calibrated value "
-            "(blue; red when flagged) and search start (circle) within the bounds, on a log axis "
-            "for log-scale parameters. 95 % interval: fit.json's interval_95 (one-sided: it "
+            "(blue; red when flagged), its 95 % interval (shaded band) and search start (circle) "
+            "within the bounds, on a log axis for log-scale parameters. 95 % interval: fit.json's "
+            "interval_95 (one-sided: it "
             "reaches that bound; not determined: the bounds). Sensitivity: norm of the "
             "residuals' derivative in the optimizer's unit space.",
             frozenset(flagged),
@@ -477,7 +484,7 @@ def _parameters(b: _Builder, run: RunData) -> None:
     if pos["names"]:
         b.figure(
             "parameters",
-            "Calibrated values within their bounds.",
+            "Calibrated values and their 95 % intervals within their bounds.",
             lambda: _plots().parameter_positions(**pos),
             only="md",
         )

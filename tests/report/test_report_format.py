@@ -54,6 +54,15 @@ def test_table_md_escapes_pipes_and_aligns():
     assert "x\\|y" in lines[2] and "●" in lines[2]
 
 
+def test_bar_draws_the_interval_band_around_the_value():
+    bar = fm.Bar(0.5, 0.1, interval=(0.3, 0.8))
+    html_text = fm.bar_html(bar)
+    assert 'class="ci" style="left:30.0%;width:50.0%"' in html_text
+    cell = fm.table_md(fm.Table(("b",), ((bar,),), "l")).splitlines()[2]
+    assert "`───══●═══──`" in cell  # positions 3..8 of 0..10, value at 5
+    assert 'class="ci"' not in fm.bar_html(fm.Bar(0.5))
+
+
 def test_to_html_has_no_scripts_and_embeds_figures():
     png = b"\x89PNG\r\n\x1a\nfake"
     blocks = [

@@ -12,6 +12,7 @@ from report_helpers import data_uri_png, decode_png, parse
 
 from tbmcal.exceptions import DataError
 from tbmcal.report import render_report
+from tbmcal.report.format import bound_position as fm_position
 from tbmcal.report.format import fmt_num, fmt_pct
 
 RUNNING = {
@@ -101,6 +102,16 @@ def test_parameter_table_with_bounds_and_bars(report, fit_json):
         assert row[1] == fmt_num(p["value"])
         assert row[3:5] == [fmt_num(p["bounds"][0]), fmt_num(p["bounds"][1])]
     assert html_text.count('class="bar') == len(names)
+    # each determined parameter's 95 % interval is drawn on its bar
+    bands = re.findall(r'class="ci" style="left:([\d.]+)%;width:([\d.]+)%"', html_text)
+    assert len(bands) == sum(
+        p.get("interval_95") is not None for p in fit_json["parameters"].values()
+    )
+    for (left, width), p in zip(bands, fit_json["parameters"].values(), strict=True):
+        lo = fm_position(p["interval_95"][0], *p["bounds"], p["scale"])
+        hi = fm_position(p["interval_95"][1], *p["bounds"], p["scale"])
+        assert float(left) == pytest.approx(100 * lo, abs=0.06)
+        assert float(width) == pytest.approx(max(100 * (hi - lo), 0.5), abs=0.06)
 
 
 def test_markdown_links_images_that_exist(report):
