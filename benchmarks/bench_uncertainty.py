@@ -11,10 +11,11 @@ goes to stderr). On configs/synthetic_recovery.yaml (four stiffnesses, waveform 
   (``tbmcal.calibration.uncertainty.laplace``, one block per sensor); goal ≤ 10 % of the fit.
 - mcmc: ``tbmcal.calibration.mcmc.sample`` over the objective's residuals at the optimum,
   log p(u) = −0.5·Σr²/s² in the unit cube (bounds as the prior), s² the residual variance
-  ‖r‖²/(m − n) inflated by m / m_eff (the same noise model as laplace), 32 walkers × 1000
-  steps or until ``--budget-s`` (60 s), whichever comes first: wall time, effective samples
-  per second, acceptance, max split-R-hat; goal ≤ 60 s for four parameters. The walkers
-  start in a ball of the Laplace standard errors around the optimum.
+  ‖r‖²/(m − n) inflated by m / m_eff (the same noise model as laplace), the fit's default
+  walkers (max(2n + 2, 16)) × 1000 steps or until ``--budget-s`` (60 s), whichever comes
+  first: wall time, effective samples per second, acceptance, max split-R-hat; goal ≤ 60 s for
+  four parameters. The walkers start from the Laplace Gaussian (its covariance, with the
+  Gauss-Newton correlation) around the optimum, as a fit's mcmc does.
 
 Usage: python benchmarks/bench_uncertainty.py [--json] [--walkers K] [--steps N] [--budget-s S]
 """
@@ -47,10 +48,10 @@ def _num(v: float) -> float | None:
     return None if v is None or not math.isfinite(v) else round(float(v), 6)
 
 
-def run(walkers: int, steps: int, budget_s: float) -> dict:
+def run(walkers: int | None, steps: int, budget_s: float) -> dict:
     from tbmcal.calibration import mcmc
     from tbmcal.calibration import uncertainty as uq
-    from tbmcal.calibration.identifiability import jacobian
+    from tbmcal.calibration.identifiability import analyse, jacobian
     from tbmcal.config.schema import load_config
     from tbmcal.fitting import build_problem, fit
 
@@ -82,7 +83,7 @@ def run(walkers: int, steps: int, budget_s: float) -> dict:
     laplace_s = time.perf_counter() - t
     m, n = J.shape
     s2 = float(r @ r) / max(m - n, 1) * m / lap.n_effective
-    _log(f"laplace {laplace_s:.2f} s; mcmc {walkers} walkers x {steps} steps ...")
+    _log(f"laplace {laplace_s:.2f} s; mcmc ...")
 
     def log_prob_batch(U: np.ndarray) -> np.ndarray:
         R = residuals_batch(U)
@@ -94,8 +95,9 @@ def run(walkers: int, steps: int, budget_s: float) -> dict:
         if step < total and elapsed * (step + mcmc.CHECKPOINT_EVERY) / step > budget_s:
             raise _OverBudget
 
-    # the walkers start in a ball of the Laplace standard errors (unit cube) around the optimum
-    scale = np.where(np.isfinite(lap.unit_std) & (lap.unit_std > 0), lap.unit_std, 1e-3)
+    # the walkers start from the Laplace Gaussian around the optimum, as a fit's mcmc does
+    scale = uq.unit_covariance(lap, analyse(space.free_names, x, J, r).correlation)
+    walkers = walkers or mcmc.default_walkers(n)
 
     with tempfile.TemporaryDirectory() as tmp:
         ck = Path(tmp) / "mcmc_state.npz"
@@ -148,7 +150,7 @@ def run(walkers: int, steps: int, budget_s: float) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    ap.add_argument("--walkers", type=int, default=32)
+    ap.add_argument("--walkers", type=int, default=None, help="default: as a fit, max(2n + 2, 16)")
     ap.add_argument("--steps", type=int, default=1000)
     ap.add_argument("--budget-s", type=float, default=60.0)
     a = ap.parse_args(argv)

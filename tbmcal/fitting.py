@@ -726,7 +726,8 @@ def _uncertainty(
         return out
 
     state = run_dir / "mcmc_state.npz" if run_dir is not None else None
-    kw = {"n_walkers": spec["n_walkers"], "n_steps": spec["n_steps"],
+    cov = uq.unit_covariance(base, ident.correlation)  # the walkers start from the Laplace fit
+    kw = {"n_walkers": spec["n_walkers"], "n_steps": spec["n_steps"], "init_scale": cov,
           "seed": seed if isinstance(seed, int) else None}  # fmt: skip
     try:
         post = mcmc.sample(log_prob_batch, np.asarray(x, dtype=float), checkpoint=state, **kw)

@@ -35,7 +35,7 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit
+from numba import njit, prange
 from scipy import signal as sps
 
 from ..data.signal import FilterSpec, anti_alias_sos, resample_length, resample_plan
@@ -95,19 +95,20 @@ def filtfilt_numpy(sos: np.ndarray, zi: np.ndarray, ext: np.ndarray) -> np.ndarr
     return np.ascontiguousarray(y[:, ::-1].T)
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def csr_kernel(
     indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, x: np.ndarray
 ) -> np.ndarray:
     """A @ x for the CSR matrix A (indptr, indices, data) and signals x (n_cols, m).
 
-    Up to four signals at a time, each summed in a register in the row's entry order."""
+    Rows in parallel; up to four signals at a time, each summed in a register in the row's
+    entry order (so the result does not depend on the number of threads)."""
     n_rows = indptr.size - 1
     m = x.shape[1]
     out = np.empty((n_rows, m))
-    for r0 in range(0, m, 4):
-        nr = min(4, m - r0)
-        for i in range(n_rows):
+    for i in prange(n_rows):
+        for r0 in range(0, m, 4):
+            nr = min(4, m - r0)
             a0 = 0.0
             a1 = 0.0
             a2 = 0.0

@@ -141,9 +141,15 @@ def _guarded(fn: Callable[[np.ndarray], np.ndarray]) -> Callable[[np.ndarray], n
 
 
 def _initial(x0: np.ndarray, scale: np.ndarray, k: int, rng: np.random.RandomState) -> np.ndarray:
-    """A ball of k points around x0 (scale per dimension), folded back into the cube at a bound
-    (reflected, then clipped) so that walkers started at a bound stay distinct."""
-    p = x0[None, :] + scale[None, :] * rng.standard_normal((k, x0.size))
+    """k points drawn around x0 (scale: std per dimension (n,), or a covariance (n, n)), folded
+    back into the cube at a bound (reflected, then clipped) so that walkers started at a bound
+    stay distinct."""
+    z = rng.standard_normal((k, x0.size))
+    if scale.ndim == 2:  # N(x0, Σ): Σ = V diag(w) Vᵀ, x = x0 + V sqrt(w) z (Σ may be singular)
+        w, v = np.linalg.eigh(0.5 * (scale + scale.T))
+        p = x0[None, :] + (z * np.sqrt(np.clip(w, 0.0, None))) @ v.T
+    else:
+        p = x0[None, :] + scale[None, :] * z
     p = np.abs(p)
     p = 1.0 - np.abs(1.0 - p)
     return np.clip(p, 0.0, 1.0)
@@ -202,7 +208,9 @@ def sample(
     progress: Callable[[int, int], None] | None = None,
 ) -> Posterior:
     """Sample the posterior whose log density ``log_prob_batch`` gives for (k, n) unit-cube
-    points (returns (k,); −inf: impossible), starting in a small ball around ``x0``.
+    points (returns (k,); −inf: impossible), the walkers starting around ``x0``: a ball of
+    ``init_scale`` (std, scalar or per dimension) or drawn from N(x0, init_scale) when it is a
+    covariance (n, n), e.g. the Laplace approximation's, so that they start near stationarity.
 
     ``n_walkers`` defaults to :func:`default_walkers`; ``seed`` makes the run deterministic;
     ``checkpoint`` (npz) makes it resumable (see the module docstring); ``progress(step,
@@ -219,9 +227,14 @@ def sample(
         raise ValueError(f"n_walkers must be even and at least 2·n = {2 * n}, got {k}")
     if n_steps < 1:
         raise ValueError(f"n_steps must be positive, got {n_steps}")
-    scale = np.broadcast_to(np.asarray(init_scale, dtype=float), (n,)).copy()
-    if np.any(~np.isfinite(scale)) or np.any(scale <= 0):
-        raise ValueError("init_scale must be positive and finite")
+    scale = np.asarray(init_scale, dtype=float)
+    if scale.ndim == 2:
+        if scale.shape != (n, n) or not np.all(np.isfinite(scale)) or np.trace(scale) <= 0:
+            raise ValueError(f"an init_scale covariance must be a finite ({n}, {n}) matrix")
+    else:
+        scale = np.broadcast_to(scale, (n,)).copy()
+        if np.any(~np.isfinite(scale)) or np.any(scale <= 0):
+            raise ValueError("init_scale must be positive and finite")
     settings = _settings(k, x0, seed, scale)
     path = None if checkpoint is None else Path(checkpoint)
     lp = _guarded(log_prob_batch)

@@ -255,6 +255,16 @@ def needs_sampling(
     return why
 
 
+def unit_covariance(u: Uncertainty, correlation: np.ndarray, cap: float = 0.25) -> np.ndarray:
+    """The Laplace covariance (n, n) in the unit cube from u's standard errors and the
+    Gauss-Newton correlation; an undetermined (NaN) or huge std capped at ``cap`` (the walkers'
+    start for mcmc: near stationarity even along a ridge of correlated parameters)."""
+    sd = np.minimum(np.nan_to_num(np.asarray(u.unit_std, dtype=float), nan=cap), cap)
+    corr = np.nan_to_num(np.asarray(correlation, dtype=float), nan=0.0)
+    np.fill_diagonal(corr, 1.0)
+    return corr * np.outer(sd, sd) + np.diag(np.full(sd.size, 1e-12))
+
+
 def discretisation_bias(dt: float, frequencies_hz: Sequence[float], f_max_hz: float) -> float:
     """Relative bias a step dt may put on a stiffness (or mass): the Newmark average-
     acceleration frequency error (ω dt)²/12 at the highest mode below f_max_hz, doubled (k ∝ ω²);

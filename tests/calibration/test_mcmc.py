@@ -46,6 +46,20 @@ def test_gaussian_mean_and_covariance_within_monte_carlo_error():
     assert d["n_samples"] == post.samples.shape[0]
 
 
+def test_walkers_drawn_from_a_covariance_follow_a_narrow_ridge():
+    # a ridge (ρ = 0.995, σ 1e-3) of the kind two correlated stiffnesses make: walkers drawn
+    # from its covariance are in the posterior from the first step
+    sd = np.array([1e-3, 2e-3])
+    cov = np.array([[1.0, 0.995], [0.995, 1.0]]) * np.outer(sd, sd)
+    post = sample(_gauss(MEAN, cov), MEAN, n_steps=1000, seed=4, init_scale=cov)
+    assert np.all(np.abs(post.rhat - 1) < 0.1)
+    got = np.cov(post.samples.T)
+    assert np.sqrt(np.diag(got)) == pytest.approx(sd, rel=0.25)
+    assert got[0, 1] / np.sqrt(got[0, 0] * got[1, 1]) == pytest.approx(0.995, abs=0.01)
+    with pytest.raises(ValueError, match=r"\(2, 2\) matrix"):
+        sample(_gauss(MEAN, cov), MEAN, n_steps=10, init_scale=np.zeros((2, 2)))
+
+
 def test_density_truncated_at_a_bound_piles_mass_at_the_edge():
     seen = []
 
