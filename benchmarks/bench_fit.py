@@ -35,8 +35,11 @@ a reference). Batches of parameter sets as a fit evaluates them, interleaved, me
 repeats; ``clock_drift_per_step_ratio`` = drifting / exact ms per evaluation (goal <= 1.2).
 The Berkeley logs are in measurements/real/berkeley_shake_table/.
 
+Uncertainty (key ``uncertainty``; ``--uncertainty-only`` runs just this): the cost of the
+``laplace`` and ``mcmc`` intervals on synthetic_recovery, from benchmarks/bench_uncertainty.py.
+
 Usage: python benchmarks/bench_fit.py [--json] [--quick] [--only NAME] [--cap-s S]
-       [--clock-only] [--no-clock]
+       [--clock-only] [--no-clock] [--identification-only] [--uncertainty-only]
 """
 
 from __future__ import annotations
@@ -658,6 +661,15 @@ def bench_identification() -> dict[str, Any]:
     return out
 
 
+def _bench_uncertainty(quick: bool) -> dict:
+    """The cost of laplace and mcmc on synthetic_recovery (benchmarks/bench_uncertainty.py:
+    wall time, effective samples per second; goals laplace <= 10 % of the fit, mcmc <= 60 s)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_uncertainty
+
+    return bench_uncertainty.run(None, 200 if quick else 1000, 60.0)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -668,7 +680,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-clock", action="store_true", help="without the clock-drift section")
     ap.add_argument("--identification-only", action="store_true",
                     help="only issue 10's chain and shake-table cases")  # fmt: skip
+    ap.add_argument("--uncertainty-only", action="store_true",
+                    help="only the laplace / mcmc cost (bench_uncertainty.py)")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.uncertainty_only:
+        print(json.dumps({"uncertainty": _bench_uncertainty(args.quick)}, indent=2))
+        return 0
     cap_s = args.cap_s if args.cap_s is not None else (10.0 if args.quick else 120.0)
     names = [] if args.clock_only else [args.only] if args.only else list(CONFIGS)
     if args.identification_only:
@@ -690,6 +707,7 @@ def main(argv: list[str] | None = None) -> int:
         report["clock_drift"] = clock
     if not args.clock_only and not args.only:
         report["identification"] = bench_identification()
+        report["uncertainty"] = _bench_uncertainty(args.quick)
     if args.json:
         print(json.dumps(report, indent=2, default=float))
         return 0
