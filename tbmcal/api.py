@@ -265,6 +265,14 @@ def check(config: str | Path | Config) -> CheckSummary:
                 s.measured_sensors()  # reads and validates every compared channel
             except (ConfigError, DataError) as exc:
                 raise exc.located(file=c.file) from None
+        if cfg.data.get("calibrate") is not None:  # what fit builds: check passes iff fit starts
+            from .fitting import preflight
+
+            preflight(cfg)
+        if cfg.data.get("batch") is not None:
+            from .batch import batch_options
+
+            batch_options(cfg)
         sc = scenarios[0]
         modes = modal_analysis(sc.model)
         for s in scenarios:

@@ -301,6 +301,15 @@ def _config_key(cfg: Config) -> str:
 
 
 # -- options -----------------------------------------------------------------------------------
+def batch_options(cfg: Config) -> dict[str, Any]:
+    """The config's ``batch`` section validated, with the defaults (what ``tbmcal check``
+    checks, with the optimizers of a first and a warm-started log); ConfigError naming file
+    and key otherwise."""
+    opts = _options(cfg, {})
+    _check_optimizer_specs(cfg, *_optimizer_specs(cfg, None, opts["warm_optimizer"]))
+    return opts
+
+
 def _options(cfg: Config, overrides: Mapping[str, Any]) -> dict[str, Any]:
     section = cfg.data.get("batch") or {}
     try:

@@ -188,7 +188,7 @@ def build_problem(cfg: Config) -> Problem:
     scenarios = [build_scenario(c) for c in conditions_of(cfg)]
     try:
         sensors = [s.name for s in scenarios[0].sensors]
-        targets = parse_targets(cfg.data.get("targets"), sensors, acc_factor=factor)
+        targets = parse_targets(_targets_spec(cfg, factor), sensors, acc_factor=factor)
         names = scenarios[0].value_names()
         if scenarios[0].model.template:
             _check_template_names(scenarios[0], params)
@@ -200,6 +200,47 @@ def build_problem(cfg: Config) -> Problem:
     except (ConfigError, DataError) as exc:
         raise exc.located(file=cfg.file) from None
     return Problem(cfg, scenarios, objective, space, unit, factor)
+
+
+def _targets_spec(cfg: Config, factor: float) -> Mapping[str, Any] | None:
+    """``targets`` with ``file:`` (published values, YAML or CSV, in the file's own units or
+    else the config's) read into ``rms:`` in the config's units."""
+    spec = cfg.data.get("targets")
+    if not isinstance(spec, Mapping) or spec.get("file") is None:
+        return spec
+    from .data import read_published
+    from .data.units import si_factor
+
+    if spec.get("rms") is not None:
+        raise ConfigError("give the published values once: targets.rms or targets.file",
+                          key="targets.file")  # fmt: skip
+    pub = read_published(cfg.resolve(spec["file"], "targets.file"), metric="rms")
+    f = si_factor(pub.units) / factor if pub.units else 1.0
+    out = {k: v for k, v in spec.items() if k != "file"}
+    out["rms"] = {name: v * f for name, v in pub.values.items()}
+    return out
+
+
+def preflight(cfg: Config) -> tuple[Problem, dict[str, Any]]:
+    """Everything ``fit`` checks before it starts, without touching the run directory: the
+    problem (every section, with the data) and the optimizer's validated spec."""
+    problem = build_problem(cfg)
+    try:
+        opt_spec = optimizer_spec(cfg.data.get("calibrate") or {})
+        get_optimizer(opt_spec)
+        _seed_of(cfg.data.get("calibrate") or {}, opt_spec)
+    except ConfigError as exc:
+        raise exc.located(file=cfg.file) from None
+    return problem, opt_spec
+
+
+def _seed_of(cal: Mapping[str, Any], opt_spec: Mapping[str, Any]) -> int | None:
+    """The config's seed: calibrate.seed, else calibrate.optimizer.seed (the same if both)."""
+    a, b = cal.get("seed"), opt_spec.get("seed")
+    if a is not None and b is not None and a != b:
+        raise ConfigError(f"calibrate.seed {a} and calibrate.optimizer.seed {b} disagree; give "
+                          "one", key="calibrate.optimizer.seed")  # fmt: skip
+    return a if a is not None else b
 
 
 def uncertainty_spec(cal: Mapping[str, Any], dim: int | None = None) -> dict[str, Any]:
@@ -322,13 +363,9 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
     started = datetime.now(UTC)
     t0 = time.monotonic()
     cfg = config if isinstance(config, Config) else load_config(config)
-    problem = build_problem(cfg)
+    problem, opt_spec = preflight(cfg)
     run_dir = cfg.run_dir(str(out) if out else None)
-    cal = cfg.data.get("calibrate") or {}
-    try:
-        opt_spec = optimizer_spec(cal)
-    except ConfigError as exc:
-        raise exc.located(file=cfg.file) from None
+    config_seed = _seed_of(cfg.data.get("calibrate") or {}, opt_spec)
     if optimizer:
         opt_spec = {"name": optimizer}
     if max_evals is not None:
@@ -363,7 +400,7 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         if seed is None and resume:  # a resumed run keeps its seed (another --seed is refused)
             seed = _recorded_seed(run_dir)
         if seed is None:
-            seed = cal.get("seed")
+            seed = config_seed
         if seed is None:  # an unseeded fit draws one and records it: it can be rerun, and resumed
             seed = int(np.random.SeedSequence().entropy % 2**31)
         if not resume:  # the earlier run's files go first, fit.json before history.csv: a kill
