@@ -182,7 +182,7 @@ class Baseline:
 def build_baseline(config: Path) -> tuple[Baseline, Any]:
     """The baseline's arrays, taken once from tbmcal's assembled problem (and the problem)."""
     from tbmcal.config import load_config
-    from tbmcal.fitting import build_problem
+    from tbmcal.fit_problem import build_problem
     from tbmcal.simulation.excitation import load_matrix
     from tbmcal.simulation.sensors import output_matrices
 
@@ -548,7 +548,7 @@ def bench_clock_drift(quick: bool, batch: int = 8) -> dict[str, Any]:
     """ms per objective evaluation: a log on a drifting clock vs. the same log on an exact one,
     with the precomputed comparison (after) and the per-evaluation resampling (before)."""
     from tbmcal.exceptions import TbmcalError
-    from tbmcal.fitting import build_problem
+    from tbmcal.fit_problem import build_problem
 
     variants: dict[str, dict[str, Any]] = {}
     for name, rate in (("drifting", None), ("exact", 120.0)):

@@ -53,7 +53,8 @@ def run(walkers: int | None, steps: int, budget_s: float) -> dict:
     from tbmcal.calibration import uncertainty as uq
     from tbmcal.calibration.identifiability import analyse, jacobian
     from tbmcal.config.schema import load_config
-    from tbmcal.fitting import build_problem, fit
+    from tbmcal.fit_problem import build_problem
+    from tbmcal.fitting import fit
 
     cfg = load_config(CONFIG)
     problem = build_problem(cfg)

@@ -266,7 +266,7 @@ def check(config: str | Path | Config) -> CheckSummary:
             except (ConfigError, DataError) as exc:
                 raise exc.located(file=c.file) from None
         if cfg.data.get("calibrate") is not None:  # what fit builds: check passes iff fit starts
-            from .fitting import preflight
+            from .fit_problem import preflight
 
             preflight(cfg)
         if cfg.data.get("batch") is not None:

@@ -12,15 +12,10 @@ tbmcal._lock). An interruption (Ctrl-C, SIGTERM on the command line) writes fit.
 
 from __future__ import annotations
 
-import copy
-import io
 import json
-import math
-import os
 import time
 import warnings
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -32,37 +27,25 @@ from . import __version__
 from ._io import atomic_write_text
 from ._lock import RunLock
 from ._progress import Progress
-from ._validate import as_int, check_keys, suggestion
 from .calibration.evaluations import Evaluations
 from .calibration.identifiability import Identifiability, analyse, jacobian
 from .calibration.objective import (
-    MODEL_METRICS,
     PENALTY,
-    Condition,
     Objective,
-    Targets,
-    parse_targets,
 )
-from .calibration.optimizers import get_optimizer, optimizer_spec
+from .calibration.optimizers import get_optimizer
 from .calibration.optimizers.least_squares import LeastSquares
 from .calibration.optimizers.optuna_search import OptunaSearch, drop_study
 from .calibration.optimizers.staged import Staged
 from .calibration.space import ParameterSpace
 from .calibration.uncertainty import Uncertainty
-from .config import Config, Scenario, build_scenario, conditions_of, dump_yaml, load_config
+from .config import Config, load_config
 from .exceptions import ConfigError, DataError, FitWarning, TbmcalError, TbmcalWarning
+from .fit_intervals import intervals
+from .fit_outputs import error_table, write_outputs
+from .fit_problem import Problem, config_seed, preflight, staged
 from .model import modal_analysis
 from .model_metrics import judge_fit
-
-CALIBRATE_KEYS = ("parameters", "optimizer", "seed", "uncertainty")
-UNCERTAINTY_METHODS = ("auto", "laplace", "mcmc")
-UNCERTAINTY_KEYS = ("method", "n_walkers", "n_steps")
-#: auto runs mcmc only when its estimated cost (mean evaluation time × walkers × steps) is below
-#: auto samples with mcmc when walkers × steps × (model time steps × DOFs per evaluation) is at
-#: most this: about 10 s at the 1.8e7–3.3e7 DOF-steps/s measured on the chain and shake-table
-#: configs (a count, not a clock, so the choice is the same on every machine and every resume)
-MCMC_BUDGET_WORK = 2e8
-G0 = 9.80665
 
 
 class FitInterrupted(TbmcalError):
@@ -84,251 +67,6 @@ class FitOutput:
         return {k: v["value"] for k, v in self.summary["parameters"].items()}
 
 
-# -- building the problem ----------------------------------------------------------------------
-def _units_factor(cfg: Config) -> tuple[str, float]:
-    """The acceleration unit the user reads (measurement.units, or targets.units) and its SI
-    factor."""
-    m = cfg.data.get("measurement")
-    m = m[0] if isinstance(m, list) and m else m
-    unit = (m or {}).get("units") if isinstance(m, Mapping) else None
-    unit = unit or (cfg.data.get("targets") or {}).get("units") or "m/s2"
-    if unit not in ("g", "m/s2"):
-        raise ConfigError(
-            f"unknown unit '{unit}'; valid: g, m/s2", key="targets.units", file=cfg.file
-        )
-    return unit, (G0 if unit == "g" else 1.0)
-
-
-def _condition(sc: Scenario, targets: Targets, label: str) -> Condition:
-    sensor_cfg = {s["name"]: s for s in sc.config.data.get("sensors") or []}
-    m = sc.measurement
-    if m is None:
-        if not targets.published:
-            raise ConfigError(
-                "nothing to compare: give a measurement (with sensor channels) "
-                "or published values in targets.rms",
-                key="targets",
-            )
-        names = [s.name for s in sc.sensors if s.name in targets.published]
-        dt = sc.model.dt
-        start, dur = targets.segment
-        i0 = int(round(start / dt))
-        i1 = sc.t.size if dur is None else min(sc.t.size, i0 + int(round(dur / dt)) + 1)
-        if i1 - i0 < 2:
-            raise ConfigError(
-                f"targets.segment {start:g} s (+{dur}) leaves no samples of the "
-                f"{sc.t[-1]:.6g} s simulation",
-                key="targets.segment",
-            )
-        meas = np.array([[targets.published[n]] for n in names])
-        return Condition(
-            label,
-            sc.solver(),
-            sc.model_for,
-            names,
-            lambda y: y[:, i0:i1],
-            1.0 / dt,
-            None,
-            meas,
-            sc.t[i0:i1],
-        )
-    names, measured = sc.measured_sensors()
-    if not names:
-        raise ConfigError("no sensor has a 'channel' to compare with the log", key="sensors")
-    fs = m.fs
-    sim_sl, seg_sl = m.simulation, m.segment
-    n_sim = sim_sl.stop - sim_sl.start
-    seg = slice(seg_sl.start - sim_sl.start, seg_sl.stop - sim_sl.start)
-    measured = m.bandpass(measured, fs)[:, seg]
-    from .calibration.comparison import Comparison
-
-    solver = sc.solver()
-    # resampling to the log's rate, the window, the filter and the segment: built once, applied
-    # per evaluation (DataError, key model.dt, when the simulation is shorter than the window)
-    comparison = Comparison(solver.t.size, 1.0 / sc.model.dt, fs, n_sim, seg, m.spec.filter)
-
-    _ = sensor_cfg
-    return Condition(
-        label,
-        solver,
-        sc.model_for,
-        names,
-        comparison.apply,
-        fs,
-        measured,
-        targets.features(measured, fs),
-        m.time[seg_sl],
-    )
-
-
-@dataclass
-class Problem:
-    """Everything a fit needs, built (and validated) from a config."""
-
-    config: Config
-    scenarios: list[Scenario]
-    objective: Objective
-    space: ParameterSpace
-    unit: str
-    unit_factor: float
-
-
-def build_problem(cfg: Config) -> Problem:
-    """Build the scenarios, objective and parameter space; every error names file and key."""
-    try:
-        check_keys(cfg.data.get("calibrate") or {}, "calibrate", CALIBRATE_KEYS)
-        params = (cfg.data.get("calibrate") or {}).get("parameters")
-        if not params:
-            raise ConfigError(
-                "nothing to calibrate: add calibrate.parameters", key="calibrate.parameters"
-            )
-        unit, factor = _units_factor(cfg)
-    except (ConfigError, DataError) as exc:
-        raise exc.located(file=cfg.file) from None
-    scenarios = [build_scenario(c) for c in conditions_of(cfg)]
-    try:
-        sensors = [s.name for s in scenarios[0].sensors]
-        targets = parse_targets(_targets_spec(cfg, factor), sensors, acc_factor=factor)
-        names = scenarios[0].value_names()
-        if scenarios[0].model.template:
-            _check_template_names(scenarios[0], params)
-        space = ParameterSpace.from_config(params, known_names=names)
-        uncertainty_spec(cfg.data.get("calibrate") or {}, dim=space.dim)
-        labels = [f"run{i + 1}" for i in range(len(scenarios))]
-        conds = [_condition(sc, targets, lab) for sc, lab in zip(scenarios, labels, strict=True)]
-        objective = _objective(scenarios, conds, targets)
-    except (ConfigError, DataError) as exc:
-        raise exc.located(file=cfg.file) from None
-    return Problem(cfg, scenarios, objective, space, unit, factor)
-
-
-def _targets_spec(cfg: Config, factor: float) -> Mapping[str, Any] | None:
-    """``targets`` with ``file:`` (published values, YAML or CSV, in the file's own units or
-    else the config's) read into ``rms:`` in the config's units."""
-    spec = cfg.data.get("targets")
-    if not isinstance(spec, Mapping) or spec.get("file") is None:
-        return spec
-    from .data import read_published
-    from .data.units import si_factor
-
-    if spec.get("rms") is not None:
-        raise ConfigError("give the published values once: targets.rms or targets.file",
-                          key="targets.file")  # fmt: skip
-    pub = read_published(cfg.resolve(spec["file"], "targets.file"), metric="rms")
-    f = si_factor(pub.units) / factor if pub.units else 1.0
-    out = {k: v for k, v in spec.items() if k != "file"}
-    out["rms"] = {name: v * f for name, v in pub.values.items()}
-    return out
-
-
-def preflight(cfg: Config) -> tuple[Problem, dict[str, Any]]:
-    """Everything ``fit`` checks before it starts, without touching the run directory: the
-    problem (every section, with the data) and the optimizer's validated spec."""
-    problem = build_problem(cfg)
-    try:
-        opt_spec = optimizer_spec(cfg.data.get("calibrate") or {})
-        get_optimizer(opt_spec)
-        _seed_of(cfg.data.get("calibrate") or {}, opt_spec)
-    except ConfigError as exc:
-        raise exc.located(file=cfg.file) from None
-    return problem, opt_spec
-
-
-def _seed_of(cal: Mapping[str, Any], opt_spec: Mapping[str, Any]) -> int | None:
-    """The config's seed: calibrate.seed, else calibrate.optimizer.seed (the same if both)."""
-    a, b = cal.get("seed"), opt_spec.get("seed")
-    if a is not None and b is not None and a != b:
-        raise ConfigError(f"calibrate.seed {a} and calibrate.optimizer.seed {b} disagree; give "
-                          "one", key="calibrate.optimizer.seed")  # fmt: skip
-    return a if a is not None else b
-
-
-def uncertainty_spec(cal: Mapping[str, Any], dim: int | None = None) -> dict[str, Any]:
-    """``calibrate.uncertainty`` validated: {method, n_walkers (None: the sampler's default),
-    n_steps}; ConfigError naming the key (and the nearest valid name) otherwise. dim: the
-    number of free parameters (n_walkers must be even and ≥ 2·dim)."""
-    key = "calibrate.uncertainty"
-    raw = cal.get("uncertainty")
-    raw = {} if raw is None else raw
-    if isinstance(raw, str):
-        raw = {"method": raw}
-    check_keys(raw, key, UNCERTAINTY_KEYS)
-    method = raw.get("method", "auto")
-    if method not in UNCERTAINTY_METHODS:
-        raise ConfigError(
-            f"unknown method {method!r}; {suggestion(str(method), UNCERTAINTY_METHODS)}",
-            key=f"{key}.method",
-        )
-    if method == "mcmc" and not _mcmc_available():
-        raise ConfigError("method mcmc is not available", key=f"{key}.method")
-    walkers = raw.get("n_walkers")
-    out = {
-        "method": method,
-        "n_walkers": None if walkers is None else as_int(walkers, f"{key}.n_walkers", minimum=2),
-        "n_steps": as_int(raw.get("n_steps", 1000), f"{key}.n_steps", minimum=1),
-    }
-    k = out["n_walkers"]
-    if k is not None and (k % 2 or (dim is not None and k < 2 * dim)):
-        need = f"an even number ≥ 2 × {dim} free parameters" if dim else "an even number"
-        raise ConfigError(f"n_walkers must be {need}, found {k}", key=f"{key}.n_walkers")
-    return out
-
-
-def _objective(scenarios: list[Scenario], conds: list[Condition], targets: Targets) -> Any:
-    from . import model_metrics
-
-    if targets.metric == "frf":
-        return model_metrics.frf_objective(scenarios, conds, targets)
-    if targets.metric == "modal":
-        return model_metrics.modal_objective(scenarios, conds, targets)
-    return Objective(conds, targets)
-
-
-def _staged(problem: Problem, opt: Any) -> Any:
-    """``auto`` on a waveform/PSD target: the staged strategy on the logs' FRF or modes; on an
-    frf/modal target (no simulation per evaluation): a dense screen."""
-    from .calibration.optimizers import GlobalRefine
-    from .calibration.optimizers.staged import Staged, dense
-    from .model_metrics import smooth_objectives
-
-    if not isinstance(opt, GlobalRefine) or opt.smooth != "auto":
-        return opt
-    obj = problem.objective
-    if obj.targets.metric in MODEL_METRICS and opt.n_screen is None:
-        return dense(opt, problem.space.dim, max(opt.max_evals, opt.smooth_evals))
-    try:
-        smooth = smooth_objectives(problem.scenarios, obj.conditions, obj.targets)
-    except (ConfigError, DataError):
-        smooth = []
-    if not smooth:
-        return opt
-    stand_ins = {
-        s.targets.metric: Evaluations(problem.space, s.batch_fn, residuals=True, penalty=PENALTY)
-        for s in smooth
-    }
-    return Staged(opt, stand_ins)
-
-
-def _check_template_names(sc: Scenario, params: Mapping[str, Any]) -> None:
-    from .model import templates
-
-    allowed = set(templates.defaults(sc.model.template)) | {
-        "load_scale",
-        "modal_zeta",
-        "rayleigh.alpha",
-        "rayleigh.beta",
-    }
-    for name, spec in params.items():
-        for target in (spec or {}).get("drives", [name]) if isinstance(spec, Mapping) else [name]:
-            if target not in allowed:
-                raise ConfigError(
-                    f"'{target}' is not a parameter of template '{sc.model.template}' (a "
-                    f"calibrated.yaml must be able to hold it); {suggestion(target, allowed)}",
-                    key=f"calibrate.parameters.{name}",
-                )
-
-
-# -- progress ----------------------------------------------------------------------------------
 # -- the fit ---------------------------------------------------------------------------------------
 def fit(
     config: str | Path | Config,
@@ -365,7 +103,7 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
     cfg = config if isinstance(config, Config) else load_config(config)
     problem, opt_spec = preflight(cfg)
     run_dir = cfg.run_dir(str(out) if out else None)
-    config_seed = _seed_of(cfg.data.get("calibrate") or {}, opt_spec)
+    seed_in_config = config_seed(cfg.data.get("calibrate") or {}, opt_spec)
     if optimizer:
         opt_spec = {"name": optimizer}
     if max_evals is not None:
@@ -384,7 +122,7 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         raise exc.located(file=cfg.file) from None
     run_dir.mkdir(parents=True, exist_ok=True)  # after every check of the input: nothing left
 
-    opt = _staged(problem, opt)
+    opt = staged(problem, opt)
     lock = RunLock(run_dir, "tbmcal fit").acquire()  # RunLocked when a live run holds it
     try:
         old = _check_resume(run_dir, cfg, problem, seed) if resume else None
@@ -400,7 +138,7 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         if seed is None and resume:  # a resumed run keeps its seed (another --seed is refused)
             seed = _recorded_seed(run_dir)
         if seed is None:
-            seed = config_seed
+            seed = seed_in_config
         if seed is None:  # an unseeded fit draws one and records it: it can be rerun, and resumed
             seed = int(np.random.SeedSequence().entropy % 2**31)
         if not resume:  # the earlier run's files go first, fit.json before history.csv: a kill
@@ -469,7 +207,7 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         summary, errors = _summarise(
             problem, x_best, result, evals, status, message, opt, started, t0, seed, run_dir
         )
-        _write_outputs(problem, run_dir, summary, errors, x_best)
+        write_outputs(problem, run_dir, summary, errors, x_best)
     finally:
         lock.release()
     if status == "interrupted":
@@ -601,7 +339,7 @@ def _summarise(
     if after.ok and space.dim:
         J = jacobian(residuals_batch, x_best)
         ident = analyse(space.free_names, x_best, J, after.residuals)
-        unc = _uncertainty(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
+        unc = intervals(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
                            run_dir if status == "ok" else None)  # fmt: skip
     values = space.values(x_best)
     params = {}
@@ -620,7 +358,7 @@ def _summarise(
             params[p]["determined"] = p in ident.determined
         if unc is not None and p in unc.names:
             params[p].update(unc.parameter(p))
-    errors = _error_table(problem, before, after)
+    errors = error_table(problem, before, after)
     ok = status == "ok" and after.ok
     residuals = None
     if objective.targets.metric == "waveform" and after.ok:
@@ -681,143 +419,6 @@ def _summarise(
     return summary, errors
 
 
-def _uncertainty(
-    problem: Problem,
-    x: np.ndarray,
-    J: np.ndarray,
-    r: np.ndarray,
-    ident: Identifiability,
-    residuals_batch: Callable[[np.ndarray], np.ndarray],
-    seed: Any,
-    run_dir: Path | None,
-) -> Uncertainty:
-    """The parameters' intervals by ``calibrate.uncertainty.method`` (auto: laplace, and mcmc
-    when the posterior may be far from Gaussian and sampling fits MCMC_BUDGET_WORK). run_dir None
-    (an interrupted fit): laplace only."""
-    from .calibration import uncertainty as uq
-
-    space, obj = problem.space, problem.objective
-    spec = uncertainty_spec(problem.config.data.get("calibrate") or {})
-    blocks = None
-    if obj.targets.metric == "waveform":  # one block of samples per sensor and condition
-        blocks = [c.measured.shape[1] for c in obj.conditions for _ in c.sensors]
-    base = uq.laplace(space.free_names, x, J, r, space.from_unit, blocks=blocks,
-                      undetermined=ident.undetermined)  # fmt: skip
-    warns = list(base.warnings)
-    fs = [c.fs for c in obj.conditions if c.fs]
-    model = problem.scenarios[0].model
-    free = [space[n] for n in space.free_names]
-    lo_b, hi_b = np.array([p.lo for p in free]), np.array([p.hi for p in free])
-    bias = np.zeros(space.dim)
-    if fs and obj.targets.metric not in MODEL_METRICS:
-        bias = _step_bias(problem, x, J, r)
-        base = uq.widen(base, bias, lo_b, hi_b)
-        pct = {n: round(100 * float(b), 6) for n, b in zip(space.free_names, bias, strict=True)}
-        base = base.replace(extra={"discretisation": {"dt": model.dt, "bias_pct": pct}})
-        if np.max(np.abs(bias)) > uq.DISCRETISATION_LIMIT:
-            worst = max(pct, key=lambda n: abs(pct[n]))
-            warns.append(
-                f"the step model.dt = {model.dt:g} s biases the estimates (up to "
-                f"{pct[worst]:+.2g} % on {worst}, from a rerun at dt/2); the intervals include "
-                "it, a smaller model.dt removes it"
-            )
-    n_walkers = spec["n_walkers"] or max(2 * space.dim + 2, 16)  # mcmc.default_walkers
-    # work of one evaluation: time steps × DOFs; the model metrics: residuals × DOFs
-    size = r.size if obj.targets.metric in MODEL_METRICS else None
-    per_eval = sum((size or c.solver.t.size) * c.solver.model.n_dofs for c in obj.conditions)
-    cost = n_walkers * spec["n_steps"] * per_eval / MCMC_BUDGET_WORK  # in budgets
-    method, reason = spec["method"], "configured"
-    if run_dir is None and method != "laplace":
-        method, reason = "laplace", "the fit did not finish: laplace only"
-    if method == "auto":
-        why = uq.needs_sampling(base, x, ident.correlation)
-        if not why:
-            method = "laplace"
-            reason = "auto: near-Gaussian (nothing near a bound, no strong correlation)"
-        elif cost > 1.0:
-            method = "laplace"
-            reason = f"auto: {'; '.join(why)}; mcmc would cost {cost:.2g} × the budget "
-            reason += f"({MCMC_BUDGET_WORK:.0e} DOF-steps, about 10 s)"
-        elif not _mcmc_available():
-            method = "laplace"
-            reason = f"auto: {'; '.join(why)}, but mcmc is not available"
-        else:
-            method, reason = "mcmc", f"auto: {'; '.join(why)} (mcmc {cost:.2g} × the budget)"
-    if method == "laplace":
-        return base.replace(reason=reason, warnings=tuple(warns))
-    if not _mcmc_available():
-        raise ConfigError("method mcmc is not available", key="calibrate.uncertainty.method",
-                          file=problem.config.file)  # fmt: skip
-    from .calibration import mcmc
-
-    m, s2 = base.n_residuals, base.noise_std**2
-    beta = base.n_effective / m / max(s2, 1e-300)
-
-    def log_prob_batch(X: np.ndarray) -> np.ndarray:
-        X = np.atleast_2d(np.asarray(X, dtype=float))
-        out = np.full(X.shape[0], -np.inf)
-        inside = np.all((X >= 0.0) & (X <= 1.0), axis=1)
-        if inside.any():
-            R = residuals_batch(X[inside])
-            out[inside] = -0.5 * beta * np.sum(R**2, axis=1)
-        return out
-
-    state = run_dir / "mcmc_state.npz" if run_dir is not None else None
-    cov = uq.unit_covariance(base, ident.correlation)  # the walkers start from the Laplace fit
-    kw = {"n_walkers": spec["n_walkers"], "n_steps": spec["n_steps"], "init_scale": cov,
-          "seed": seed if isinstance(seed, int) else None}  # fmt: skip
-    try:
-        post = mcmc.sample(log_prob_batch, np.asarray(x, dtype=float), checkpoint=state, **kw)
-    except ValueError:
-        if state is None or not state.exists():
-            raise
-        state.unlink()  # another run's chain (other optimum or settings): sample afresh
-        post = mcmc.sample(log_prob_batch, np.asarray(x, dtype=float), checkpoint=state, **kw)
-    u = uq.from_samples(space.free_names, x, post.samples, space.from_unit, base)
-    u = uq.widen(u, bias, lo_b, hi_b)
-    rhat = np.nan_to_num(np.asarray(post.rhat, dtype=float), nan=np.inf)
-    if rhat.size and rhat.max() > 1.1:
-        warns.append(f"mcmc has not converged (max R-hat {rhat.max():.3g} > 1.1): raise "
-                     "calibrate.uncertainty.n_steps")  # fmt: skip
-    extra = {**base.extra, "mcmc": post.to_dict()}
-    return u.replace(reason=reason, warnings=tuple(warns), extra=extra)
-
-
-def _step_bias(problem: Problem, x: np.ndarray, J: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Relative bias (n,) the step model.dt puts on each free parameter's estimate: the residuals
-    rerun at dt/2 give the discretisation error of the signals (Richardson, second order:
-    e(dt) ≈ 4/3 (r(dt) − r(dt/2))), mapped to the parameters by the Jacobian's pseudo-inverse.
-    From the Newmark period error of the highest mode below Nyquist when the rerun fails."""
-    from .calibration import uncertainty as uq
-
-    space, obj = problem.space, problem.objective
-    dt = problem.scenarios[0].model.dt
-    try:
-        data = copy.deepcopy(dict(problem.config.data))
-        data["model"]["dt"] = dt / 2
-        fine = build_problem(replace(problem.config, data=data))
-        ev = fine.objective.evaluate([space.targets(x)])[0]
-        if not ev.ok or ev.residuals.shape != r.shape:
-            raise ValueError(ev.message or "another residual size")
-    except (TbmcalError, ValueError, KeyError, TypeError):
-        model = problem.scenarios[0].model_for(space.targets(x))[0]
-        fs = min(c.fs for c in obj.conditions)
-        rel = uq.discretisation_bias(dt, modal_analysis(model).frequencies_hz, 0.5 * fs)
-        return np.full(space.dim, rel)
-    shift = np.linalg.pinv(J) @ (4.0 / 3.0 * (r - ev.residuals))
-    v0 = space.from_unit(x)
-    v1 = space.from_unit(np.clip(x + shift, 0.0, 1.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(v0 != 0, v1 / v0 - 1.0, 0.0)
-    return np.nan_to_num(rel)
-
-
-def _mcmc_available() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("tbmcal.calibration.mcmc") is not None
-
-
 def _phases(space: ParameterSpace, result: Any) -> list[dict[str, Any]]:
     """Each stage of the search: phase, objective (the one it minimised), evaluations (running
     total of the target's, or of its own for a smooth stage) and, where known, parameters."""
@@ -835,239 +436,3 @@ def _phases(space: ParameterSpace, result: Any) -> list[dict[str, Any]]:
             ]  # fmt: skip
         out.append(row)
     return out
-
-
-def _error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
-    obj = problem.objective
-    metric = obj.targets.metric
-    scale = problem.unit_factor if metric in ("rms", "waveform", "psd_bands", "rainflow") else 1
-    rows = []
-    for i, label in enumerate(obj.labels):
-        sensor, _, feature = label.partition("[")
-        row = {"sensor": sensor}
-        if feature:
-            row["band" if metric == "psd_bands" else "feature"] = feature.rstrip("]")
-        meas = obj.measured[i] / scale
-        sb = before.simulated[i] / scale
-        sa = after.simulated[i] / scale
-        row.update(
-            {
-                "measured": meas,
-                "simulated_before": sb,
-                "simulated_after": sa,
-                "error_before_pct": 100 * before.errors[i],
-                "error_after_pct": 100 * after.errors[i],
-                "units": problem.unit,
-            }
-        )
-        if after.mac is not None:  # metric modal: the paired shapes' agreement
-            row["mac_before"] = float(before.mac[i]) if before.mac is not None else np.nan
-            row["mac_after"] = float(after.mac[i])
-            row["units"] = "Hz"
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def signals_frame(problem: Problem, x_best: np.ndarray) -> pd.DataFrame:
-    """The compared signals (SI) before and after: time_s, then per sensor ``<sensor>.measured``
-    (absent for published values), ``<sensor>.before`` and ``<sensor>.after``; with several
-    conditions, one block of rows per condition with a ``condition`` column."""
-    obj, space = problem.objective, problem.space
-    frames = []
-    for c in obj.conditions:
-        if not c.solver.loads:  # metric modal without an excitation: nothing to simulate
-            continue
-        before, after = Objective.signals(c, [{}, space.targets(x_best)])
-        cols: dict[str, Any] = {"condition": c.label, "time_s": c.time}
-        for i, name in enumerate(c.sensors):
-            if c.measured is not None:
-                cols[f"{name}.measured"] = c.measured[i]
-            for tag, sig in (("before", before), ("after", after)):
-                cols[f"{name}.{tag}"] = sig[i] if not isinstance(sig, str) else np.nan
-        frames.append(pd.DataFrame(cols))
-    if not frames:
-        return pd.DataFrame({"time_s": []})
-    df = pd.concat(frames, ignore_index=True)
-    return df if len(obj.conditions) > 1 else df.drop(columns="condition")
-
-
-def _markdown(df: pd.DataFrame, title: str, parameters: Mapping[str, Any] | None = None) -> str:
-    cols = list(df.columns)
-    lines = [
-        f"# {title}",
-        "",
-        "| " + " | ".join(cols) + " |",
-        "|" + "|".join("---" for _ in cols) + "|",
-    ]
-    for _, r in df.iterrows():
-        cells = []
-        for c in cols:
-            v = r[c]
-            if isinstance(v, float):
-                cells.append(f"{v:.2f}" if c.endswith("_pct") else f"{v:.6g}")
-            else:
-                cells.append(str(v))
-        lines.append("| " + " | ".join(cells) + " |")
-    if parameters:
-        lines += _parameter_lines(parameters)
-    return "\n".join(lines) + "\n"
-
-
-def _parameter_lines(parameters: Mapping[str, Any]) -> list[str]:
-    """errors.md's parameter table: value, 95 % interval, std and flags (SI)."""
-    lines = ["", "## Parameters", "", "| parameter | value | 95 % interval | std | note |",
-             "|---|---|---|---|---|"]  # fmt: skip
-    for name, p in parameters.items():
-        iv = p.get("interval_95")
-        interval = f"[{iv[0]:.6g}, {iv[1]:.6g}]" if iv and None not in iv else "–"
-        std = f"{p['std']:.3g}" if p.get("std") is not None else "–"
-        note = []
-        if p.get("fixed"):
-            note.append("fixed")
-        if p.get("one_sided"):
-            note.append(f"one-sided (reaches the {p['one_sided']} bound)")
-        if p.get("undetermined"):
-            note.append("not determined: interval = bounds")
-        lines.append(f"| {name} | {p['value']:.6g} | {interval} | {std} | {', '.join(note)} |")
-    return lines
-
-
-def calibrated_config(
-    problem: Problem, values: Mapping[str, float], run_dir: Path, calibration: Mapping[str, Any]
-) -> dict:
-    """The config with the calibrated values in place (and file paths valid from run_dir)."""
-    cfg = problem.config
-    data = copy.deepcopy(dict(cfg.data))
-    model = data["model"]
-    targets = problem.space.targets(problem.space.to_unit(values))
-    load_scale = targets.pop("load_scale", None)
-    for name, value in targets.items():
-        _set_value(model, name, float(value))
-    if load_scale is not None:
-        for e in data.get("excitation") or []:
-            if "base" in e:
-                continue
-            key = "load_scale" if "generator" in e else "scale"
-            e[key] = float(e.get(key, 1.0)) * float(load_scale)
-    _rebase_paths(data, cfg, run_dir)
-    data["calibration"] = dict(calibration)
-    return data
-
-
-def _set_value(model: dict, name: str, value: float) -> None:
-    if name in ("modal_zeta", "rayleigh.alpha", "rayleigh.beta"):
-        damping = model.setdefault("damping", {}) or {}
-        model["damping"] = damping
-        if name == "modal_zeta":
-            damping["modal_zeta"] = value
-        else:
-            damping.setdefault("rayleigh", {})[name.split(".")[1]] = value
-        return
-    if model.get("template"):
-        model.setdefault("parameters", {})[name] = value
-        return
-    head, _, rest = name.partition(".")
-    for s in model.get("springs") or []:
-        if s["name"] == head and rest in ("", "k", "c", "backlash"):
-            s[rest or "k"] = value
-            return
-    for b in model.get("bodies") or []:
-        if b["name"] == head and rest == "mass":
-            b["mass"] = value
-            return
-        if b["name"] == head and rest.startswith("inertia."):
-            b.setdefault("inertia", {})[rest.split(".", 1)[1]] = value
-            return
-    raise KeyError(name)
-
-
-def _rebase_paths(data: dict, cfg: Config, run_dir: Path) -> None:
-    def rel(value: str, key: str) -> str:
-        return os.path.relpath(cfg.resolve(value, key).resolve(), run_dir.resolve())
-
-    for i, e in enumerate(data.get("excitation") or []):
-        if "file" in e:
-            e["file"] = rel(e["file"], f"excitation[{i}].file")
-    ms = data.get("measurement")
-    for j, m in enumerate(ms if isinstance(ms, list) else [ms] if ms else []):
-        f = m.get("file")
-        if isinstance(f, str):
-            m["file"] = rel(f, "measurement.file")
-        elif isinstance(f, Mapping):
-            m["file"] = {k: rel(v, f"measurement.file.{k}") for k, v in f.items()}
-        for i, e in enumerate(m.get("excitation") or []):
-            if "file" in e:
-                e["file"] = rel(e["file"], f"measurement[{j}].excitation[{i}].file")
-    data.pop("output", None)
-
-
-def _write_outputs(
-    problem: Problem, run_dir: Path, summary: dict, errors: pd.DataFrame, x_best: np.ndarray
-) -> None:
-    values = {k: v["value"] for k, v in summary["parameters"].items()}
-    calibration = {
-        "status": summary["status"],
-        "objective_before": summary["objective_before"],
-        "objective_after": summary["objective_after"],
-        "parameters": values,
-        "errors_pct": {
-            r["sensor"]
-            + (
-                f"[{r.get('band') or r.get('feature')}]"
-                if r.get("band") or r.get("feature")
-                else ""
-            ): {"before": r["error_before_pct"], "after": r["error_after_pct"]}
-            for r in summary["errors"]
-        },
-        "optimizer": summary["optimizer"],
-        "evaluations": summary["nfev"],
-        "wall_time_s": summary["wall_time_s"],
-        "tbmcal_version": summary["tbmcal_version"],
-        "config_sha256": summary["config_sha256"],
-        "measurement_sha256": [m["sha256"] for m in summary["measurement"]],
-        "started_utc": summary["started_utc"],
-        "finished_utc": summary["finished_utc"],
-        "verdict": {k: summary["verdict"][k] for k in ("status", "reasons")},
-    }
-    params = summary["parameters"]
-    if any("interval_95" in v for v in params.values()):
-        calibration["interval_95"] = {
-            k: v["interval_95"] for k, v in params.items() if "interval_95" in v
-        }
-        sides = {k: v["one_sided"] for k, v in params.items() if v.get("one_sided")}
-        if sides:
-            calibration["one_sided"] = sides
-        u = summary.get("uncertainty") or {}
-        calibration["uncertainty"] = {
-            k: u[k] for k in ("method", "reason", "n_effective", "noise_std", "warnings") if k in u
-        }
-    calibration = json.loads(json.dumps(calibration, default=_plain))
-    cal = calibrated_config(problem, values, run_dir, calibration)
-    buf = io.StringIO()
-    errors.to_csv(buf, index=False, float_format="%.6g")
-    atomic_write_text(run_dir / "errors.csv", buf.getvalue())
-    atomic_write_text(
-        run_dir / "errors.md", _markdown(errors, f"Errors: {problem.config.name}", params)
-    )
-    atomic_write_text(run_dir / "calibrated.yaml", dump_yaml(cal))
-    buf = io.StringIO()
-    signals_frame(problem, x_best).to_csv(buf, index=False, float_format="%.7g")
-    atomic_write_text(run_dir / "signals.csv", buf.getvalue())
-    atomic_write_text(
-        run_dir / "fit.json", json.dumps(summary, indent=2, default=_plain, allow_nan=True)
-    )
-
-
-def _plain(o: Any) -> Any:
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, Path):
-        return str(o)
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    raise TypeError(type(o).__name__)
-
-
-ProgressFn = Callable[[int, float], None]

@@ -32,7 +32,7 @@ from tbmcal.config import load_config
 from tbmcal.config.schema import Config
 from tbmcal.data.signal import FilterSpec, resample_length
 from tbmcal.exceptions import DataError
-from tbmcal.fitting import build_problem
+from tbmcal.fit_problem import build_problem
 
 THREE = CONFIGS / "berkeley_three_story.yaml"
 BERKELEY_FS = 120.00480019200718  # the three-story log's rate from its time column

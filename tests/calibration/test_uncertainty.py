@@ -8,7 +8,7 @@ import pytest
 from tbmcal.calibration import uncertainty as uq
 from tbmcal.calibration.space import Parameter, ParameterSpace
 from tbmcal.exceptions import ConfigError
-from tbmcal.fitting import uncertainty_spec
+from tbmcal.fit_problem import uncertainty_spec
 
 
 def _ar1(n, rho, rng):

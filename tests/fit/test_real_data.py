@@ -22,7 +22,8 @@ from tbmcal.calibration.objective import Objective
 from tbmcal.config import load_config
 from tbmcal.config.schema import config_from_dict
 from tbmcal.data import shift_signal
-from tbmcal.fitting import build_problem, fit
+from tbmcal.fit_problem import build_problem
+from tbmcal.fitting import fit
 
 ONE = CONFIGS / "berkeley_one_story.yaml"
 THREE = CONFIGS / "berkeley_three_story.yaml"

@@ -1,0 +1,254 @@
+"""What a fit writes: calibrated.yaml (the config with the calibrated values), errors.csv/.md,
+signals.csv and fit.json, each atomically."""
+
+from __future__ import annotations
+
+import copy
+import io
+import json
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ._io import atomic_write_text
+from .calibration.objective import Objective
+from .config import Config, dump_yaml
+from .fit_problem import Problem
+
+
+def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
+    obj = problem.objective
+    metric = obj.targets.metric
+    scale = problem.unit_factor if metric in ("rms", "waveform", "psd_bands", "rainflow") else 1
+    rows = []
+    for i, label in enumerate(obj.labels):
+        sensor, _, feature = label.partition("[")
+        row = {"sensor": sensor}
+        if feature:
+            row["band" if metric == "psd_bands" else "feature"] = feature.rstrip("]")
+        meas = obj.measured[i] / scale
+        sb = before.simulated[i] / scale
+        sa = after.simulated[i] / scale
+        row.update(
+            {
+                "measured": meas,
+                "simulated_before": sb,
+                "simulated_after": sa,
+                "error_before_pct": 100 * before.errors[i],
+                "error_after_pct": 100 * after.errors[i],
+                "units": problem.unit,
+            }
+        )
+        if after.mac is not None:  # metric modal: the paired shapes' agreement
+            row["mac_before"] = float(before.mac[i]) if before.mac is not None else np.nan
+            row["mac_after"] = float(after.mac[i])
+            row["units"] = "Hz"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def signals_frame(problem: Problem, x_best: np.ndarray) -> pd.DataFrame:
+    """The compared signals (SI) before and after: time_s, then per sensor ``<sensor>.measured``
+    (absent for published values), ``<sensor>.before`` and ``<sensor>.after``; with several
+    conditions, one block of rows per condition with a ``condition`` column."""
+    obj, space = problem.objective, problem.space
+    frames = []
+    for c in obj.conditions:
+        if not c.solver.loads:  # metric modal without an excitation: nothing to simulate
+            continue
+        before, after = Objective.signals(c, [{}, space.targets(x_best)])
+        cols: dict[str, Any] = {"condition": c.label, "time_s": c.time}
+        for i, name in enumerate(c.sensors):
+            if c.measured is not None:
+                cols[f"{name}.measured"] = c.measured[i]
+            for tag, sig in (("before", before), ("after", after)):
+                cols[f"{name}.{tag}"] = sig[i] if not isinstance(sig, str) else np.nan
+        frames.append(pd.DataFrame(cols))
+    if not frames:
+        return pd.DataFrame({"time_s": []})
+    df = pd.concat(frames, ignore_index=True)
+    return df if len(obj.conditions) > 1 else df.drop(columns="condition")
+
+
+def _markdown(df: pd.DataFrame, title: str, parameters: Mapping[str, Any] | None = None) -> str:
+    cols = list(df.columns)
+    lines = [
+        f"# {title}",
+        "",
+        "| " + " | ".join(cols) + " |",
+        "|" + "|".join("---" for _ in cols) + "|",
+    ]
+    for _, r in df.iterrows():
+        cells = []
+        for c in cols:
+            v = r[c]
+            if isinstance(v, float):
+                cells.append(f"{v:.2f}" if c.endswith("_pct") else f"{v:.6g}")
+            else:
+                cells.append(str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    if parameters:
+        lines += _parameter_lines(parameters)
+    return "\n".join(lines) + "\n"
+
+
+def _parameter_lines(parameters: Mapping[str, Any]) -> list[str]:
+    """errors.md's parameter table: value, 95 % interval, std and flags (SI)."""
+    lines = ["", "## Parameters", "", "| parameter | value | 95 % interval | std | note |",
+             "|---|---|---|---|---|"]  # fmt: skip
+    for name, p in parameters.items():
+        iv = p.get("interval_95")
+        interval = f"[{iv[0]:.6g}, {iv[1]:.6g}]" if iv and None not in iv else "–"
+        std = f"{p['std']:.3g}" if p.get("std") is not None else "–"
+        note = []
+        if p.get("fixed"):
+            note.append("fixed")
+        if p.get("one_sided"):
+            note.append(f"one-sided (reaches the {p['one_sided']} bound)")
+        if p.get("undetermined"):
+            note.append("not determined: interval = bounds")
+        lines.append(f"| {name} | {p['value']:.6g} | {interval} | {std} | {', '.join(note)} |")
+    return lines
+
+
+def calibrated_config(
+    problem: Problem, values: Mapping[str, float], run_dir: Path, calibration: Mapping[str, Any]
+) -> dict:
+    """The config with the calibrated values in place (and file paths valid from run_dir)."""
+    cfg = problem.config
+    data = copy.deepcopy(dict(cfg.data))
+    model = data["model"]
+    targets = problem.space.targets(problem.space.to_unit(values))
+    load_scale = targets.pop("load_scale", None)
+    for name, value in targets.items():
+        _set_value(model, name, float(value))
+    if load_scale is not None:
+        for e in data.get("excitation") or []:
+            if "base" in e:
+                continue
+            key = "load_scale" if "generator" in e else "scale"
+            e[key] = float(e.get(key, 1.0)) * float(load_scale)
+    _rebase_paths(data, cfg, run_dir)
+    data["calibration"] = dict(calibration)
+    return data
+
+
+def _set_value(model: dict, name: str, value: float) -> None:
+    if name in ("modal_zeta", "rayleigh.alpha", "rayleigh.beta"):
+        damping = model.setdefault("damping", {}) or {}
+        model["damping"] = damping
+        if name == "modal_zeta":
+            damping["modal_zeta"] = value
+        else:
+            damping.setdefault("rayleigh", {})[name.split(".")[1]] = value
+        return
+    if model.get("template"):
+        model.setdefault("parameters", {})[name] = value
+        return
+    head, _, rest = name.partition(".")
+    for s in model.get("springs") or []:
+        if s["name"] == head and rest in ("", "k", "c", "backlash"):
+            s[rest or "k"] = value
+            return
+    for b in model.get("bodies") or []:
+        if b["name"] == head and rest == "mass":
+            b["mass"] = value
+            return
+        if b["name"] == head and rest.startswith("inertia."):
+            b.setdefault("inertia", {})[rest.split(".", 1)[1]] = value
+            return
+    raise KeyError(name)
+
+
+def _rebase_paths(data: dict, cfg: Config, run_dir: Path) -> None:
+    def rel(value: str, key: str) -> str:
+        return os.path.relpath(cfg.resolve(value, key).resolve(), run_dir.resolve())
+
+    for i, e in enumerate(data.get("excitation") or []):
+        if "file" in e:
+            e["file"] = rel(e["file"], f"excitation[{i}].file")
+    ms = data.get("measurement")
+    for j, m in enumerate(ms if isinstance(ms, list) else [ms] if ms else []):
+        f = m.get("file")
+        if isinstance(f, str):
+            m["file"] = rel(f, "measurement.file")
+        elif isinstance(f, Mapping):
+            m["file"] = {k: rel(v, f"measurement.file.{k}") for k, v in f.items()}
+        for i, e in enumerate(m.get("excitation") or []):
+            if "file" in e:
+                e["file"] = rel(e["file"], f"measurement[{j}].excitation[{i}].file")
+    data.pop("output", None)
+
+
+def write_outputs(
+    problem: Problem, run_dir: Path, summary: dict, errors: pd.DataFrame, x_best: np.ndarray
+) -> None:
+    values = {k: v["value"] for k, v in summary["parameters"].items()}
+    calibration = {
+        "status": summary["status"],
+        "objective_before": summary["objective_before"],
+        "objective_after": summary["objective_after"],
+        "parameters": values,
+        "errors_pct": {
+            r["sensor"]
+            + (
+                f"[{r.get('band') or r.get('feature')}]"
+                if r.get("band") or r.get("feature")
+                else ""
+            ): {"before": r["error_before_pct"], "after": r["error_after_pct"]}
+            for r in summary["errors"]
+        },
+        "optimizer": summary["optimizer"],
+        "evaluations": summary["nfev"],
+        "wall_time_s": summary["wall_time_s"],
+        "tbmcal_version": summary["tbmcal_version"],
+        "config_sha256": summary["config_sha256"],
+        "measurement_sha256": [m["sha256"] for m in summary["measurement"]],
+        "started_utc": summary["started_utc"],
+        "finished_utc": summary["finished_utc"],
+        "verdict": {k: summary["verdict"][k] for k in ("status", "reasons")},
+    }
+    params = summary["parameters"]
+    if any("interval_95" in v for v in params.values()):
+        calibration["interval_95"] = {
+            k: v["interval_95"] for k, v in params.items() if "interval_95" in v
+        }
+        sides = {k: v["one_sided"] for k, v in params.items() if v.get("one_sided")}
+        if sides:
+            calibration["one_sided"] = sides
+        u = summary.get("uncertainty") or {}
+        calibration["uncertainty"] = {
+            k: u[k] for k in ("method", "reason", "n_effective", "noise_std", "warnings") if k in u
+        }
+    calibration = json.loads(json.dumps(calibration, default=_plain))
+    cal = calibrated_config(problem, values, run_dir, calibration)
+    buf = io.StringIO()
+    errors.to_csv(buf, index=False, float_format="%.6g")
+    atomic_write_text(run_dir / "errors.csv", buf.getvalue())
+    atomic_write_text(
+        run_dir / "errors.md", _markdown(errors, f"Errors: {problem.config.name}", params)
+    )
+    atomic_write_text(run_dir / "calibrated.yaml", dump_yaml(cal))
+    buf = io.StringIO()
+    signals_frame(problem, x_best).to_csv(buf, index=False, float_format="%.7g")
+    atomic_write_text(run_dir / "signals.csv", buf.getvalue())
+    atomic_write_text(
+        run_dir / "fit.json", json.dumps(summary, indent=2, default=_plain, allow_nan=True)
+    )
+
+
+def _plain(o: Any) -> Any:
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    raise TypeError(type(o).__name__)
