@@ -1,4 +1,4 @@
-"""Benchmark of the Newmark core against the usual alternatives, on a 54-DOF main-drive model.
+"""Benchmark of the integrators against the usual alternatives, on a 54-DOF main-drive model.
 
 ``python benchmarks/bench_core.py --json`` prints one JSON object on stdout (progress and
 diagnostics go to stderr). Every timing is the median of ``--repeat`` runs after a warm-up.
@@ -22,6 +22,18 @@ errors (a linear model; per-spring damping is not classical, so the dense path),
 case is compared with the same numpy loop and scipy lsim; OpenSeesPy is not run on it (its
 general-gauge springs, four-point couplings and mesh lines of action, have no zeroLength
 equivalent without rigid-link offset nodes; ``template_openseespy_note`` says so).
+
+The converged figures (issue 11) time the same template with the default integrator
+(``exact``: first-order-hold discretisation, loads on the generator's own 2048 Hz grid, so the
+result is the one at any finer step): ``template_converged_ms`` the linear case,
+``template_nonlinear_converged_ms`` the config as it is. Beside each, in the same run: tbmcal's
+Newmark at the same 5 ms (``*_newmark_ms``, today's cost, not converged) and at dt/8, and each
+one's largest sensor RMS error against the default at dt/8 (``*_rms_err_pct``); for the linear
+case also what a user would pick instead for a converged answer: scipy.signal.lsim on the
+loads' own grid (exact for them) and a plain numpy Newmark loop at dt/8 (``*_over_*`` ratios).
+The other tbmcal figures (``tbmcal_*``, ``template_linear*_ms``, ``template_nonlinear_ms``,
+the batch) time ``integrator="newmark"``, as before, so that they compare with the Newmark
+baselines and with earlier runs.
 """
 
 from __future__ import annotations
@@ -322,7 +334,7 @@ def worker_single(repeat):
     ref = {}
     for case in ("linear", "nonlinear"):
         model, loads, sensors, t = problem(case == "nonlinear")
-        solver = Solver(model, loads, sensors, t)
+        solver = Solver(model, loads, sensors, t, integrator="newmark")
         r = solver.run()
         if not r.ok:
             raise RuntimeError(f"{case}: {r.status}: {r.message}")
@@ -382,7 +394,7 @@ def worker_single(repeat):
 
     fine = build_model({**model_spec(False), "dt": DT / 8})
     tf = time_grid(DT / 8, t[-1])
-    rf = Solver(fine, loads, sensors, tf).run()
+    rf = Solver(fine, loads, sensors, tf, integrator="newmark").run()
     out["max_rel_diff_lsim_fine"] = rel_diff(rf.outputs[:, ::8], y)
     try:
         y = opensees_response(model, loads, sensors, t)
@@ -396,19 +408,121 @@ def worker_single(repeat):
         out["max_rel_diff_openseespy"] = None
         out["openseespy_error"] = f"{type(exc).__name__}: {exc}"
     out.update(_template_timings(repeat))
+    out.update(_converged_timings(repeat))
+    return out
+
+
+def own_grid_loads(sc):
+    """The scenario's generator loads on the generator's own time grid (loads.own_grid)."""
+    from tbmcal.simulation import Load
+    from tbmcal.simulation.loads import generate_loads, own_grid
+
+    (entry,) = [e for e in sc.config.data["excitation"] if "generator" in e]
+    spec = {k: v for k, v in entry.items() if k != "generator"}
+    tg = own_grid(float(sc.t[-1] - sc.t[0]), float(spec.get("band_hz", [0.2, 80.0])[1]))
+    series = generate_loads(spec, tg)
+    return [
+        Load(f"{d}:cutterhead_loads", sc.t[0] + tg, v, gauge={d: 1.0}) for d, v in series.items()
+    ]
+
+
+def _rms_err_pct(y, t, y_ref, t_ref):
+    """Largest |RMS / RMS_ref − 1| over the sensors (%), after the loads' 1 s ramp."""
+    import numpy as np
+
+    def rms(a, tt):
+        return np.sqrt(np.mean(a[:, tt >= tt[0] + 2.0] ** 2, axis=1))
+
+    return float(100 * np.max(np.abs(rms(y, t) / rms(y_ref, t_ref) - 1)))
+
+
+def _converged_timings(repeat):
+    """The template with the default integrator (converged) beside Newmark and the
+    alternatives, all in this worker: ms per 30 s simulation and RMS errors vs dt/8."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from tbmcal.simulation import Solver, load_series, time_grid
+
+    out = {}
+    few = max(3, repeat // 3)
+    for case, key in (
+        ("linear", "template_converged"),
+        ("nonlinear", "template_nonlinear_converged"),
+    ):
+        sc = template_scenario(case)
+        loads = own_grid_loads(sc)
+        dt = sc.model.dt
+        solver = Solver(sc.model, loads, sc.sensors, sc.t)
+        r = solver.run()
+        if not r.ok:
+            raise RuntimeError(f"{key}: {r.status}: {r.message}")
+        out[f"{key}_ms"] = median_ms(solver.run, repeat)
+        out[f"{key}_integrator"] = r.integrator
+        out[f"{key}_path"] = r.path
+        out[f"{key}_input_substeps"] = r.input_substeps
+        fine = replace(sc.model, dt=dt / 8)
+        tf = time_grid(dt / 8, float(sc.t[-1] - sc.t[0]), float(sc.t[0]))
+        ref = Solver(fine, loads, sc.sensors, tf).run()
+        out[f"{key}_rms_err_pct"] = _rms_err_pct(r.outputs, sc.t, ref.outputs, tf)
+        nm = Solver(sc.model, loads, sc.sensors, sc.t, integrator="newmark")
+        rn = nm.run()
+        out[f"{key}_newmark_ms"] = median_ms(nm.run, repeat)
+        out[f"{key}_newmark_rms_err_pct"] = _rms_err_pct(rn.outputs, sc.t, ref.outputs, tf)
+        out[f"{key}_over_newmark"] = out[f"{key}_ms"] / out[f"{key}_newmark_ms"]
+        nm8 = Solver(fine, loads, sc.sensors, tf, integrator="newmark")
+        rn8 = nm8.run()
+        out[f"{key}_newmark_dt_over_8_ms"] = median_ms(nm8.run, few)
+        out[f"{key}_newmark_dt_over_8_rms_err_pct"] = _rms_err_pct(rn8.outputs, tf, ref.outputs, tf)
+        if case != "linear":
+            continue
+        # what a user would pick instead for a converged linear answer (these baselines give
+        # accelerations: their errors are over the acceleration sensors)
+        acc = np.array([s.quantity == "acceleration" for s in sc.sensors])
+        ref_acc = ref.outputs[acc]
+        M, C, K, B, S = _matrices(sc.model, loads, sc.sensors)
+        t_own = loads[0].times[loads[0].times <= sc.t[-1] + 1e-9]
+        p_own = load_series(loads, t_own)
+        y = lsim_response(M, C, K, B, p_own, S, t_own)
+        out[f"{key}_scipy_lsim_rms_err_pct"] = _rms_err_pct(y[acc], t_own, ref_acc, tf)
+        out[f"{key}_scipy_lsim_ms"] = median_ms(
+            lambda M=M, C=C, K=K, B=B, p=p_own, S=S, t=t_own: lsim_response(M, C, K, B, p, S, t),
+            few,
+        )
+        p8 = load_series(loads, tf)
+        y8 = numpy_newmark(M, C, K, B, p8, S, dt / 8)
+        out[f"{key}_numpy_newmark_dt_over_8_rms_err_pct"] = _rms_err_pct(y8[acc], tf, ref_acc, tf)
+        out[f"{key}_numpy_newmark_dt_over_8_ms"] = median_ms(
+            lambda M=M, C=C, K=K, B=B, p=p8, S=S, h=dt / 8: numpy_newmark(M, C, K, B, p, S, h), few
+        )
+        base = out[f"{key}_ms"]
+        out[f"{key}_speedup_vs_lsim"] = out[f"{key}_scipy_lsim_ms"] / base
+        out[f"{key}_speedup_vs_numpy_newmark_dt_over_8"] = (
+            out[f"{key}_numpy_newmark_dt_over_8_ms"] / base
+        )
+    out["template_converged_note"] = (
+        "default integrator exact (first-order hold) on the generator's own load grid; "
+        "*_rms_err_pct: largest sensor RMS error against the default at dt/8 (scipy and numpy "
+        "baselines: acceleration sensors); newmark at 5 ms "
+        "is today's cost and error, scipy lsim (on the loads' own grid) and a numpy Newmark loop "
+        "at dt/8 are what a user would run instead for a converged answer"
+    )
     return out
 
 
 def _template_timings(repeat):
     """The template model (configs/tbm_main_drive.yaml) linear, linear modal and nonlinear,
     with the numpy loop and lsim on the linear case."""
-    from tbmcal.simulation import load_series
+    import numpy as np
+
+    from tbmcal.simulation import Solver, load_series
 
     out = {}
     ref = None
     for case in ("linear", "linear_modal", "nonlinear"):
         sc = template_scenario(case)
-        solver = sc.solver()
+        solver = Solver(sc.model, sc.loads, sc.sensors, sc.t, integrator="newmark")
         r = solver.run()
         if not r.ok:
             raise RuntimeError(f"template {case}: {r.status}: {r.message}")
@@ -423,24 +537,25 @@ def _template_timings(repeat):
     M, C, K, B, S = _matrices(sc.model, sc.loads, sc.sensors)
     p = load_series(sc.loads, sc.t)
     dt = sc.model.dt
+    acc = np.array([s.quantity == "acceleration" for s in sc.sensors])  # baselines: accelerations
     y = numpy_newmark(M, C, K, B, p, S, dt)
-    out["template_max_rel_diff_numpy"] = rel_diff(y, y_ref)
+    out["template_max_rel_diff_numpy"] = rel_diff(y[acc], y_ref[acc])
     out["template_numpy_loop_ms"] = median_ms(lambda: numpy_newmark(M, C, K, B, p, S, dt), repeat)
     y = lsim_response(M, C, K, B, p, S, sc.t)
-    out["template_max_rel_diff_lsim"] = rel_diff(y_ref, y)
+    out["template_max_rel_diff_lsim"] = rel_diff(y_ref[acc], y[acc])
     out["template_scipy_lsim_ms"] = median_ms(lambda: lsim_response(M, C, K, B, p, S, sc.t), repeat)
     # the difference is Newmark's period error of the stiff modes: it shrinks as dt² on a finer
     # grid (same loads, same lsim reference)
     from dataclasses import replace
 
     from tbmcal.model import modal_analysis
-    from tbmcal.simulation import Solver, time_grid
+    from tbmcal.simulation import time_grid
 
     for f in (8, 32):
         fine = replace(sc.model, dt=dt / f)
         tf = time_grid(dt / f, float(sc.t[-1] - sc.t[0]), float(sc.t[0]))
-        rf = Solver(fine, sc.loads, sc.sensors, tf).run()
-        out[f"template_max_rel_diff_lsim_dt_over_{f}"] = rel_diff(rf.outputs[:, ::f], y)
+        rf = Solver(fine, sc.loads, sc.sensors, tf, integrator="newmark").run()
+        out[f"template_max_rel_diff_lsim_dt_over_{f}"] = rel_diff(rf.outputs[acc, ::f], y[acc])
     f_max = float(modal_analysis(sc.model).frequencies_hz.max())
     out["template_openseespy_ms"] = None
     out["template_openseespy_note"] = (
@@ -464,7 +579,7 @@ def worker_batch(repeat):
     from tbmcal.simulation import Solver
 
     model, loads, sensors, t = problem(False)
-    solver = Solver(model, loads, sensors, t)
+    solver = Solver(model, loads, sensors, t, integrator="newmark")
     rng = np.random.default_rng(0)
     names = [s.name for s in model.springs[:12]]
     sets = [
@@ -489,8 +604,9 @@ def worker_compile():
 
     for nl in (False, True):
         model, loads, sensors, t = problem(nl)
-        Solver(model, loads, sensors, t).run()
-        Solver(model, loads, sensors, t, path="dense").run()
+        for integrator in ("newmark", "exact"):
+            Solver(model, loads, sensors, t, integrator=integrator).run()
+            Solver(model, loads, sensors, t, path="dense", integrator=integrator).run()
     return {"seconds": time.perf_counter() - t0}
 
 
@@ -586,6 +702,18 @@ def main(argv=None):
         "template_speedup_vs_numpy",
         "template_speedup_vs_lsim",
         "template_nonlinear_over_linear",
+        "template_converged_ms",
+        "template_converged_newmark_ms",
+        "template_converged_over_newmark",
+        "template_converged_rms_err_pct",
+        "template_converged_newmark_rms_err_pct",
+        "template_converged_speedup_vs_lsim",
+        "template_converged_speedup_vs_numpy_newmark_dt_over_8",
+        "template_nonlinear_converged_ms",
+        "template_nonlinear_converged_newmark_ms",
+        "template_nonlinear_converged_over_newmark",
+        "template_nonlinear_converged_rms_err_pct",
+        "template_nonlinear_converged_newmark_rms_err_pct",
         "compile_s",
         "cache_load_s",
     ]

@@ -17,7 +17,7 @@ model:
     cylinder_stroke_m: 1.0
     cutterhead.mass: 1.6e5
   dt: 0.005
-  newmark: {beta: 0.25, gamma: 0.5}
+  integrator: exact        # converged at dt 5 ms; newmark (+ newmark: {beta, gamma}) is [A]'s scheme
   duration_s: 30.0
 excitation:
   - {generator: cutterhead_loads, mode: statistical, penetration_mm: 5, rpm: 5, seed: 1}
@@ -31,3 +31,13 @@ sensors:
   - {name: beam_front_x, dof: beam_front.x}
   - {name: beam_front_y, dof: beam_front.y}
   - {name: beam_front_axial, dof: beam_front.z}
+  # Drive train ([A] fig. 8), quantity displacement: m for translations, rad for rotations
+  # (no log channel: simulated only). Pinion 1 sits at azimuth 22.5° (pinion_azimuth_offset_deg):
+  # its radial displacement in its bearings is (cos 22.5°, sin 22.5°)·(u_pinion − u_shield).
+  - name: pinion_1_radial
+    quantity: displacement
+    gauge: {pinion_1.x: 0.9238795, pinion_1.y: 0.3826834,
+            shield.x: -0.9238795, shield.y: -0.3826834}
+  - {name: pinion_1_torsion, dof: pinion_1.rz, quantity: displacement}
+  - {name: ring_torsion, dof: ring.rz, quantity: displacement}
+  - {name: cutterhead_torsion, dof: cutterhead.rz, quantity: displacement}

@@ -12,7 +12,7 @@ model:
     k_hl1l2: 1.44e9
     modal_zeta: 0.02
   dt: 0.005
-  newmark: {beta: 0.25, gamma: 0.5}
+  integrator: exact        # converged at dt 5 ms; newmark (+ newmark: {beta, gamma}) is [A]'s scheme
   duration_s: 30.0
 excitation:
   - generator: cutterhead_loads

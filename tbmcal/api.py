@@ -23,8 +23,6 @@ from .exceptions import ConfigError, DataError, TbmcalError
 from .model import Modes, modal_analysis
 from .simulation import SimulationResult, check_time_step
 
-UNITS = {"acceleration": "m/s2", "velocity": "m/s", "displacement": "m"}
-
 
 def _config(config: str | Path | Config) -> Config:
     return config if isinstance(config, Config) else load_config(config)
@@ -147,14 +145,16 @@ def simulate(
     out: str | Path | None = None,
     condition_number: int | None = None,
 ) -> SimulateOutput:
-    """Run the model once; write ``simulated.csv`` (time + one column per sensor, SI) and
-    ``rms.csv`` (sensor, rms, units) into the run directory. A failed (diverged) run raises
+    """Run the model once; write ``simulated.csv`` (time + one column per sensor, SI),
+    ``rms.csv`` (sensor, rms, units) and ``loads.csv`` (the applied loads, see
+    :func:`loads_frame`) into the run directory. A failed (diverged) run raises
     :class:`~tbmcal.TbmcalError` after writing nothing. condition_number: which measurement of
     a multi-condition config (1-based, default 1)."""
     cfg = _config(config)
     sc = scenario_for(cfg, params, condition_number=condition_number)
-    check_time_step(modal_analysis(sc.model).frequencies_hz, sc.model.dt, band_upper_hz(sc))
-    scale = float((params or {}).get("load_scale", 1.0))
+    check_time_step(modal_analysis(sc.model).frequencies_hz, sc.model.dt, band_upper_hz(sc),
+                    integrator=sc.model.integrator)  # fmt: skip
+    scale = sc.load_scales(params or {})
     res = sc.solver().run(load_scale=scale)
     if not res.ok:
         raise SimulationFailed(f"simulation failed: {res.message}")
@@ -167,11 +167,31 @@ def simulate(
     buf = io.StringIO()
     frame.to_csv(buf, index=False, float_format="%.9g")
     atomic_write_text(run_dir / "simulated.csv", buf.getvalue())
-    rows = ["sensor,rms,units"] + [
-        f"{s.name},{rms[s.name]:.9g},{UNITS[s.quantity]}" for s in sc.sensors
-    ]
+    rows = ["sensor,rms,units"] + [f"{s.name},{rms[s.name]:.9g},{s.unit}" for s in sc.sensors]
     atomic_write_text(run_dir / "rms.csv", "\n".join(rows) + "\n")
-    return SimulateOutput(res, rms, [run_dir / "simulated.csv", run_dir / "rms.csv"])
+    buf = io.StringIO()
+    loads_frame(sc, scale).to_csv(buf, index=False, float_format="%.9g")
+    atomic_write_text(run_dir / "loads.csv", buf.getvalue())
+    files = [run_dir / name for name in ("simulated.csv", "rms.csv", "loads.csv")]
+    return SimulateOutput(res, rms, files)
+
+
+def loads_frame(sc: Scenario, load_scale: float | Mapping[str, float] = 1.0) -> pd.DataFrame:
+    """The forces the simulation applies, on its grid: ``time_s`` and one column per loaded
+    DOF (named by the DOF; N, or N·m on a rotation), every force entry (generated, file, log
+    channel, sine) summed through its gauge and scaled as the solver scales it. Base
+    accelerations are not forces on a DOF and are left out."""
+    from .simulation.excitation import load_matrix, load_series
+
+    forces = [ld for ld in sc.loads if not ld.is_base]
+    cols: dict[str, np.ndarray] = {"time_s": sc.t}
+    if forces:
+        B = load_matrix(sc.model, forces, load_scale)
+        F = load_series(forces, sc.t) @ B.T  # (n_steps, n_dofs)
+        for j, name in enumerate(sc.model.dof_names):
+            if np.any(B[j] != 0.0):
+                cols[name] = F[:, j]
+    return pd.DataFrame(cols)
 
 
 class SimulationFailed(TbmcalError):
@@ -270,13 +290,14 @@ def check(config: str | Path | Config) -> CheckSummary:
 
             preflight(cfg)
         if cfg.data.get("batch") is not None:
-            from .batch import batch_options
+            from .batch_log import batch_options
 
             batch_options(cfg)
         sc = scenarios[0]
         modes = modal_analysis(sc.model)
         for s in scenarios:
-            check_time_step(modes.frequencies_hz, s.model.dt, band_upper_hz(s))
+            check_time_step(modes.frequencies_hz, s.model.dt, band_upper_hz(s),
+                            integrator=s.model.integrator)  # fmt: skip
         tables = {}
         for i, s in enumerate(scenarios, 1):
             if s.measurement is not None:

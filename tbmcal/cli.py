@@ -8,9 +8,9 @@ import os
 import sys
 import warnings
 from collections.abc import Sequence
-from pathlib import Path
 
 from . import __version__
+from ._io import json_default
 
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_FAILED = 0, 1, 2, 3
 
@@ -46,7 +46,9 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--version", action="version", version=f"tbmcal {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("simulate", help="run the model once, write simulated.csv and rms.csv")
+    p = sub.add_parser(
+        "simulate", help="run the model once, write simulated.csv, rms.csv and loads.csv"
+    )
     p.add_argument("config")
     p.add_argument("--params", metavar="YAML", help="calibrated.yaml or {name: value} YAML")
     p.add_argument(
@@ -282,21 +284,9 @@ def _params(args) -> dict | None:
 
 def _emit(args, payload: dict, text: str) -> None:
     if args.json:
-        print(json.dumps(payload, indent=2, default=_json_default))
+        print(json.dumps(payload, indent=2, default=json_default))
     elif not args.quiet:
         print(text)
-
-
-def _json_default(o):
-    import numpy as np
-
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(type(o).__name__)
 
 
 def cmd_simulate(args) -> int:

@@ -1,7 +1,8 @@
 """The 95 % intervals of a fit's parameters, by ``calibrate.uncertainty.method``.
 
 ``laplace`` (tbmcal.calibration.uncertainty) at the optimum, widened by the bias the step
-model.dt puts on the estimates (a rerun at dt/2); ``mcmc`` (tbmcal.calibration.mcmc) samples
+model.dt puts on the estimates (a rerun at dt/2; none with the exact integrator on a linear
+model, which has no step error); ``mcmc`` (tbmcal.calibration.mcmc) samples
 the same noise model with the bounds as the prior, resumable from ``mcmc_state.npz``; ``auto``
 is laplace, and mcmc when the posterior may be far from Gaussian and sampling costs at most
 :data:`MCMC_BUDGET_WORK`.
@@ -58,7 +59,11 @@ def intervals(
     free = [space[n] for n in space.free_names]
     lo_b, hi_b = np.array([p.lo for p in free]), np.array([p.hi for p in free])
     bias = np.zeros(space.dim)
-    if fs and obj.targets.metric not in MODEL_METRICS:
+    solver = obj.conditions[0].solver
+    if solver.integrator == "exact" and not solver.n_nonlinear:  # no step error to measure
+        base = base.replace(extra={"discretisation": {"dt": model.dt, "integrator": "exact",
+                                                      "bias_pct": None}})  # fmt: skip
+    elif fs and obj.targets.metric not in MODEL_METRICS:
         bias = step_bias(problem, x, J, r)
         base = uq.widen(base, bias, lo_b, hi_b)
         pct = {n: round(100 * float(b), 6) for n, b in zip(space.free_names, bias, strict=True)}
@@ -70,7 +75,7 @@ def intervals(
                 f"{pct[worst]:+.2g} % on {worst}, from a rerun at dt/2); the intervals include "
                 "it, a smaller model.dt removes it"
             )
-    n_walkers = spec["n_walkers"] or max(2 * space.dim + 2, 16)  # mcmc.default_walkers
+    n_walkers = spec["n_walkers"] or mcmc.default_walkers(space.dim)
     # work of one evaluation: time steps × DOFs; the model metrics: residuals × DOFs
     size = r.size if obj.targets.metric in MODEL_METRICS else None
     per_eval = sum((size or c.solver.t.size) * c.solver.model.n_dofs for c in obj.conditions)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import copy
 import io
 import json
-import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -15,9 +14,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ._io import atomic_write_text
+from ._io import atomic_write_text, json_default
 from .calibration.objective import Objective
 from .config import Config, dump_yaml
+from .config.problem import set_load_levels
 from .fit_problem import Problem
 
 
@@ -125,6 +125,8 @@ def calibrated_config(
     model = data["model"]
     targets = problem.space.targets(problem.space.to_unit(values))
     load_scale = targets.pop("load_scale", None)
+    levels = {n: targets.pop(n) for n in problem.scenarios[0].level_names() if n in targets}
+    set_load_levels(data, levels)  # each actuator_impacts entry's axial_kn / horizontal_kn
     for name, value in targets.items():
         _set_value(model, name, float(value))
     if load_scale is not None:
@@ -225,7 +227,7 @@ def write_outputs(
         calibration["uncertainty"] = {
             k: u[k] for k in ("method", "reason", "n_effective", "noise_std", "warnings") if k in u
         }
-    calibration = json.loads(json.dumps(calibration, default=_plain))
+    calibration = json.loads(json.dumps(calibration, default=json_default))
     cal = calibrated_config(problem, values, run_dir, calibration)
     buf = io.StringIO()
     errors.to_csv(buf, index=False, float_format="%.6g")
@@ -238,17 +240,5 @@ def write_outputs(
     signals_frame(problem, x_best).to_csv(buf, index=False, float_format="%.7g")
     atomic_write_text(run_dir / "signals.csv", buf.getvalue())
     atomic_write_text(
-        run_dir / "fit.json", json.dumps(summary, indent=2, default=_plain, allow_nan=True)
+        run_dir / "fit.json", json.dumps(summary, indent=2, default=json_default, allow_nan=True)
     )
-
-
-def _plain(o: Any) -> Any:
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, Path):
-        return str(o)
-    if isinstance(o, float) and not math.isfinite(o):
-        return None
-    raise TypeError(type(o).__name__)

@@ -26,12 +26,12 @@ from .calibration.objective import (
 from .calibration.optimizers import get_optimizer, optimizer_spec
 from .calibration.space import ParameterSpace
 from .config import Config, Scenario, build_scenario, conditions_of
+from .data.units import G0
 from .exceptions import ConfigError, DataError
 
 CALIBRATE_KEYS = ("parameters", "optimizer", "seed", "uncertainty")
 UNCERTAINTY_METHODS = ("auto", "laplace", "mcmc")
 UNCERTAINTY_KEYS = ("method", "n_walkers", "n_steps")
-G0 = 9.80665
 
 
 def _units_factor(cfg: Config) -> tuple[str, float]:
@@ -265,6 +265,7 @@ def _check_template_names(sc: Scenario, params: Mapping[str, Any]) -> None:
         "rayleigh.alpha",
         "rayleigh.beta",
     }
+    allowed |= set(sc.level_names())  # the excitation's levels (actuator peak forces)
     for name, spec in params.items():
         for target in (spec or {}).get("drives", [name]) if isinstance(spec, Mapping) else [name]:
             if target not in allowed:

@@ -408,6 +408,7 @@ def _summarise(
             "template": problem.scenarios[0].model.template,
             "dofs": problem.scenarios[0].model.n_dofs,
             "dt": problem.scenarios[0].model.dt,
+            "integrator": problem.objective.conditions[0].solver.integrator_info(),
         },
         "identifiability": ident.to_dict() if ident is not None else None,
         "uncertainty": unc.to_dict() if unc is not None else None,

@@ -41,18 +41,6 @@ EXCITATION_KEYS = (
 #: log filtered before sampling; linear keeps only sinc²(f/fs) of a component at f)
 INTERPOLATIONS = ("linear", "bandlimited")
 SENSOR_KEYS = ("name", "channel", "dof", "gauge", "quantity", "relative", "units", "sign")
-FORCE_UNITS = {
-    "N": 1.0,
-    "kN": 1e3,
-    "MN": 1e6,
-    "N*m": 1.0,
-    "N·m": 1.0,
-    "Nm": 1.0,
-    "kN*m": 1e3,
-    "kNm": 1e3,
-    "kN·m": 1e3,
-}
-ACC_UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "m/s²": 1.0, "g": 9.80665}
 SOLVER_KEYS = ("path", "max_mode_hz")
 
 
@@ -73,10 +61,13 @@ class Scenario:
     def solver(self) -> Solver:
         return Solver(self.model, self.loads, self.sensors, self.t, **self.solver_options)
 
-    def model_for(self, values: Mapping[str, float]) -> tuple[Model, float]:
-        """The model with calibrated ``values`` in place, and the load scale (default 1)."""
+    def model_for(self, values: Mapping[str, float]) -> tuple[Model, float | dict[str, float]]:
+        """The model with calibrated ``values`` in place, and the load scale (default 1) or,
+        when ``values`` sets excitation levels, :meth:`load_scales`."""
         values = dict(values)
-        load_scale = float(values.pop("load_scale", 1.0))
+        load_scale = self.load_scales(values)
+        for name in ["load_scale", *self.level_names()]:
+            values.pop(name, None)
         settable = set(self.model.value_names())
         direct = {k: v for k, v in values.items() if k in settable}
         template = {k: v for k, v in values.items() if k not in settable}
@@ -87,6 +78,26 @@ class Scenario:
             spec.pop("solver", None)
             model = build_model(spec, check=False)
         return model.with_values(direct) if direct else model, load_scale
+
+    def level_names(self) -> list[str]:
+        """The calibratable excitation levels of the config's generators (actuator peaks)."""
+        from ..simulation.loads import impact_levels
+
+        entries = self.config.data.get("excitation") or []
+        names = [
+            n
+            for e in entries
+            if isinstance(e, Mapping) and e.get("generator") == "actuator_impacts"
+            for n in impact_levels(e)
+        ]
+        return list(dict.fromkeys(names))  # one name drives every entry's actuator
+
+    def load_scales(self, values: Mapping[str, float]) -> float | dict[str, float]:
+        """What the solver scales the loads by for ``values``: the load scale (default 1), or
+        with excitation levels among them a mapping of ``load_scale`` and each level."""
+        scale = float(values.get("load_scale", 1.0))
+        levels = {n: float(values[n]) for n in self.level_names() if n in values}
+        return {"load_scale": scale, **levels} if levels else scale
 
     def measured_sensors(self) -> tuple[list[str], np.ndarray]:
         """The sensors with a log channel and their measured signals (n_sensors, n) in SI on
@@ -128,8 +139,9 @@ class Scenario:
         return picked, np.array(values).reshape(len(values), times.size)
 
     def value_names(self) -> list[str]:
-        """Every name a calibration may set: model values, template parameters, load_scale."""
-        names = self.model.value_names() + ["load_scale"]
+        """Every name a calibration may set: model values, template parameters, load_scale,
+        excitation levels."""
+        names = self.model.value_names() + ["load_scale"] + self.level_names()
         if self.model.template:
             from ..model import templates
 
@@ -223,7 +235,7 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
                 key=key,
             )
         if "generator" in e:
-            loads += _generator_loads(model, e, t, key)
+            loads += _generator_loads(model, e, t, key, params)
             continue
         if "file" in e:
             loads.append(next(file_iter))
@@ -352,13 +364,19 @@ def _target(model: Model, e: Mapping[str, Any], key: str) -> dict[str, Any]:
 
 
 def _unit_factor(e: Mapping[str, Any], key: str, base: bool, default_acc: str = "m/s2") -> float:
+    """SI factor of an excitation entry's ``units`` (tbmcal.data.units: one table for the
+    config and the logs) times its ``scale``."""
+    from ..data.units import normalize_unit, si_factor, unit_quantity, units_for
+
     unit = e.get("units", default_acc if base else "N")
-    table = ACC_UNITS if base else FORCE_UNITS
-    if unit not in table:
+    allowed = ("acceleration",) if base else ("force", "moment")
+    canonical = normalize_unit(unit) if isinstance(unit, str) else None
+    if canonical is None or unit_quantity(canonical) not in allowed:
+        valid = [u for q in allowed for u in units_for(q)]
         raise ConfigError(
-            f"unknown unit '{unit}'; {suggestion(str(unit), table)}", key=f"{key}.units"
+            f"unknown unit '{unit}'; {suggestion(str(unit), valid)}", key=f"{key}.units"
         )
-    return table[unit] * as_float(e.get("scale", 1.0), f"{key}.scale")
+    return si_factor(canonical) * as_float(e.get("scale", 1.0), f"{key}.scale")
 
 
 def _file_load(cfg: Config, model: Model, e: Mapping[str, Any], key: str) -> Load:
@@ -469,16 +487,33 @@ def _sine_load(model: Model, e: Mapping[str, Any], t: np.ndarray, key: str) -> L
     )
 
 
-def _generator_loads(model: Model, e: Mapping[str, Any], t: np.ndarray, key: str) -> list[Load]:
+GENERATORS = ("cutterhead_loads", "actuator_impacts")
+
+
+def _generator_loads(
+    model: Model, e: Mapping[str, Any], t: np.ndarray, key: str, params: Mapping[str, float]
+) -> list[Load]:
+    """The generator's loads; calibrated excitation levels in ``params`` put in place."""
     name = e["generator"]
-    if name != "cutterhead_loads":
+    if name not in GENERATORS:
         raise ConfigError(
-            f"unknown generator '{name}'; valid: cutterhead_loads", key=f"{key}.generator"
+            f"unknown generator '{name}'; valid: {', '.join(GENERATORS)}", key=f"{key}.generator"
         )
-    from ..simulation.loads import generate_loads
+    from ..simulation.loads import (
+        generate_impacts,
+        generate_loads_own,
+        impact_dof_levels,
+        impact_levels,
+    )
 
     spec = {k: v for k, v in e.items() if k != "generator"}
-    series = generate_loads(spec, t, key=key)
+    levels: dict[str, tuple[str, float]] = {}  # DOF -> its calibratable level (name, value)
+    if name == "actuator_impacts":
+        spec.update({k: params[n] for n, k in impact_levels(spec).items() if n in params})
+        times, series = t, generate_impacts(spec, t, key=key)
+        levels = impact_dof_levels(spec)
+    else:  # on the generator's own grid (see generate_loads_own)
+        times, series = generate_loads_own(spec, t, key=key)
     dofs = set(model.dof_names)
     loads = []
     for dof, values in series.items():
@@ -488,8 +523,34 @@ def _generator_loads(model: Model, e: Mapping[str, Any], t: np.ndarray, key: str
                 f"{suggestion(dof, dofs)}",
                 key=key,
             )
-        loads.append(Load(f"{dof}:{name}", t, np.asarray(values, dtype=float), gauge={dof: 1.0}))
+        loads.append(
+            Load(
+                f"{dof}:{name}",
+                times,
+                np.asarray(values, dtype=float),
+                gauge={dof: 1.0},
+                level=levels.get(dof),
+            )
+        )
     return loads
+
+
+def set_load_levels(data: dict, levels: Mapping[str, float]) -> None:
+    """Write calibrated excitation ``levels`` (name → kN) into the config ``data`` in place:
+    each actuator_impacts entry's key for that level (the top-level and every measurement's
+    own excitation list)."""
+    from ..simulation.loads import impact_levels
+
+    ms = data.get("measurement")
+    lists = [data.get("excitation") or []] + [
+        m.get("excitation") or [] for m in (ms if isinstance(ms, list) else []) if m
+    ]
+    for entries in lists:
+        for e in entries:
+            if isinstance(e, dict) and e.get("generator") == "actuator_impacts":
+                for name, k in impact_levels(e).items():
+                    if name in levels:
+                        e[k] = float(levels[name])
 
 
 def _sensors(model: Model, items: Any, loads: list[Load]) -> tuple[list[Sensor], dict]:

@@ -10,7 +10,18 @@ import numpy as np
 
 from .._validate import as_float, as_str, check_keys, suggestion
 from ..exceptions import ConfigError, RigidBodyModeWarning
-from .model import DIRECTIONS, GROUND, ROTATIONS, Body, Damping, Mesh, MeshError, Model, Spring
+from .model import (
+    DIRECTIONS,
+    GROUND,
+    INTEGRATORS,
+    ROTATIONS,
+    Body,
+    Damping,
+    Mesh,
+    MeshError,
+    Model,
+    Spring,
+)
 
 MODEL_KEYS = (
     "template",
@@ -20,6 +31,7 @@ MODEL_KEYS = (
     "damping",
     "dt",
     "newmark",
+    "integrator",
     "duration_s",
 )
 BODY_KEYS = ("name", "mass", "inertia", "dofs")
@@ -72,6 +84,19 @@ def build_model(spec: Mapping[str, Any], *, key: str = "model", check: bool = Tr
             "gamma < 0.5 adds negative numerical damping",
             key=f"{key}.newmark",
         )
+    integrator = as_str(spec.get("integrator", "exact"), f"{key}.integrator")
+    if integrator not in INTEGRATORS:
+        raise ConfigError(
+            f"unknown integrator '{integrator}'; {suggestion(integrator, INTEGRATORS)}",
+            key=f"{key}.integrator",
+        )
+    if spec.get("newmark") is not None and integrator != "newmark":
+        raise ConfigError(
+            f"beta and gamma apply to integrator newmark, and the integrator is {integrator}"
+            f"{' (the default)' if 'integrator' not in spec else ''}: add integrator: newmark "
+            "to use them, or remove this key",
+            key=f"{key}.newmark",
+        )
     duration = spec.get("duration_s")
     if duration is not None:
         duration = as_float(duration, f"{key}.duration_s", positive=True)
@@ -85,6 +110,7 @@ def build_model(spec: Mapping[str, Any], *, key: str = "model", check: bool = Tr
         duration_s=duration,
         template=template,
         parameters=parameters,
+        integrator=integrator,
     )
     if check:
         warn_rigid_body_modes(model)

@@ -24,6 +24,9 @@ TRANSLATIONS = ("x", "y", "z")
 ROTATIONS = ("rx", "ry", "rz")
 DIRECTIONS = TRANSLATIONS + ROTATIONS
 GROUND = "ground"
+#: time integrators (``model.integrator``): exact first-order-hold discretisation (default) or
+#: Newmark-β with ``model.newmark: {beta, gamma}``
+INTEGRATORS = ("exact", "newmark")
 
 
 @dataclass(frozen=True)
@@ -133,6 +136,7 @@ class Model:
     duration_s: float | None = None
     template: str | None = None
     parameters: Mapping[str, Any] = field(default_factory=dict)
+    integrator: str = "exact"
 
     # -- DOFs -------------------------------------------------------------------------------
     # The DOFs and the spring gauges (the structure) never change in with_values, which hands

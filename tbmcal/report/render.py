@@ -239,6 +239,16 @@ def _summary(b: _Builder, run: RunData) -> None:
                 f"{kind}, {model.get('dofs', '–')} DOFs, dt = {fm.fmt_num(model.get('dt'))} s",
             )
         )
+        integ = model.get("integrator") or {}
+        if integ.get("integrator") == "exact":
+            n = integ.get("input_substeps") or 1
+            rows.append(("integrator", f"exact (first-order hold, no period error); loads "
+                         f"integrated at {fm.fmt_num(1e3 * integ.get('input_step_s', 0))} ms "
+                         f"({n} per model step)"))  # fmt: skip
+        elif integ.get("integrator") == "newmark":
+            beta, gamma = fm.fmt_num(integ.get("beta")), fm.fmt_num(integ.get("gamma"))
+            rows.append(("integrator", f"newmark (β = {beta}, γ = {gamma}; period error "
+                         "(ω·dt)²/12)"))  # fmt: skip
     meas = fit.get("measurement")
     if meas:
         for m in meas:

@@ -23,7 +23,9 @@ class Load:
     ``times`` (s) and ``values`` (N, N·m or m/s²) are the series as given; it is interpolated
     linearly onto the model's time grid (and is zero outside its span only when
     ``pad_zero``; otherwise a model grid outside it is an error raised by the caller).
-    ``scaled`` loads are multiplied by the calibratable ``load_scale``.
+    ``scaled`` loads are multiplied by the calibratable ``load_scale``. ``level`` (name,
+    value): the series is generated at ``value`` of the calibratable level ``name`` (an
+    actuator's peak force); a calibration setting ``name`` multiplies it by its value / value.
     """
 
     label: str
@@ -32,6 +34,7 @@ class Load:
     gauge: Mapping[str, float] | None = None
     base: str | None = None
     scaled: bool = True
+    level: tuple[str, float] | None = None
 
     @property
     def is_base(self) -> bool:
@@ -45,15 +48,23 @@ def base_influence(model: Model, direction: str) -> np.ndarray:
     return np.array([1.0 if n.endswith("." + direction) else 0.0 for n in model.dof_names])
 
 
-def load_matrix(model: Model, loads: Sequence[Load], load_scale: float = 1.0) -> np.ndarray:
-    """B (n_dofs, n_loads) for a model (depends on M for base excitation)."""
+def load_matrix(
+    model: Model, loads: Sequence[Load], load_scale: float | Mapping[str, float] = 1.0
+) -> np.ndarray:
+    """B (n_dofs, n_loads) for a model (depends on M for base excitation). ``load_scale``: the
+    calibratable load scale, or a mapping of ``load_scale`` and the loads' levels by name."""
+    levels = load_scale if isinstance(load_scale, Mapping) else {"load_scale": load_scale}
+    scale = float(levels.get("load_scale", 1.0))
     B = np.zeros((model.n_dofs, len(loads)))
     m = model.mass_diagonal()
     for l, ld in enumerate(loads):
         if ld.is_base:
             B[:, l] = -m * base_influence(model, ld.base)
-        else:
-            B[:, l] = model.gauge_vector(ld.gauge) * (load_scale if ld.scaled else 1.0)
+            continue
+        factor = scale if ld.scaled else 1.0
+        if ld.level is not None and ld.level[0] in levels:
+            factor *= float(levels[ld.level[0]]) / ld.level[1]
+        B[:, l] = model.gauge_vector(ld.gauge) * factor
     return B
 
 

@@ -12,6 +12,16 @@ deterministic for a given ``seed``. Two modes (docs/templates.md, "Cutterhead lo
   frequency, scaled to RMS levels ([A] table 4 at the penetration, the torque law
   T_L = 212.9·p + 1659 kN·m, or the user's values).
 
+Both modes synthesise on the generator's own time grid (:func:`own_grid`: a rate set by the
+band, whole seconds), and the model grid samples it: the same seed and parameters give the same
+load history at any model step (only content above the model grid's Nyquist frequency, which it
+cannot carry, is left out).
+
+``generate_impacts(spec, t)`` (the ``actuator_impacts`` generator) gives the impact loads of
+hydraulic actuators striking the cutterhead, as on a test bed: an axial and a horizontal
+actuator, each with its own peak force, calibratable as ``impact_axial_kn`` and
+``impact_horizontal_kn`` (:func:`impact_levels`).
+
 Sign convention (forces *on the cutterhead*, right-handed x lateral, y vertical, z axial in the
 tunnelling direction; the cutterhead turns in +rz): the rock pushes the head back, so the
 axial force is negative (−z); each cutter's rolling force opposes its motion, so the load
@@ -55,6 +65,11 @@ RMS_KEYS = {
     "overturning_x_knm": ("rx", 1e3),
 }
 TORQUE_LAW = (212.9, 1659.0)  # [A] eq. 9: T_L = a·p + b, kN·m with p in mm/rev
+#: the generator's own grid runs at (a power of two at or above) this many times the band's
+#: upper edge, independent of the model step (own_grid)
+OWN_RATE_FACTOR = 16.0
+#: the highest band edge the generator synthesises (its own grid then runs at 8192 Hz)
+MAX_BAND_HZ = 500.0
 
 COMMON_KEYS = (
     "generator",
@@ -151,11 +166,23 @@ def gear_ratio(spec: Mapping[str, Any], key: str) -> float:
 def generate_loads(
     spec: Mapping[str, Any], t: np.ndarray, *, key: str = "excitation[0]"
 ) -> dict[str, np.ndarray]:
-    """Cutterhead (and motor) loads on the time grid ``t`` (s): DOF name → series (N, N·m).
+    """Cutterhead (and motor) loads on the time grid ``t`` (s): DOF name → series (N, N·m),
+    the linear interpolant of :func:`generate_loads_own` at ``t``.
 
     ``spec`` keys: see docs/templates.md ("Cutterhead loads"). Raises ConfigError naming
     ``<key>.<field>`` for a bad spec.
     """
+    times, own = generate_loads_own(spec, t, key=key)
+    return {d: np.interp(t, times, v) for d, v in own.items()}
+
+
+def generate_loads_own(
+    spec: Mapping[str, Any], t: np.ndarray, *, key: str = "excitation[0]"
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The loads of :func:`generate_loads` on the generator's own grid (:func:`own_grid`,
+    from t[0] to the first sample at or after t[-1]): (times (s), DOF name → series). The
+    exact integrator takes them at this resolution (a 5 ms model grid would drop the 60-80 Hz
+    content of the default band)."""
     if not isinstance(spec, Mapping):
         raise ConfigError(f"expected a mapping, found {spec!r}", key=key)
     mode = as_str(spec.get("mode", "cutters"), f"{key}.mode")
@@ -187,30 +214,53 @@ def generate_loads(
         )
     ramp_s = as_float(spec.get("ramp_s", 1.0), f"{key}.ramp_s", nonnegative=True)
     band = _band(spec.get("band_hz", [0.2, 80.0]), f"{key}.band_hz")
+    if band[1] > MAX_BAND_HZ:
+        raise ConfigError(
+            f"the generator synthesises up to {MAX_BAND_HZ:g} Hz, found {band[1]:g}",
+            key=f"{key}.band_hz",
+        )
     omega = 2.0 * math.pi * rpm / 60.0
     rng = np.random.default_rng(seed)
     tau = t - t[0]
-    steady = tau >= ramp_s if tau[-1] > ramp_s else np.ones(t.size, bool)
+    # the generator's own time base (see own_grid): the same series whatever the model step;
+    # only content above the model grid's Nyquist frequency, which it cannot carry, is left out
+    tau_g = own_grid(float(tau[-1]), band[1])
+    dt_g = float(tau_g[1] - tau_g[0])
+    band_g = (band[0], min(band[1], 0.5 / dt))
+    inside = tau_g <= tau[-1] * (1.0 + 1e-12)  # the overhang to the whole second is not used
+    steady = inside & (tau_g >= ramp_s) if tau[-1] > ramp_s else inside
 
     if mode == "cutters":
-        loads = _cutter_loads(spec, tau, dt, p_mm, omega, band, rng, key)
+        loads = _cutter_loads(spec, tau_g, dt_g, p_mm, omega, band_g, rng, key)
     else:
-        loads = _statistical_loads(spec, tau, dt, p_mm, omega, band, rng, steady, key)
+        loads = _statistical_loads(spec, tau_g, dt_g, p_mm, omega, band_g, rng, steady, key)
     if not include_mean:
         loads = {c: v - v[steady].mean() for c, v in loads.items()}
-    ramp = _ramp(tau, ramp_s)
+    ramp = _ramp(tau_g, ramp_s)
     loads = {c: v * ramp for c, v in loads.items()}
 
-    out = {f"{body}.{c}": scale * loads[c] for c in comps}
+    own = {f"{body}.{c}": scale * loads[c] for c in comps}
     if motor_dofs:
-        out.update(
-            _motor_torques(
-                spec, loads["rz"], ramp, steady, dt, band, motor_dofs, rng, key, include_mean
-            )
+        torques = _motor_torques(
+            spec, loads["rz"], ramp, steady, dt_g, band_g, motor_dofs, rng, key, include_mean
         )
-        for d in motor_dofs:
-            out[d] = scale * out[d]
-    return out
+        own.update({d: scale * torques[d] for d in motor_dofs})
+    stop = int(np.searchsorted(tau_g, tau[-1] * (1.0 - 1e-12))) + 1
+    return t[0] + tau_g[:stop], {d: v[:stop] for d, v in own.items()}
+
+
+def own_grid(span_s: float, band_hi_hz: float) -> np.ndarray:
+    """The generator's own time grid (s, from 0) for a simulation of ``span_s`` seconds.
+
+    Its rate is the smallest power of two at or above OWN_RATE_FACTOR (16) × the band's upper
+    edge (2048 Hz for the default 80 Hz band), so a component at the band edge loses at most
+    about 1 % of its power to the linear interpolation onto the model grid; it spans the
+    simulation rounded up to whole seconds, so steps that do not divide the duration exactly
+    still draw the same realisation.
+    """
+    fs = 2.0 ** math.ceil(math.log2(OWN_RATE_FACTOR * band_hi_hz))
+    span = max(1.0, math.ceil(span_s - 1e-9))
+    return np.arange(int(round(span * fs)) + 1) / fs
 
 
 # -- helpers ------------------------------------------------------------------------------
@@ -363,7 +413,7 @@ def _cutter_loads(spec, tau, dt, p_mm, omega, band, rng, key) -> dict[str, np.nd
     amp = factor * rng.uniform(0.5, 1.5, n_imp)
 
     out = {comp_: np.zeros(n) for comp_ in COMPONENTS}
-    chunk = max(1, int(4e6 // max(n, 1)))
+    chunk = max(1, int(1e6 // max(n, 1)))  # cutters per block: about 8 MB per array
     for start in range(0, n_cut, chunk):
         idx = np.arange(start, min(n_cut, start + chunk))
         mult = 1.0 + fluct * band_noise(rng, n, dt, band, idx.size)
@@ -523,4 +573,112 @@ def _motor_torques(
     return {d: base + ripple * level * noise[i] * ramp for i, d in enumerate(motor_dofs)}
 
 
-__all__ = ["COMPONENTS", "RMS_KEYS", "TABLE4", "csm_forces", "generate_loads", "table4_rms"]
+# -- actuator impacts ---------------------------------------------------------------------
+
+#: the ``actuator_impacts`` generator's keys
+IMPACT_GENERATOR_KEYS = (
+    "body",
+    "seed",
+    "rate_hz",
+    "duration_s",
+    "spread",
+    "axial_kn",
+    "horizontal_kn",
+    "load_scale",
+)
+#: actuator direction → (its peak-force key, the DOF component it loads, the force's sign)
+ACTUATORS = {"axial": ("axial_kn", "z", -1.0), "horizontal": ("horizontal_kn", "x", 1.0)}
+
+
+def impact_levels(spec: Mapping[str, Any]) -> dict[str, str]:
+    """The calibratable levels of an ``actuator_impacts`` entry: name → the entry's key that
+    holds it. ``impact_axial_kn`` (key ``axial_kn``) and ``impact_horizontal_kn`` (key
+    ``horizontal_kn``) are the peak forces (kN) of the axial and horizontal actuators; only
+    the actuators the entry gives are there."""
+    if not isinstance(spec, Mapping):
+        return {}
+    return {f"impact_{name}_kn": k for name, (k, _, _) in ACTUATORS.items() if k in spec}
+
+
+def impact_dof_levels(spec: Mapping[str, Any]) -> dict[str, tuple[str, float]]:
+    """The DOF each actuator of a (validated) ``actuator_impacts`` entry loads → (its level's
+    name, the entry's value in kN)."""
+    body = spec.get("body", "cutterhead")
+    return {
+        f"{body}.{comp}": (f"impact_{name}_kn", float(spec[k]))
+        for name, (k, comp, _) in ACTUATORS.items()
+        if k in spec
+    }
+
+
+def generate_impacts(
+    spec: Mapping[str, Any], t: np.ndarray, *, key: str = "excitation[0]"
+) -> dict[str, np.ndarray]:
+    """Impact loads of hydraulic actuators at the cutterhead (a test bed's excitation), on the
+    uniform time grid ``t`` (s): DOF name → force (N).
+
+    Each actuator (``axial_kn``: along −z, pushing the head back as the rock does;
+    ``horizontal_kn``: along +x) strikes at Poisson arrival times of mean rate ``rate_hz``
+    (default 2 per second), each impact a half-sine pulse of ``duration_s`` (default 0.02 s) whose
+    peak is the actuator's level (kN) times a factor drawn uniformly in [1 − spread, 1 + spread]
+    (``spread`` default 0.5). The actuators draw independent streams from ``seed``; arrivals and
+    peaks are drawn in continuous time over the simulation rounded up to whole seconds and the
+    pulses are evaluated at the grid's times, so the load is the same at any step that resolves
+    a pulse (``duration_s`` ≥ 2 steps, else a ConfigError).
+    """
+    if not isinstance(spec, Mapping):
+        raise ConfigError(f"expected a mapping, found {spec!r}", key=key)
+    check_keys(spec, key, IMPACT_GENERATOR_KEYS)
+    given = [d for d, (k, _, _) in ACTUATORS.items() if k in spec]
+    if not given:
+        raise ConfigError("give axial_kn, horizontal_kn or both (peak force, kN)", key=key)
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 4:
+        raise ValueError(f"the time grid needs at least 4 samples, found shape {t.shape}")
+    dt = float(t[1] - t[0])
+    seed = as_int(spec.get("seed", 0), f"{key}.seed", minimum=0)
+    body = as_str(spec.get("body", "cutterhead"), f"{key}.body")
+    rate = as_float(spec.get("rate_hz", 2.0), f"{key}.rate_hz", positive=True)
+    dur = as_float(spec.get("duration_s", 0.02), f"{key}.duration_s", positive=True)
+    spread = as_float(spec.get("spread", 0.5), f"{key}.spread", nonnegative=True)
+    if spread > 1:
+        raise ConfigError(f"must be in [0, 1], found {spread}", key=f"{key}.spread")
+    if dur < 2.0 * dt * (1 - 1e-9):
+        raise ConfigError(
+            f"a {dur:g} s pulse is not resolved by the model step dt = {dt:g} s: give "
+            f"duration_s >= {2 * dt:g} s (two steps) or a smaller model.dt",
+            key=f"{key}.duration_s",
+        )
+    scale = as_float(spec.get("load_scale", 1.0), f"{key}.load_scale", nonnegative=True)
+    tau = t - t[0]
+    span = max(1.0, math.ceil(float(tau[-1]) - 1e-9))
+    out = {}
+    for i, (name, (k, comp, sign)) in enumerate(ACTUATORS.items()):
+        if name not in given:
+            continue
+        level = as_float(spec[k], f"{key}.{k}", positive=True) * 1e3
+        rng = np.random.default_rng([seed, i])
+        n_imp = int(rng.poisson(rate * span))
+        starts = np.sort(rng.uniform(0.0, span, n_imp))
+        peaks = level * rng.uniform(1.0 - spread, 1.0 + spread, n_imp)
+        f = np.zeros(t.size)
+        lo = np.searchsorted(tau, starts, side="left")
+        hi = np.searchsorted(tau, starts + dur, side="right")
+        for t0, a, j0, j1 in zip(starts, peaks, lo, hi, strict=True):
+            f[j0:j1] += a * np.sin(np.pi * (tau[j0:j1] - t0) / dur)
+        out[f"{body}.{comp}"] = sign * scale * f
+    return out
+
+
+__all__ = [
+    "ACTUATORS",
+    "COMPONENTS",
+    "RMS_KEYS",
+    "TABLE4",
+    "csm_forces",
+    "generate_impacts",
+    "generate_loads",
+    "impact_dof_levels",
+    "impact_levels",
+    "table4_rms",
+]

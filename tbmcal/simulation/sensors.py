@@ -14,6 +14,14 @@ QUANTITIES = ("acceleration", "velocity", "displacement")
 KIND = {"acceleration": 0, "velocity": 1, "displacement": 2}
 
 
+#: SI unit per quantity: (translation, rotation)
+SI_UNITS = {
+    "acceleration": ("m/s2", "rad/s2"),
+    "velocity": ("m/s", "rad/s"),
+    "displacement": ("m", "rad"),
+}
+
+
 @dataclass(frozen=True)
 class Sensor:
     """A sensor reading Σ coefficient × DOF (m/s², m/s or m).
@@ -27,6 +35,13 @@ class Sensor:
     gauge: Mapping[str, float]
     quantity: str = "acceleration"
     relative: bool = False
+
+    @property
+    def unit(self) -> str:
+        """SI unit of the reading: m/s2, m/s or m; rad/s2, rad/s or rad when every DOF of the
+        gauge is a rotation (``.rx``, ``.ry``, ``.rz``)."""
+        rot = bool(self.gauge) and all(str(d).endswith((".rx", ".ry", ".rz")) for d in self.gauge)
+        return SI_UNITS[self.quantity][rot]
 
 
 def output_matrices(

@@ -116,6 +116,7 @@ def test_usage_error_exits_2():
 def test_unstable_model_is_a_run_failure_not_a_crash(tmp_path):
     """Central difference beyond its stability limit: exit 3 with the reason, no traceback."""
     data = yaml.safe_load((CONFIGS / "two_mass.yaml").read_text())
+    data["model"]["integrator"] = "newmark"
     data["model"]["newmark"] = {"beta": 0.0, "gamma": 0.5}
     data["model"]["dt"] = 0.05
     proc = run_cli("simulate", _write(tmp_path, data), "--out", tmp_path / "out")

@@ -17,16 +17,17 @@ def h():
     return types.SimpleNamespace(**{k: v for k, v in globals().items() if not k.startswith("_")})
 
 
-def sdof(m=2.0, k=800.0, c=0.0, dt=1e-3, beta=0.25, gamma=0.5, **spring):
-    """A one-DOF oscillator a.x on a spring to ground."""
-    return build_model(
-        {
-            "bodies": [{"name": "a", "mass": m, "dofs": ["x"]}],
-            "springs": [{"name": "k1", "between": ["a.x", "ground"], "k": k, "c": c, **spring}],
-            "dt": dt,
-            "newmark": {"beta": beta, "gamma": gamma},
-        }
-    )
+def sdof(m=2.0, k=800.0, c=0.0, dt=1e-3, beta=0.25, gamma=0.5, integrator="exact", **spring):
+    """A one-DOF oscillator a.x on a spring to ground (beta, gamma: with integrator newmark)."""
+    spec = {
+        "bodies": [{"name": "a", "mass": m, "dofs": ["x"]}],
+        "springs": [{"name": "k1", "between": ["a.x", "ground"], "k": k, "c": c, **spring}],
+        "dt": dt,
+        "integrator": integrator,
+    }
+    if integrator == "newmark":
+        spec["newmark"] = {"beta": beta, "gamma": gamma}
+    return build_model(spec)
 
 
 def two_dof(m1=3.0, m2=1.0, k1=3000.0, k2=1000.0, dt=1e-3, damping=None):

@@ -73,6 +73,7 @@ def test_batch_with_truncation_keeping_different_mode_counts(h):
 def test_diverging_set_is_reported_and_others_are_fine(h):
     spec = h.chain_spec(n=3, dt=2e-3)
     spec["newmark"] = {"beta": 0.0, "gamma": 0.5}  # central difference: conditionally stable
+    spec["integrator"] = "newmark"
     model = build_model(spec)
     t = time_grid(model.dt, 1.0)
     solver = Solver(model, [sine_load("f", {"b0.x": 1.0}, 10.0, 3.0, t)],

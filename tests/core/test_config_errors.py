@@ -108,3 +108,10 @@ def test_bad_newmark_parameters(newmark, found):
 def test_unknown_newmark_key():
     err = _bad(lambda s: s.update(newmark={"betta": 0.25}))
     assert err.key == "model.newmark.betta" and "did you mean 'beta'?" in str(err)
+
+
+def test_newmark_constants_with_the_exact_integrator_are_an_error():
+    err = _bad(lambda s: s.update(newmark={"beta": 0.25, "gamma": 0.5}))
+    assert err.key == "model.newmark" and "integrator: newmark" in str(err)
+    assert "(the default)" in str(err)
+    assert build_model({**GOOD, "integrator": "newmark", "newmark": {"beta": 0.3}}).beta == 0.3

@@ -34,7 +34,7 @@ def newmark_scalar(m, c, k, p, dt, beta, gamma):
 
 def _chopra(h, beta):
     m, k, c, dt = 0.2533, 10.0, 0.1592, 0.1
-    model = h.sdof(m=m, k=k, c=c, dt=dt, beta=beta)
+    model = h.sdof(integrator="newmark", m=m, k=k, c=c, dt=dt, beta=beta)
     t = time_grid(dt, 1.0)
     p = np.where(t <= 0.6 + 1e-12, 10.0 * np.sin(np.pi * t / 0.6), 0.0)
     r = Solver(model, [Load("p", t, p, gauge={"a.x": 1.0})],
@@ -68,7 +68,7 @@ def test_linear_acceleration_variant(h):
 def _harmonic_error(h, dt, beta, gamma):
     m, k, zeta, p0 = 1.0, (2 * np.pi * 2.0) ** 2, 0.02, 1.0
     w = np.sqrt(k)
-    model = h.sdof(m=m, k=k, c=2 * zeta * w, dt=dt, beta=beta, gamma=gamma)
+    model = h.sdof(integrator="newmark", m=m, k=k, c=2 * zeta * w, dt=dt, beta=beta, gamma=gamma)
     t = time_grid(dt, 2.0)
     r = Solver(model, [sine_load("p", {"a.x": 1.0}, p0, 3.1, t)],
                [Sensor("u", {"a.x": 1.0}, "displacement")], t).run()  # fmt: skip
@@ -95,7 +95,7 @@ def test_energy_conserved_without_damping(h, path):
     spec = h.chain_spec(n=3, dt=2e-3)
     from tbmcal.model import build_model
 
-    model = build_model(spec)
+    model = build_model({**spec, "integrator": "newmark"})
     n = model.n_dofs
     t = time_grid(model.dt, 4.0)
     rng = np.random.default_rng(3)
@@ -120,7 +120,7 @@ def test_central_difference_beyond_limit_diverges_with_status(h):
     assert stability_limit(0.25, 0.5) == np.inf
     m, dt = 1.0, 2e-3
     w = 4.0 / dt  # omega*dt = 4 > 2
-    model = h.sdof(m=m, k=w**2, dt=dt, beta=0.0)
+    model = h.sdof(integrator="newmark", m=m, k=w**2, dt=dt, beta=0.0)
     t = time_grid(dt, 1.0)
     r = Solver(model, [sine_load("p", {"a.x": 1.0}, 1.0, 5.0, t)],
                [Sensor("u", {"a.x": 1.0}, "displacement")], t).run()  # fmt: skip
@@ -132,7 +132,7 @@ def test_central_difference_beyond_limit_diverges_with_status(h):
 def test_central_difference_below_limit_is_stable(h):
     dt = 2e-3
     w = 1.9 / dt
-    model = h.sdof(m=1.0, k=w**2, dt=dt, beta=0.0)
+    model = h.sdof(integrator="newmark", m=1.0, k=w**2, dt=dt, beta=0.0)
     t = time_grid(dt, 1.0)
     r = Solver(model, [sine_load("p", {"a.x": 1.0}, 1.0, 5.0, t)],
                [Sensor("u", {"a.x": 1.0}, "displacement")], t).run()  # fmt: skip

@@ -32,7 +32,7 @@ def _log(tmp_path):
     return path, tf, acc
 
 
-def _error(tmp_path, path, tf, acc, dt):
+def _error(tmp_path, path, tf, acc, dt, integrator="exact"):
     m, k = TRUTH["masses_kg"], TRUTH["k_N_per_m"]
     bodies = [{"name": f"m{i + 1}", "mass": m[i], "dofs": ["x"]} for i in range(4)]
     springs = [{"name": "k1", "between": ["m1.x", "ground"], "k": k[0]}] + [
@@ -46,6 +46,7 @@ def _error(tmp_path, path, tf, acc, dt):
                 "springs": springs,
                 "damping": {"modal_zeta": TRUTH["modal_zeta"]},
                 "dt": dt,
+                "integrator": integrator,
             },  # fmt: skip
             "excitation": [{"dof": "m2.x", "channel": "F2"}, {"dof": "m4.x", "channel": "F4"}],
             "measurement": {"file": str(path), "time_column": "t"},
@@ -53,15 +54,19 @@ def _error(tmp_path, path, tf, acc, dt):
         },
         base_dir=tmp_path,
     )
-    res = simulate(cfg, out=tmp_path / f"run{dt}").result
+    res = simulate(cfg, out=tmp_path / f"run{dt}{integrator}").result
     ref = np.array([np.interp(res.time, tf, a) for a in acc])
     return np.sqrt(np.mean((res.outputs - ref) ** 2, axis=1) / np.mean(ref**2, axis=1)).max()
 
 
 def test_log_forces_drive_the_chain_like_lsim(tmp_path):
     path, tf, acc = _log(tmp_path)
-    coarse, fine = (_error(tmp_path, path, tf, acc, dt) for dt in (1e-3, 2.5e-4))
-    # what is left is Newmark's period error (58 Hz top mode: ω·dt = 0.36 at 1 ms), falling as
-    # dt²: measured 5.5 % and 0.34 % NRMSE, ratio 16
+    # the exact integrator takes the logged forces as linear between samples, as lsim does:
+    # equal to rounding at any step
+    for dt in (5e-3, 1e-3, 2.5e-4):
+        assert _error(tmp_path, path, tf, acc, dt) < 1e-9, dt
+    coarse, fine = (_error(tmp_path, path, tf, acc, dt, "newmark") for dt in (1e-3, 2.5e-4))
+    # Newmark's period error (58 Hz top mode: ω·dt = 0.36 at 1 ms), falling as dt²: measured
+    # 5.5 % and 0.34 % NRMSE, ratio 16
     assert fine < 5e-3
     assert 12 < coarse / fine < 20

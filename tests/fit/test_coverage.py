@@ -4,9 +4,9 @@ Chain logs (tests/chain_logs.py: the exact first-order-hold discretisation of th
 model, 5 % sensor noise) of the three truths with varying seeds; each fit starts ~5 % off the
 truth (least squares, 60 evaluations) on a 5 s segment to keep the test short. The intervals
 must contain the truth in ≥ 85 % of parameter draws with half-widths under 5 % where the
-parameter is determined, at the default step and at a coarse step (dt = 1e-3 s, where the
-Newmark bias is ~0.5–1.4 %: the intervals include the bias measured by a rerun at dt/2, and
-fit.json warns).
+parameter is determined, at the default step and at a coarse step (dt = 1e-3 s) with the
+default exact integrator (no step error) and with Newmark (a bias of ~0.5–1.4 %: the intervals
+include the bias measured by a rerun at dt/2, and fit.json warns).
 """
 
 from __future__ import annotations
@@ -26,24 +26,26 @@ pytestmark = pytest.mark.slow
 LS = {"name": "least-squares", "max_evals": 60}
 
 
-def _fit(tmp_path, truth, seed, *, dt=2.5e-4, start=None, **kw):
+def _fit(tmp_path, truth, seed, *, dt=2.5e-4, start=None, integrator=None, **kw):
     log = write_chain_log(tmp_path / f"chain_{seed}.csv", truth, seed=seed, duration_s=7.5)
     if start is None:
         rng = np.random.default_rng(seed)
         start = tuple(float(k * (1 + 0.05 * rng.choice([-1, 1]))) for k in truth)
     cfg = chain_config(log, seed=seed, start=start, dt=dt, optimizer=LS, **kw)
     cfg["measurement"]["segment"] = {"start_s": 2.0, "duration_s": 5.0}
+    if integrator:
+        cfg["model"]["integrator"] = integrator
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return fit(config_from_dict(cfg, base_dir=tmp_path), out=tmp_path / f"run_{seed}",
                    progress=False)  # fmt: skip
 
 
-def _coverage(tmp_path, n_logs, dt):
+def _coverage(tmp_path, n_logs, dt, integrator=None):
     hits, draws, half = 0, 0, []
     for s in range(n_logs):
         truth = TRUTHS[s % 3]
-        r = _fit(tmp_path, truth, 100 + s, dt=dt)
+        r = _fit(tmp_path, truth, 100 + s, dt=dt, integrator=integrator)
         for i, k in enumerate(truth):
             p = r.summary["parameters"][f"k{i + 1}"]
             lo, hi = p["interval_95"]
@@ -67,10 +69,22 @@ def test_coverage_default_step(tmp_path):
     assert "95 % interval" in (r.run_dir / "errors.md").read_text()
 
 
-def test_coverage_coarse_step(tmp_path):
-    """dt = 1e-3 s biases the stiffnesses ~1 %: the intervals still cover, and say why."""
+def test_coverage_coarse_step_exact(tmp_path):
+    """dt = 1e-3 s with the default exact integrator: no step error, so no bias to add; the
+    intervals still cover."""
     hits, draws, median, r = _coverage(tmp_path, 8, 1e-3)
-    print(f"dt 1e-3: {hits}/{draws} covered, median half-width {100 * median:.3f} %")
+    print(f"dt 1e-3 exact: {hits}/{draws} covered, median half-width {100 * median:.3f} %")
+    assert hits >= 0.85 * draws, (hits, draws)
+    u = r.summary["uncertainty"]
+    assert u["discretisation"] == {"dt": 1e-3, "integrator": "exact", "bias_pct": None}
+    assert not any("model.dt" in w for w in u["warnings"])
+
+
+def test_coverage_coarse_step_newmark(tmp_path):
+    """dt = 1e-3 s with Newmark biases the stiffnesses ~1 %: the intervals still cover, and
+    say why."""
+    hits, draws, median, r = _coverage(tmp_path, 8, 1e-3, integrator="newmark")
+    print(f"dt 1e-3 newmark: {hits}/{draws} covered, median half-width {100 * median:.3f} %")
     assert hits >= 0.85 * draws, (hits, draws)
     u = r.summary["uncertainty"]
     assert any("model.dt = 0.001" in w for w in u["warnings"]), u["warnings"]

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from _helpers import CONFIGS, ROOT
+from _helpers import CONFIGS
 
 from tbmcal.config import load_config
 from tbmcal.fitting import fit
@@ -92,27 +92,45 @@ def test_calibrated_yaml_runs_as_it_is(recovery, tmp_path):
 
 
 def test_rms_only_targets_report_what_is_undetermined(tmp_path):
-    """Four published RMS values cannot determine four stiffnesses and a load scale."""
+    """Four published RMS values cannot determine four stiffnesses and two actuator levels."""
     res = fit(CONFIGS / "scaled_testbed.yaml", out=tmp_path, max_evals=150, progress=False)
     ident = res.summary["identifiability"]
     assert ident["n_residuals"] == 4
-    assert len(ident["parameters"]) == 5
-    assert "4 target values cannot determine 5 parameters" in ident["warning"]
+    assert len(ident["parameters"]) == 6
+    assert "4 target values cannot determine 6 parameters" in ident["warning"]
     assert ident["undetermined"], ident
     assert set(ident["undetermined"]) <= set(ident["parameters"])
 
 
-def test_template_fit_writes_parameters_in_place(tmp_path):
-    res = fit(CONFIGS / "scaled_testbed.yaml", out=tmp_path, max_evals=60, progress=False)
-    cal = yaml.safe_load((tmp_path / "calibrated.yaml").read_text())
+def _load_scale_variant(tmp_path):
+    """The test bed with one load_scale on both actuators instead of their two levels."""
+    data = yaml.safe_load((CONFIGS / "scaled_testbed.yaml").read_text())
+    params = data["calibrate"]["parameters"]
+    for name in ("impact_axial_kn", "impact_horizontal_kn"):
+        params.pop(name)
+    params["load_scale"] = {"bounds": [0.5, 2.0]}
+    path = tmp_path / "load_scale.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.mark.parametrize("variant", ["levels", "load_scale"])
+def test_template_fit_writes_parameters_in_place(tmp_path, variant):
+    cfg = CONFIGS / "scaled_testbed.yaml" if variant == "levels" else _load_scale_variant(tmp_path)
+    res = fit(load_config(cfg), out=tmp_path / "run", max_evals=60, progress=False)
+    cal = yaml.safe_load((tmp_path / "run" / "calibrated.yaml").read_text())
     params = cal["model"]["parameters"]
     for name in ("k_adl1", "k_hdl1", "k_al1l2", "k_hl1l2"):
         assert params[name] == pytest.approx(res.parameters[name])
-    # load_scale is a load parameter: it lands on the generator entry
-    assert cal["excitation"][0]["load_scale"] == pytest.approx(res.parameters["load_scale"])
+    entry = cal["excitation"][0]
+    if variant == "levels":  # each actuator's level lands on its key of the entry
+        assert entry["axial_kn"] == pytest.approx(res.parameters["impact_axial_kn"])
+        assert entry["horizontal_kn"] == pytest.approx(res.parameters["impact_horizontal_kn"])
+    else:  # load_scale is a load parameter: it lands on the generator entry
+        assert entry["load_scale"] == pytest.approx(res.parameters["load_scale"])
     # and the calibrated config reproduces the calibrated errors
     again = fit(
-        load_config(tmp_path / "calibrated.yaml"),
+        load_config(tmp_path / "run" / "calibrated.yaml"),
         out=tmp_path / "again",
         max_evals=1,
         optimizer="hooke-jeeves",
@@ -121,4 +139,3 @@ def test_template_fit_writes_parameters_in_place(tmp_path):
     before = np.array([r["simulated_before"] for r in again.summary["errors"]])
     after = np.array([r["simulated_after"] for r in res.summary["errors"]])
     assert before == pytest.approx(after, rel=1e-6)
-    assert ROOT.exists()

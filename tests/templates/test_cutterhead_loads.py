@@ -126,7 +126,9 @@ def test_motor_torques_balance_the_load_torque(mode):
     ratio = 22 * 174 / 14
     total = sum(m[STEADY].mean() for m in motors) * ratio
     assert total > 0  # motors drive in +rz
-    assert total == pytest.approx(-loads["cutterhead.rz"][STEADY].mean(), rel=1e-9)
+    # the balance is exact on the generator's own grid; the model grid's sample means of the
+    # fluctuating load torque differ from it by sampling only
+    assert total == pytest.approx(-loads["cutterhead.rz"][STEADY].mean(), rel=1e-4)
     rippled = generate_loads({**spec, "motor_ripple": 0.05, "motors": 4}, T)
     assert "motor_5.rz" not in rippled
     m1 = rippled["motor_1.rz"][STEADY]
@@ -155,7 +157,8 @@ def test_options_body_components_scale_ramp():
     c = generate_loads(
         {"mode": "statistical", "seed": 1, "include_mean": False, "motor_dofs": ["m1.rz"]}, T
     )
-    assert abs(c["cutterhead.z"][STEADY].mean()) < 1e-6 * _rms(a["cutterhead.z"])
+    # zero mean on the generator's own grid; on the model grid, to sampling accuracy
+    assert abs(c["cutterhead.z"][STEADY].mean()) < 1e-4 * _rms(a["cutterhead.z"])
     assert set(c) >= {"m1.rz"}
 
 

@@ -432,10 +432,18 @@ def _drive(v: dict[str, Any], bodies: list, springs: list, key: str) -> None:
         extra: dict[str, Any] = {}
         if v["backlash_m"] > 0:
             extra["backlash"] = v["backlash_m"]
-        phase = (v["ring_teeth"] * phi) % 360.0
+        # The ring turns in +rz past pinions fixed in the shell: a ring tooth (or the ring's
+        # run-out) reaches the pinion at azimuth φ a time φ/Ω later, so that mesh lags by
+        # z_r·φ in mesh phase (φ in ring phase). With 174 teeth and 8 pinions 45° apart the
+        # meshes are staggered by 21.75 teeth (a quarter pitch): docs/templates.md, "Gear mesh".
+        phase = (-v["ring_teeth"] * phi) % 360.0
         errors = [
             {"amplitude": v["mesh_error_pinion_m"], "frequency_hz": f_pinion, "phase_deg": 0.0},
-            {"amplitude": v["mesh_error_ring_m"], "frequency_hz": f_ring, "phase_deg": phi % 360.0},
+            {
+                "amplitude": v["mesh_error_ring_m"],
+                "frequency_hz": f_ring,
+                "phase_deg": -phi % 360.0,
+            },
             {"amplitude": v["mesh_error_profile_m"], "frequency_hz": f_mesh, "phase_deg": phase},
         ]
         errors = [e for e in errors if e["amplitude"] > 0]
