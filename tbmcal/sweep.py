@@ -28,7 +28,7 @@ calibrated run directory (its fit.json) sets the model before the swept value is
 swept value wins when it is one of them). With a run directory, every swept RMS also gets a
 95 % prediction band: ``draws`` (default 50) parameter sets are drawn from the fit's Gaussian —
 per parameter the std of fit.json ``parameters.NAME`` (``interval_95`` / ``std``, else the
-identifiability ``unit_std``, as drift uses them: :func:`tbmcal.batch.parameter_sigma`), in
+identifiability ``unit_std``, as drift uses them: :func:`tbmcal.batch_tables.parameter_sigma`), in
 log space for a log-scale parameter, correlated by ``identifiability.correlation`` when
 fit.json has it, clipped into the bounds; a parameter without a std stays at its value — and
 run with every value through the same batch evaluation. When the run directory holds the
@@ -43,9 +43,7 @@ from __future__ import annotations
 
 import copy
 import io
-import json
 import math
-import re
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -57,326 +55,15 @@ import numpy as np
 
 from ._io import atomic_write_bytes, atomic_write_text
 from ._progress import Progress
-from ._validate import nearest
 from .api import band_upper_hz
 from .config import Config, Scenario, build_scenario, load_config
-from .exceptions import ConfigError, DataError, TbmcalWarning
+from .exceptions import ConfigError, DataError
 from .model import Model, modal_analysis
 from .simulation import SimulationResult, check_time_step
+from .sweep_draws import DRAWS, parameter_sets
+from .sweep_names import SweepParam, parse_values, resolve_param
 
-UNITS = {"acceleration": "m/s2", "velocity": "m/s", "displacement": "m"}
-PLOT_UNITS = {"m/s2": "m/s²", "m/s": "m/s", "m": "m"}
-
-#: numeric keys of the cutterhead_loads generator (docs/templates.md), by mode
-GENERATOR_COMMON = (
-    "penetration_mm",
-    "rpm",
-    "seed",
-    "motors",
-    "ring_teeth",
-    "pinion_teeth",
-    "reducer_ratio",
-    "gear_efficiency",
-    "motor_ripple",
-    "load_scale",
-    "ramp_s",
-)
-GENERATOR_MODE = {
-    "cutters": (
-        "fluctuation",
-        "face_offset_m",
-        "rock.ucs_mpa",
-        "rock.tensile_mpa",
-        "cutter.radius_m",
-        "cutter.tip_width_m",
-        "cutter.spacing_m",
-        "cutter.c",
-        "cutter.psi",
-        "layout.count",
-        "layout.face_radius_m",
-        "layout.arms",
-        "layout.twist_deg",
-        "impacts.rate_hz",
-        "impacts.factor",
-        "impacts.duration_s",
-        "composite.interface_m",
-        "composite.soft_share",
-        "composite.direction_deg",
-        "composite.soft_ucs_mpa",
-        "composite.soft_tensile_mpa",
-        "composite.hard_coefficient",
-    ),
-    "statistical": (
-        "periodic_share",
-        "fluctuation.torque",
-        "fluctuation.axial",
-        "torque_law.a_knm",
-        "torque_law.b_knm",
-        "rms.torque_knm",
-        "rms.axial_kn",
-        "rms.lateral_kn",
-        "rms.vertical_kn",
-        "rms.overturning_y_knm",
-        "rms.overturning_x_knm",
-    ),
-}
-INTEGER_KEYS = {"seed", "motors", "ring_teeth", "pinion_teeth", "count", "arms"}
-_EXPLICIT = re.compile(r"^excitation\[(\d+)\]\.(.+)$")
-
-
-# -- naming ----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SweepParam:
-    """A resolved ``--param``: what it sets and its unit.
-
-    ``kind`` is ``"model"`` (a model value or template parameter, set like ``--params``) or
-    ``"load"`` (key ``path`` of excitation entry ``entry``); ``key`` is its config key path.
-    """
-
-    name: str
-    kind: str
-    key: str
-    unit: str
-    entry: int | None = None
-    path: tuple[str, ...] = ()
-    integer: bool = False
-
-
-def parse_values(text: str | Sequence[float]) -> list[float]:
-    """``"V1,V2,..."`` → floats; ConfigError naming ``--values`` for an empty list, an empty
-    item or a non-numeric / non-finite one."""
-    if not isinstance(text, str):
-        items = list(text)
-    else:
-        items = [s.strip() for s in text.split(",")]
-        if not text.strip():
-            raise ConfigError(
-                "expected a comma-separated list of numbers, found ''", key="--values"
-            )
-    if not items:
-        raise ConfigError("expected at least one value", key="--values")
-    out = []
-    for i, s in enumerate(items):
-        if isinstance(s, str) and not s:
-            raise ConfigError(f"item {i + 1} of {text!r} is empty", key="--values")
-        try:
-            x = float(s)
-        except (TypeError, ValueError):
-            raise ConfigError(
-                f"expected a number, found {s!r} (item {i + 1})", key="--values"
-            ) from None
-        if not math.isfinite(x):
-            raise ConfigError(f"expected a finite number, found {s!r}", key="--values")
-        out.append(x)
-    return out
-
-
-def _entries(cfg: Config) -> list[Mapping[str, Any]]:
-    entries = cfg.data.get("excitation") or []
-    return [e for e in entries if isinstance(e, Mapping)] if isinstance(entries, list) else []
-
-
-def _numeric_leaves(d: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
-    out = []
-    for k, v in d.items():
-        if isinstance(v, Mapping):
-            out += _numeric_leaves(v, (*prefix, str(k)))
-        elif isinstance(v, int | float) and not isinstance(v, bool):
-            out.append((*prefix, str(k)))
-    return out
-
-
-def _entry_keys(e: Mapping[str, Any]) -> list[tuple[str, ...]]:
-    """The numeric keys of an excitation entry: its own, plus the generator's known ones."""
-    keys = _numeric_leaves({k: v for k, v in e.items() if k != "generator"})
-    if e.get("generator") == "cutterhead_loads":
-        mode = e.get("mode", "cutters")
-        for name in GENERATOR_COMMON + GENERATOR_MODE.get(mode, ()):
-            path = tuple(name.split("."))
-            if path not in keys and not _blocked(e, path):
-                keys.append(path)
-    return keys
-
-
-def _blocked(e: Mapping[str, Any], path: tuple[str, ...]) -> bool:
-    """True when a parent of ``path`` in ``e`` is a non-mapping (fluctuation: 0.3 vs .axial)."""
-    node: Any = e
-    for part in path[:-1]:
-        node = node.get(part) if isinstance(node, Mapping) else None
-        if node is None:
-            return False
-        if not isinstance(node, Mapping):
-            return True
-    return isinstance(node, Mapping) and isinstance(node.get(path[-1]), Mapping)
-
-
-def _unit_from_suffix(name: str) -> str:
-    last = name.rsplit(".", 1)[-1]
-    for suffix, unit in (
-        ("_mm", "mm"),
-        ("_mpa", "MPa"),
-        ("_knm", "kN·m"),
-        ("_kn", "kN"),
-        ("_hz", "Hz"),
-        ("_deg", "deg"),
-        ("_m", "m"),
-        ("_s", "s"),
-        ("_pa", "Pa"),
-    ):
-        if last.endswith(suffix):
-            return unit
-    return {"rpm": "rev/min", "amplitude": "N or m/s²"}.get(last, "-")
-
-
-def _model_unit(model: Model, name: str, template_units: Mapping[str, str]) -> str:
-    if name in template_units:
-        return template_units[name]
-    head, _, rest = name.partition(".")
-    if name == "load_scale" or name == "modal_zeta":
-        return "-"
-    if name == "rayleigh.alpha":
-        return "1/s"
-    if name == "rayleigh.beta":
-        return "s"
-    if rest == "mass":
-        return "kg"
-    if rest.startswith("inertia."):
-        return "kg·m²"
-    springs = {s.name: s for s in model.springs}
-    if head in springs:
-        rot = all(d.split(".")[1].startswith("r") for d in springs[head].gauge)
-        return {
-            "": "N·m/rad" if rot else "N/m",
-            "k": "N·m/rad" if rot else "N/m",
-            "c": "N·m·s/rad" if rot else "N·s/m",
-            "backlash": "rad" if rot else "m",
-        }[rest]
-    return "-"
-
-
-def _template_params(model: Model) -> dict[str, Any]:
-    """Numeric template parameters of the model's template → their Param (empty if none)."""
-    if not model.template:
-        return {}
-    from .model import templates
-
-    params = templates.TEMPLATES[model.template].parameters
-    return {n: p for n, p in params.items() if p.kind not in ("bool", "angles")}
-
-
-def model_names(scenario: Scenario) -> list[str]:
-    """The model values and numeric template parameters a sweep (or ``--params``) can set."""
-    tp = _template_params(scenario.model)
-    names = list(scenario.model.value_names()) + ["load_scale"] + list(tp)
-    return list(dict.fromkeys(names))
-
-
-def load_names(cfg: Config) -> list[str]:
-    """Every explicit load parameter name, ``excitation[i].KEY``."""
-    return [
-        f"excitation[{i}]." + ".".join(p)
-        for i, e in enumerate(_entries(cfg))
-        for p in _entry_keys(e)
-    ]
-
-
-def resolve_param(cfg: Config, name: str, scenario: Scenario | None = None) -> SweepParam:
-    """What ``name`` sets (module docstring: the naming rules); ConfigError naming ``--param``
-    with the nearest valid name for an unknown or ambiguous one."""
-    sc = scenario or build_scenario(cfg)
-    tp = _template_params(sc.model)
-    mnames = model_names(sc)
-    if name in mnames:
-        also = [
-            f"excitation[{i}]." + ".".join(q)
-            for i, e in enumerate(_entries(cfg))
-            if "generator" in e
-            for q in _entry_keys(e)
-            if ".".join(q) == name or q[-1] == name
-        ]
-        if also:
-            warnings.warn(
-                f"'{name}' is a model parameter and also a load parameter: sweeping the "
-                f"model's (give {also[0]} for the load's)",
-                TbmcalWarning,
-                stacklevel=2,
-            )
-        p = tp.get(name)
-        unit = _model_unit(sc.model, name, {n: q.unit for n, q in tp.items()})
-        key = f"model.parameters.{name}" if p is not None else name
-        return SweepParam(name, "model", key, unit, integer=p is not None and p.kind == "int")
-    entries = _entries(cfg)
-    m = _EXPLICIT.match(name)
-    if m:
-        i, path = int(m.group(1)), tuple(m.group(2).split("."))
-        if i >= len(entries):
-            raise ConfigError(
-                f"unknown parameter '{name}': the config has {len(entries)} excitation "
-                f"entr{'y' if len(entries) == 1 else 'ies'}",
-                key="--param",
-                file=cfg.file,
-            )
-        if path in _entry_keys(entries[i]):
-            return _load_param(name, i, path)
-    else:
-        hits = []
-        for i, e in enumerate(entries):
-            if "generator" not in e:
-                continue
-            for path in _entry_keys(e):
-                if ".".join(path) == name or path[-1] == name:
-                    hits.append((i, path))
-        if len(hits) == 1:
-            return _load_param(name, *hits[0])
-        if len(hits) > 1:
-            opts = ", ".join(f"excitation[{i}]." + ".".join(p) for i, p in hits)
-            raise ConfigError(
-                f"'{name}' is ambiguous: it is a key of several excitation entries; use one "
-                f"of {opts}",
-                key="--param",
-                file=cfg.file,
-            )
-    raise ConfigError(_unknown_message(name, sc, cfg), key="--param", file=cfg.file)
-
-
-def _load_param(name: str, entry: int, path: tuple[str, ...]) -> SweepParam:
-    key = f"excitation[{entry}]." + ".".join(path)
-    return SweepParam(
-        name, "load", key, _unit_from_suffix(key), entry, path, integer=path[-1] in INTEGER_KEYS
-    )
-
-
-def _unknown_message(name: str, sc: Scenario, cfg: Config) -> str:
-    mnames = model_names(sc)
-    lnames = load_names(cfg)
-    plain = [
-        ".".join(p) if len(p) == 1 else p[-1]
-        for e in _entries(cfg)
-        if "generator" in e
-        for p in _entry_keys(e)
-    ]
-    near = nearest(name, mnames + lnames + plain)
-    head = f"unknown parameter '{name}'; " + (f"did you mean '{near}'? " if near else "")
-    tp = list(_template_params(sc.model))
-    springs = [s.name for s in sc.model.springs]
-    bodies = [b.name for b in sc.model.bodies]
-
-    def few(xs: list[str], n: int = 8) -> str:
-        return ", ".join(xs[:n]) + (f", ... ({len(xs)} in all)" if len(xs) > n else "")
-
-    parts = []
-    if tp:
-        parts.append(f"template parameters {few(tp)}")
-    parts.append(f"springs {few(springs)} (or SPRING.k, .c, .backlash)")
-    parts.append(f"bodies {few(bodies)} as BODY.mass, BODY.inertia.rx|ry|rz")
-    parts.append("modal_zeta, rayleigh.alpha, rayleigh.beta, load_scale")
-    gens = [i for i, e in enumerate(_entries(cfg)) if "generator" in e]
-    if len(gens) == 1:
-        keys = [".".join(p) for p in _entry_keys(_entries(cfg)[gens[0]])]
-        parts.append(f"load parameters {few(keys, 12)} (or excitation[{gens[0]}].KEY)")
-    elif lnames:
-        parts.append(f"load parameters {few(lnames, 12)}")
-    return head + "valid: " + "; ".join(parts)
+PLOT_UNITS = {"m/s2": "m/s²", "rad/s2": "rad/s²"}
 
 
 # -- running ---------------------------------------------------------------------------------
@@ -544,10 +231,6 @@ def _rejected(p: SweepParam, v: float, exc: ConfigError | DataError, cfg: Config
     )
 
 
-#: parameter sets drawn from a fit for the prediction bands
-DRAWS = 50
-
-
 def sweep(
     config: str | Path | Config,
     param: str,
@@ -582,7 +265,7 @@ def sweep(
     sets = [base_values, *samples]
 
     sensors = [s.name for s in base.sensors]
-    units = [UNITS[s.quantity] for s in base.sensors]
+    units = [s.unit for s in base.sensors]
     rms_all = np.full((len(vals), len(sets), len(sensors)), np.nan)
     status = ["ok"] * len(vals)
     messages = [""] * len(vals)
@@ -627,138 +310,6 @@ def sweep(
         atomic_write_bytes(run_dir / "sweep.png", sweep_plot(result))
         result = _with_files(result, [run_dir / "sweep.csv", run_dir / "sweep.png"])
     return result
-
-
-def parameter_sets(
-    params: str | Path | Mapping[str, float] | None, draws: int = DRAWS, seed: int = 0
-) -> tuple[dict[str, float], list[dict[str, float]], str]:
-    """(calibrated values, drawn parameter sets, where from) of ``--params``: no draws unless
-    it is a run directory with a fit.json (then ``draws`` sets, see :func:`draw_parameters`)."""
-    if params is None:
-        return {}, [], ""
-    if isinstance(params, Mapping):
-        return {str(k): float(v) for k, v in params.items()}, [], "mapping"
-    from .api import read_params
-
-    path = Path(params)
-    values = read_params(path)
-    fit_json = path / "fit.json"
-    if not path.is_dir() or not fit_json.is_file():
-        return values, [], str(path)
-    try:
-        fit_summary = json.loads(fit_json.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"cannot read {fit_json}: {exc}", key="--params") from None
-    n = int(draws)
-    if n < 0:
-        raise ConfigError(f"expected a number >= 0, found {draws!r}", key="--draws")
-    sets = mcmc_parameters(path, fit_summary, n, seed, values)
-    if sets is not None:
-        return values, sets, f"{path} (mcmc samples)"
-    return values, draw_parameters(fit_summary, n, seed, values), str(path)
-
-
-def mcmc_parameters(
-    run_dir: Path,
-    fit_summary: Mapping[str, Any],
-    n: int = DRAWS,
-    seed: int = 0,
-    values: Mapping[str, float] | None = None,
-) -> list[dict[str, float]] | None:
-    """``n`` parameter sets picked (without replacement) from the posterior samples of the
-    fit's MCMC (``mcmc_state.npz``: its chain after fit.json's ``uncertainty.mcmc.burn_in``,
-    thinned by ``thin``; unit-cube points of the free parameters in fit.json's order); None
-    when the run has no MCMC samples that match its fit.json."""
-    info = (fit_summary.get("uncertainty") or {}).get("mcmc")
-    npz = Path(run_dir) / "mcmc_state.npz"
-    if not isinstance(info, Mapping) or not npz.is_file() or n <= 0:
-        return None
-    params = fit_summary.get("parameters") or {}
-    free = [(k, q) for k, q in params.items() if not q.get("fixed")]
-    try:
-        with np.load(npz) as st:
-            chain = np.asarray(st["chain"], dtype=float)
-        steps = int(info.get("n_steps") or chain.shape[0])
-        burn, thin = int(info.get("burn_in") or 0), max(1, int(info.get("thin") or 1))
-        samples = chain[:steps][burn::thin].reshape(-1, chain.shape[-1])
-    except (OSError, ValueError, KeyError, TypeError, IndexError):
-        return None
-    if samples.shape[1] != len(free) or not len(samples):
-        return None
-    rng = np.random.default_rng(seed)
-    pick = np.sort(rng.choice(len(samples), size=min(n, len(samples)), replace=False))
-    base = dict(values) if values is not None else {k: float(q["value"]) for k, q in params.items()}
-    out = []
-    for u in samples[pick]:
-        d = dict(base)
-        for (name, q), ui in zip(free, np.clip(u, 0.0, 1.0), strict=True):
-            lo, hi = (float(b) for b in q["bounds"])
-            if q.get("scale") == "log" and lo > 0:
-                d[name] = float(math.exp(math.log(lo) + ui * (math.log(hi) - math.log(lo))))
-            else:
-                d[name] = float(lo + ui * (hi - lo))
-        out.append(d)
-    return out
-
-
-def draw_parameters(
-    fit_summary: Mapping[str, Any],
-    n: int = DRAWS,
-    seed: int = 0,
-    values: Mapping[str, float] | None = None,
-) -> list[dict[str, float]]:
-    """``n`` parameter sets from a fit summary's Gaussian: every free parameter with a std
-    (:func:`tbmcal.batch.parameter_sigma`) drawn around its value (in log space for a
-    log-scale one) with ``identifiability.correlation`` when present, clipped into its
-    bounds; every other name of ``values`` (default: the summary's values) as it is."""
-    from .batch import parameter_sigma
-
-    params = fit_summary.get("parameters") or {}
-    ident = fit_summary.get("identifiability") or {}
-    unit_std = ident.get("unit_std") or {}
-    base = dict(values) if values is not None else {k: float(q["value"]) for k, q in params.items()}
-    names, mu, sig, logs, bounds = [], [], [], [], []
-    for name, q in params.items():
-        if q.get("fixed") or n <= 0:
-            continue
-        sigma = parameter_sigma(q, unit_std.get(name))[2]
-        if not (math.isfinite(sigma) and sigma > 0):
-            continue
-        v = float(q["value"])
-        log = q.get("scale") == "log" and v > 0
-        names.append(name)
-        mu.append(math.log(v) if log else v)
-        sig.append(sigma)
-        logs.append(log)
-        bounds.append(tuple(float(b) for b in q.get("bounds") or (-np.inf, np.inf)))
-    if not names:
-        return []
-    k = len(names)
-    corr = np.eye(k)
-    order = list(ident.get("parameters") or [])
-    table = ident.get("correlation")
-    if order and isinstance(table, list):
-        idx = {nm: i for i, nm in enumerate(order)}
-        for a, na in enumerate(names):
-            for b, nb in enumerate(names):
-                if a != b and na in idx and nb in idx:
-                    try:
-                        r = float(table[idx[na]][idx[nb]])
-                    except (TypeError, ValueError, IndexError):
-                        r = math.nan
-                    corr[a, b] = r if math.isfinite(r) else 0.0
-    sd = np.asarray(sig)
-    w, vec = np.linalg.eigh(0.5 * (corr + corr.T) * np.outer(sd, sd))
-    factor = vec * np.sqrt(np.clip(w, 0.0, None))
-    z = np.random.default_rng(seed).standard_normal((n, k))
-    x = np.asarray(mu) + z @ factor.T
-    out = []
-    for row in x:
-        d = dict(base)
-        for name, xi, log, (b_lo, b_hi) in zip(names, row, logs, bounds, strict=True):
-            d[name] = float(min(max(math.exp(xi) if log else float(xi), b_lo), b_hi))
-        out.append(d)
-    return out
 
 
 def _check_names(sc: Scenario, values: Mapping[str, float], cfg: Config) -> None:
@@ -818,7 +369,8 @@ def _run_model_sweep(
             runs.append((i, d, model, scale))
     for _, d, model, _ in runs:
         if d == 0:
-            check_time_step(modal_analysis(model).frequencies_hz, model.dt, band_upper_hz(base))
+            check_time_step(modal_analysis(model).frequencies_hz, model.dt, band_upper_hz(base),
+                            integrator=model.integrator)  # fmt: skip
     solver = base.solver()
     batchable = [k for k, r in enumerate(runs) if _same_structure(solver, r[2])]
     chunk = _threads()
@@ -882,7 +434,8 @@ def _run_load_sweep(
             runs.append((d, model, scale))
         if i == 0:
             m0 = runs[0][1]
-            check_time_step(modal_analysis(m0).frequencies_hz, m0.dt, band_upper_hz(sc))
+            check_time_step(modal_analysis(m0).frequencies_hz, m0.dt, band_upper_hz(sc),
+                            integrator=m0.integrator)  # fmt: skip
         solver = sc.solver()
         batch = []
         for d, model, scale in runs:
@@ -960,7 +513,9 @@ def sweep_plot(r: SweepResult) -> bytes:
             ax.axvline(xf, color="#d1242f", ls=":", lw=1, label="failed" if k == 0 else None)
         if logx:
             ax.set_xscale("log")
-        what = {"m/s2": "RMS acceleration", "m/s": "RMS velocity", "m": "RMS displacement"}
+        what = {"m/s2": "RMS acceleration", "m/s": "RMS velocity", "m": "RMS displacement",
+                "rad/s2": "RMS angular acceleration", "rad/s": "RMS angular velocity",
+                "rad": "RMS rotation"}  # fmt: skip
         ax.set_ylabel(f"{what.get(unit, 'RMS')} [{PLOT_UNITS.get(unit, unit)}]")
         ax.set_xlabel(f"{r.param.name} [{r.param.unit}]")
         ax.grid(True, alpha=0.3)
@@ -971,17 +526,4 @@ def sweep_plot(r: SweepResult) -> bytes:
     return buf.getvalue()
 
 
-__all__ = [
-    "SweepParam",
-    "SweepResult",
-    "load_names",
-    "model_names",
-    "draw_parameters",
-    "mcmc_parameters",
-    "parameter_sets",
-    "parse_values",
-    "resolve_param",
-    "sweep",
-    "sweep_csv",
-    "sweep_plot",
-]
+__all__ = ["SweepResult", "sweep", "sweep_csv", "sweep_plot"]

@@ -7,9 +7,7 @@ import pandas as pd
 
 from .measurement import clip_fraction
 from .record import Record, time_stats
-from .units import unit_quantity
-
-G_RATIO = 9.80665
+from .units import G0, unit_quantity
 
 
 def quality_table(record: Record, *, unit_ratio_tolerance: float = 0.25) -> pd.DataFrame:
@@ -71,9 +69,9 @@ def quality_table(record: Record, *, unit_ratio_tolerance: float = 0.25) -> pd.D
         if i in cand and len(others) >= 1:
             ratio = r["rms_ac"] / float(np.median(others))
             tol = unit_ratio_tolerance
-            if abs(ratio / G_RATIO - 1) <= tol:
+            if abs(ratio / G0 - 1) <= tol:
                 w.append(f"~9.81x neighbours' RMS ({ratio:.3g}x): in m/s2 among g channels?")
-            elif abs(ratio * G_RATIO - 1) <= tol:
+            elif abs(ratio * G0 - 1) <= tol:
                 w.append(f"~1/9.81x neighbours' RMS ({ratio:.3g}x): in g among m/s2 channels?")
     df["warning"] = ["; ".join(w) for w in df["warning"]]
     return df.set_index("channel")

@@ -20,13 +20,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from tbmcal.data.units import G0
 from tbmcal.exceptions import DataError
 
 #: the files a finished fit writes (fit.json first: it says what the run is)
 RUN_FILES = ("fit.json", "errors.csv", "history.csv", "signals.csv", "calibrated.yaml")
 BATCH_FILES = ("summary.csv", "drift.csv")
 _HISTORY_FIXED = {"index", "batch", "objective", "status", "best", "elapsed_s", "residuals"}
-G0 = 9.80665
 
 
 @dataclass

@@ -16,7 +16,9 @@ import pandas as pd
 import pytest
 from batch_logs import K_TRUE, TRUTH_LOGS, make_log, write_config
 
-from tbmcal.batch import log_time, physical_band, run_batch
+from tbmcal.batch import run_batch
+from tbmcal.batch_log import log_time
+from tbmcal.batch_tables import physical_band
 from tbmcal.config import Config, load_config
 from tbmcal.exceptions import ConfigError
 

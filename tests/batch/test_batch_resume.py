@@ -78,7 +78,10 @@ def test_killed_batch_resumes_to_the_uninterrupted_result(tmp_path, setups, kind
     run = out / WARM_LOG
     try:
         deadline = time.monotonic() + 300
-        while not (_attempt(run) == attempt and _fitting(run) and _rows(run / "history.csv") >= 20):
+        half = _rows(whole / WARM_LOG / "history.csv") // 2  # killed halfway through the log
+        while not (
+            _attempt(run) == attempt and _fitting(run) and _rows(run / "history.csv") >= half
+        ):
             assert proc.poll() is None, proc.communicate()
             assert time.monotonic() < deadline
             time.sleep(0.005)

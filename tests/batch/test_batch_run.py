@@ -14,19 +14,14 @@ from tbmcal.batch import BatchInterrupted, run_batch
 
 pytestmark = pytest.mark.slow
 
-#: drift flags need |z| > 1.96 and at least this change: on these 6 s demo logs the fits'
-#: 95 % intervals (±0.3-0.6 %) are still narrower than the log-to-log scatter of an unchanged
-#: machine (up to 1.3 %, |z| up to 4.6, measured 2026-12-15), and the -25 % k2 moves k1 and k3
-#: by ~4 %; tests/batch/test_drift_intervals.py checks the intervals alone (drift_min_pct 0)
-DEMO_MIN_PCT = 5.0
-
 
 @pytest.fixture(scope="module")
 def first_run(logs_and_config, tmp_path_factory):
     data, cfg = logs_and_config
     out = tmp_path_factory.mktemp("out") / "batch"
-    return data, cfg, out, run_batch(cfg, data, out=out, progress=False,
-                                     drift_min_pct=DEMO_MIN_PCT)  # fmt: skip
+    # the intervals alone decide (drift_min_pct 0, the default): on these demo logs the
+    # unchanged machine's |z| stays below 3 and the 25 % drop of k2 has |z| in the hundreds
+    return data, cfg, out, run_batch(cfg, data, out=out, progress=False)
 
 
 def test_outcomes_and_summary(first_run):
@@ -62,7 +57,7 @@ def test_drift_flags_only_the_drifted_stiffness(first_run):
     assert list(zip(flagged["log"], flagged["parameter"], strict=True)) == [(DRIFT_LOG, "k2")]
     change = float(flagged["change_pct"].iloc[0])
     assert -32 < change < -18  # truth: -25 %
-    assert float(flagged["z"].iloc[0]) < -1.96
+    assert float(flagged["z"].iloc[0]) < -3.0
     assert (d["lower"] <= d["value"]).all() and (d["value"] <= d["upper"]).all()
     assert res.reference == TRUTH_LOGS[0]
 
@@ -70,7 +65,7 @@ def test_drift_flags_only_the_drifted_stiffness(first_run):
 def test_rerun_skips_everything(first_run):
     data, cfg, out, _ = first_run
     before = {p: p.stat().st_mtime_ns for p in out.glob("*/fit.json")}
-    res = run_batch(cfg, data, out=out, progress=False, drift_min_pct=DEMO_MIN_PCT)
+    res = run_batch(cfg, data, out=out, progress=False)
     assert res.fitted == 0
     # an unchanged ok log reads skipped; one that failed before stays failed (issue 14)
     st = res.summary.set_index("file")["status"]

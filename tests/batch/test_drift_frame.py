@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tbmcal.batch import Z_95, drift_frame, parameter_sigma, plot_drift
+from tbmcal.batch_tables import Z_95, drift_frame, parameter_sigma, plot_drift
 from tbmcal.config import Config
 from tbmcal.exceptions import ConfigError
 
@@ -28,7 +28,7 @@ def _param(value, *, std=None, interval=None, scale="log", one_sided=None, fixed
 
 
 def _log(day: int, params: dict, unit_std: dict | None = None, result: str = "ok"):
-    from tbmcal.batch import LogOutcome
+    from tbmcal.batch_log import LogOutcome
 
     name = f"2026-12-{day:02d}T0800_log.csv"
     summary = {"parameters": params}
@@ -104,7 +104,8 @@ def test_linear_parameter_z_in_si():
     ]
     r = _row(drift_frame(logs, logs[0].name), 2, "c")
     assert r["z"] == pytest.approx(0.1 / 0.05)
-    assert r["flagged"]
+    assert not r["flagged"]  # z = 2: beyond the combined 95 % intervals, within drift_z = 3
+    assert _row(drift_frame(logs, logs[0].name, drift_z=1.96), 2, "c")["flagged"]
 
 
 def test_fallback_to_the_identifiability_band():
@@ -120,7 +121,7 @@ def test_fallback_to_the_identifiability_band():
     assert r["interval_source"] == "identifiability"
     assert r["z"] == pytest.approx(math.log(1.1) / (math.sqrt(2) * sigma))
     assert r["lower"] == pytest.approx(1.1e9 * math.exp(-Z_95 * sigma))
-    assert r["flagged"] == (abs(r["z"]) > Z_95)
+    assert r["flagged"] == (abs(r["z"]) > 3.0)
 
 
 def test_no_interval_flags_only_on_drift_min_pct():
@@ -175,9 +176,13 @@ def _cfg(batch: dict) -> Config:
 
 
 def test_threshold_pct_is_a_deprecated_alias():
-    from tbmcal.batch import _options
+    from tbmcal.batch_log import _options
 
     assert _options(_cfg({}), {})["drift_min_pct"] == 0.0
+    assert _options(_cfg({}), {})["drift_z"] == 3.0
+    assert _options(_cfg({"drift_z": 1.96}), {})["drift_z"] == 1.96
+    with pytest.raises(ConfigError, match="batch.drift_z"):
+        _options(_cfg({"drift_z": 0}), {})
     assert _options(_cfg({"drift_min_pct": 4}), {})["drift_min_pct"] == 4.0
     with pytest.warns(FutureWarning, match="drift_min_pct"):
         assert _options(_cfg({"threshold_pct": 7}), {})["drift_min_pct"] == 7.0

@@ -1,7 +1,8 @@
 """Drift flags built on the fits' intervals (issue 13 item 3), on logs of an independent
 generator (tests/chain_logs.py: exact first-order-hold discretisation, 5 % noise).
 
-(a) ten repeat logs of an unchanged machine (same truth, other seeds): no flag;
+(a) ten repeat logs of an unchanged machine (same truth, other seeds): no flag (|z| > 3), and z
+    about standard normal;
 (b) the same and one log with k2 6 % lower: that log is flagged, on k2 alone.
 """
 
@@ -77,6 +78,10 @@ def test_repeat_logs_of_an_unchanged_machine_are_not_flagged(repeat_batch):
     _needs_intervals(d)
     assert not d["flagged"].any(), "false drift flags; z:\n" + _z_table(d)
     assert d["z"].notna().sum() == 4 * (N_REPEAT - 1)
+    # honest intervals: an unchanged machine's z is about standard normal (measured std 0.99);
+    # ~10x too narrow intervals (the Gauss-Newton band without the effective sample size) give
+    # a std near 10, too wide ones (a step bias counted in both estimates) well below 1
+    assert 0.6 < d["z"].std() < 1.6, _z_table(d)
 
 
 def test_a_six_percent_drop_of_k2_is_flagged_on_k2_alone(repeat_batch, tmp_path):
@@ -100,5 +105,5 @@ def test_a_six_percent_drop_of_k2_is_flagged_on_k2_alone(repeat_batch, tmp_path)
     pairs = list(zip(flagged["log"], flagged["parameter"], strict=True))
     assert pairs == [(DROP_LOG, "k2")], "flags " + repr(pairs) + "; z:\n" + _z_table(d)
     row = flagged.iloc[0]
-    assert -8.0 < row["change_pct"] < -4.0 and row["z"] < -1.96
+    assert -8.0 < row["change_pct"] < -4.0 and row["z"] < -3.0
     assert row["lower"] < row["value"] < row["upper"]

@@ -14,7 +14,8 @@ from tbmcal.api import simulate
 from tbmcal.cli import main
 from tbmcal.config import load_config
 from tbmcal.exceptions import ConfigError, TbmcalWarning
-from tbmcal.sweep import parse_values, resolve_param, sweep
+from tbmcal.sweep import sweep
+from tbmcal.sweep_names import parse_values, resolve_param
 
 pytestmark = [
     pytest.mark.filterwarnings("ignore::tbmcal.exceptions.TimeStepWarning"),
@@ -59,7 +60,8 @@ def test_sweep_equals_separate_simulate_runs(config, name, values, tmp_path):
         for sensor, rms in one.rms.items():
             assert got[sensor] == pytest.approx(rms, rel=1e-10, abs=1e-14), (v, sensor)
     table = pd.read_csv(tmp_path / "sweep" / "sweep.csv")
-    assert list(table.columns) == [name] + [f"{s}_rms_m_s2" for s in res.sensors] + [
+    cols = [f"{s}_rms_{u.replace('/', '_')}" for s, u in zip(res.sensors, res.units, strict=True)]
+    assert list(table.columns) == [name] + cols + [
         "status",
         "message",
     ]
@@ -123,6 +125,7 @@ def test_nested_generator_key_by_last_part(tmp_path):
 
 def test_diverging_value_is_a_failed_row(tmp_path, capsys):
     data = yaml.safe_load(TWO_MASS.read_text())
+    data["model"]["integrator"] = "newmark"
     data["model"]["newmark"] = {"beta": 0.0, "gamma": 0.5}  # central difference: ω·dt < 2
     cfg = tmp_path / "explicit.yaml"
     cfg.write_text(yaml.safe_dump(data))
@@ -204,7 +207,7 @@ def test_default_run_dir_is_sweep_under_the_config_run_dir(tmp_path, monkeypatch
 
 def test_sweepable_generator_keys_are_generator_keys():
     """The sweep's list of numeric generator keys names only keys the generator accepts."""
-    from tbmcal import sweep as sw
+    from tbmcal import sweep_names as sw
     from tbmcal.simulation import loads as ld
 
     groups = {

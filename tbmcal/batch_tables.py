@@ -1,0 +1,260 @@
+"""The batch's tables and plot: summary.csv, drift.csv (values, 95 % intervals, the change
+against the reference and its z-score, the flags) and drift.png."""
+
+from __future__ import annotations
+
+import io
+import math
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .batch_log import LogOutcome, _finite
+
+
+# -- tables and the plot -----------------------------------------------------------------------
+def _error_column(row: Mapping[str, Any]) -> str:
+    label = str(row.get("sensor"))
+    extra = row.get("band") or row.get("feature")
+    if extra:
+        label += "_" + re.sub(r"[^\w.\-]+", "_", str(extra)).strip("_")
+    return f"error_{label}_pct"
+
+
+#: summary.csv ``this_run``: what this run did with the log
+_THIS_RUN = {
+    "ok": "calibrated",
+    "failed": "calibrated (failed)",
+    "skipped": "not retried (unchanged since the last run)",
+    "pending": "not reached (interrupted)",
+}
+
+
+def summary_frame(logs: list[LogOutcome]) -> pd.DataFrame:
+    """summary.csv: one row per log (see the module docstring for the columns)."""
+    rows = []
+    for lg in logs:
+        s = lg.summary if lg.result == "ok" else None
+        row: dict[str, Any] = {
+            "file": lg.name,
+            "sha256": lg.sha256,
+            "log_time": lg.log_time.isoformat(),
+            # a log that failed before and was not retried stays failed (this_run says why)
+            "status": "failed" if lg.status == "skipped" and lg.result == "failed" else lg.status,
+            "reason": lg.reason,
+            "objective": s.get("objective_after") if s else np.nan,
+            "verdict": (s.get("verdict") or {}).get("status", "") if s else "",
+        }
+        for e in (s or {}).get("errors") or []:
+            row[_error_column(e)] = e.get("error_after_pct")
+        for name, p in ((s or {}).get("parameters") or {}).items():
+            row[name] = p.get("value")
+        row.update(
+            {
+                "result": lg.result,
+                "failure_kind": lg.failure_kind,
+                "start": lg.start,
+                "nfev": s.get("nfev") if s else np.nan,
+                "this_run": _THIS_RUN.get(lg.status, lg.status),
+                "log_time_source": lg.log_time_source,
+                "run_dir": lg.run_dir.name,
+            }
+        )
+        rows.append(row)
+    cols = ["file", "sha256", "log_time", "status", "reason", "objective", "verdict"]
+    df = pd.DataFrame(rows)
+    if df.empty:
+        return pd.DataFrame(columns=cols)
+    err = [c for c in df.columns if c.startswith("error_") and c.endswith("_pct")]
+    rest = [c for c in df.columns if c not in cols and c not in err]
+    return df[cols + err + rest]
+
+
+def physical_band(value: float, std: float | None, bounds, scale: str) -> tuple[float, float]:
+    """(lower, upper) of a value from its unit-cube std: log scale value·(hi/lo)^(∓std),
+    linear value ∓ std·(hi − lo); NaN when the std is unknown."""
+    if std is None or not _finite(std):
+        return math.nan, math.nan
+    lo, hi = float(bounds[0]), float(bounds[1])
+    std = abs(float(std))
+    if scale == "log" and lo > 0:
+        f = (hi / lo) ** std
+        return value / f, value * f
+    return value - std * (hi - lo), value + std * (hi - lo)
+
+
+#: the two-sided 95 % quantile of the normal distribution
+Z_95 = 1.959963984540054
+
+
+def parameter_sigma(p: Mapping[str, Any], unit_std: Any = None) -> tuple[float, float, float, str]:
+    """(lower, upper, sigma, source) of one fit.json parameter: its 95 % interval (SI) and
+    its standard deviation in the space drift is judged in (natural log of the value for a
+    log-scale parameter, SI otherwise).
+
+    Sources, first found: a log-scale parameter's two-sided ``interval_95`` (sigma = half its
+    width in log space / 1.96), ``std`` (SI; sigma = std / value on a log scale),
+    ``interval_95`` (half-width / 1.96), else the Gauss-Newton ``unit_std`` of the
+    identifiability analysis (:func:`physical_band`; the interval is ±1.96 of it). All NaN and
+    source "" when none is known (an undetermined parameter, an old run directory).
+    """
+    v = float(p["value"])
+    log = p.get("scale") == "log" and v > 0
+    iv = p.get("interval_95")
+    lo = hi = math.nan
+    if isinstance(iv, list | tuple) and len(iv) == 2 and all(_finite(x) for x in iv):
+        lo, hi = sorted((float(iv[0]), float(iv[1])))
+    has_iv = _finite(lo) and _finite(hi) and hi > lo
+    std = float(p["std"]) if _finite(p.get("std")) and float(p["std"]) > 0 else math.nan
+    if log and has_iv and lo > 0 and not p.get("one_sided"):
+        return lo, hi, (math.log(hi) - math.log(lo)) / (2 * Z_95), "interval_95"
+    if _finite(std):
+        sigma = std / v if log else std
+        if not has_iv:
+            lo, hi = _interval(v, sigma, log)
+        return lo, hi, sigma, "std"
+    if has_iv:
+        if log and lo > 0:
+            return lo, hi, (math.log(hi) - math.log(lo)) / (2 * Z_95), "interval_95"
+        return lo, hi, (hi - lo) / (2 * Z_95), "interval_95"
+    if unit_std is not None and _finite(unit_std) and float(unit_std) > 0:
+        b_lo, b_hi = (float(b) for b in p["bounds"])
+        if log and b_lo > 0:
+            sigma = abs(float(unit_std)) * math.log(b_hi / b_lo)
+        else:
+            sigma = abs(float(unit_std)) * (b_hi - b_lo)
+        lo, hi = _interval(v, sigma, log)
+        return lo, hi, sigma, "identifiability"
+    return math.nan, math.nan, math.nan, ""
+
+
+def _interval(v: float, sigma: float, log: bool) -> tuple[float, float]:
+    """The 95 % interval of a value with std ``sigma`` (in log space when ``log``)."""
+    if log:
+        return v * math.exp(-Z_95 * sigma), v * math.exp(Z_95 * sigma)
+    return v - Z_95 * sigma, v + Z_95 * sigma
+
+
+def drift_frame(
+    logs: list[LogOutcome],
+    reference: str | None,
+    drift_min_pct: float = 0.0,
+    drift_z: float = 3.0,
+) -> pd.DataFrame:
+    """drift.csv: per ok log and parameter the value, its 95 % interval, the change vs the
+    reference, the z-score of the change and the flag (see the module docstring)."""
+    cols = ["log", "log_time", "parameter", "value", "lower", "upper", "reference",
+            "reference_lower", "reference_upper", "change_pct", "z", "flagged",
+            "interval_source"]  # fmt: skip
+    ok = [lg for lg in logs if lg.result == "ok" and lg.summary]
+    ref = next((lg for lg in ok if lg.name == reference), None)
+    nan4 = (math.nan, math.nan, math.nan, math.nan)
+    ref_est: dict[str, tuple[float, float, float, float]] = {}
+    rows = []
+    for lg in ([ref] if ref else []) + [lg for lg in ok if lg is not ref]:
+        s = lg.summary or {}
+        unit_std = ((s.get("identifiability") or {}).get("unit_std")) or {}
+        for name, p in (s.get("parameters") or {}).items():
+            if p.get("fixed"):
+                continue
+            v = float(p["value"])
+            lower, upper, sigma, source = parameter_sigma(p, unit_std.get(name))
+            log = p.get("scale") == "log"
+            if lg is ref:
+                ref_est[name] = (v, lower, upper, sigma)
+            rv, rlo, rhi, rsigma = ref_est.get(name, nan4)
+            change = 100.0 * (v / rv - 1.0) if _finite(rv) and rv != 0 else math.nan
+            z = math.nan
+            if lg is not ref and _finite(rv) and _finite(sigma) and _finite(rsigma):
+                scale = math.hypot(sigma, rsigma)
+                if log and v > 0 and rv > 0:
+                    diff = math.log(v) - math.log(rv)
+                else:
+                    diff = v - rv
+                z = diff / scale if scale > 0 else math.nan
+            big = _finite(change) and abs(change) >= drift_min_pct
+            if _finite(z):
+                flagged = big and abs(z) > drift_z
+            else:  # no interval to judge by: only a minimum change, when one is set
+                flagged = big and drift_min_pct > 0
+            rows.append(
+                {
+                    "log": lg.name,
+                    "log_time": lg.log_time.isoformat(),
+                    "parameter": name,
+                    "value": v,
+                    "lower": lower,
+                    "upper": upper,
+                    "reference": rv,
+                    "reference_lower": rlo,
+                    "reference_upper": rhi,
+                    "change_pct": change,
+                    "z": z,
+                    "flagged": bool(lg is not ref and flagged),
+                    "interval_source": source,
+                    "_order": (lg.log_time, lg.name),
+                }
+            )
+    if not rows:
+        return pd.DataFrame(columns=cols).astype({"flagged": bool})
+    df = pd.DataFrame(rows)
+    df = df.sort_values(["parameter", "_order"], kind="stable").drop(columns="_order")
+    return df[cols].reset_index(drop=True)
+
+
+def plot_drift(drift: pd.DataFrame, path: str | Path) -> None:
+    """drift.png: value vs log time per parameter, each with its 95 % interval as an error
+    bar, the reference (and its interval) and the flags."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    params = list(dict.fromkeys(drift["parameter"])) if len(drift) else []
+    n = max(len(params), 1)
+    fig = Figure(figsize=(8, 2.2 * n + 0.6), constrained_layout=True)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
+    if not params:
+        axes[0].text(0.5, 0.5, "no calibrated log", ha="center", va="center")
+        axes[0].set_axis_off()
+    for ax, name in zip(axes, params, strict=False):
+        d = drift[drift["parameter"] == name]
+        t = pd.DatetimeIndex(pd.to_datetime(d["log_time"]))
+        v = d["value"].to_numpy(dtype=float)
+        lo, hi = d["lower"].to_numpy(dtype=float), d["upper"].to_numpy(dtype=float)
+        has = np.isfinite(lo) & np.isfinite(hi)
+        ax.plot(t, v, "-", color="C0", lw=1, alpha=0.6)
+        ax.errorbar(t[has], v[has], yerr=[np.maximum(v[has] - lo[has], 0),
+                    np.maximum(hi[has] - v[has], 0)], fmt="o", color="C0", capsize=3,
+                    label="calibrated, 95 % interval")  # fmt: skip
+        if (~has).any():
+            ax.plot(t[~has], v[~has], "o", color="C0", mfc="none",
+                    label="calibrated (no interval)")  # fmt: skip
+        ref = d["reference"].iloc[0]
+        if _finite(ref):
+            ax.axhline(ref, color="0.4", ls="--", lw=1, label="reference")
+            rlo, rhi = d["reference_lower"].iloc[0], d["reference_upper"].iloc[0]
+            if _finite(rlo) and _finite(rhi):
+                ax.axhspan(rlo, rhi, color="0.5", alpha=0.15, lw=0,
+                           label="reference's 95 % interval")  # fmt: skip
+        f = d[d["flagged"].astype(bool)]
+        if len(f):
+            ax.plot(pd.to_datetime(f["log_time"]), f["value"], "x", color="C3", ms=10, mew=2,
+                    label="flagged")  # fmt: skip
+        vals = d["value"].to_numpy(dtype=float)
+        if len(vals) and np.all(vals > 0) and vals.max() / vals.min() > 10:
+            ax.set_yscale("log")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    if params:  # (no calibrated log: nothing to label)
+        axes[0].legend(loc="best", fontsize="small")
+    axes[-1].set_xlabel("log time (UTC)")
+    fig.autofmt_xdate()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    from ._io import atomic_write_bytes
+
+    atomic_write_bytes(path, buf.getvalue())

@@ -1,0 +1,327 @@
+"""What ``tbmcal sweep`` can vary: a model value (spring, body, damping, template parameter,
+``load_scale``) or a numeric key of an excitation entry, named as the CLI names it, with its
+unit and the rule its values must follow."""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from ._validate import nearest
+from .config import Config, Scenario, build_scenario
+from .exceptions import ConfigError, TbmcalWarning
+from .model import Model
+
+#: numeric keys of the cutterhead_loads generator (docs/templates.md), by mode
+GENERATOR_COMMON = (
+    "penetration_mm",
+    "rpm",
+    "seed",
+    "motors",
+    "ring_teeth",
+    "pinion_teeth",
+    "reducer_ratio",
+    "gear_efficiency",
+    "motor_ripple",
+    "load_scale",
+    "ramp_s",
+)
+GENERATOR_MODE = {
+    "cutters": (
+        "fluctuation",
+        "face_offset_m",
+        "rock.ucs_mpa",
+        "rock.tensile_mpa",
+        "cutter.radius_m",
+        "cutter.tip_width_m",
+        "cutter.spacing_m",
+        "cutter.c",
+        "cutter.psi",
+        "layout.count",
+        "layout.face_radius_m",
+        "layout.arms",
+        "layout.twist_deg",
+        "impacts.rate_hz",
+        "impacts.factor",
+        "impacts.duration_s",
+        "composite.interface_m",
+        "composite.soft_share",
+        "composite.direction_deg",
+        "composite.soft_ucs_mpa",
+        "composite.soft_tensile_mpa",
+        "composite.hard_coefficient",
+    ),
+    "statistical": (
+        "periodic_share",
+        "fluctuation.torque",
+        "fluctuation.axial",
+        "torque_law.a_knm",
+        "torque_law.b_knm",
+        "rms.torque_knm",
+        "rms.axial_kn",
+        "rms.lateral_kn",
+        "rms.vertical_kn",
+        "rms.overturning_y_knm",
+        "rms.overturning_x_knm",
+    ),
+}
+INTEGER_KEYS = {"seed", "motors", "ring_teeth", "pinion_teeth", "count", "arms"}
+_EXPLICIT = re.compile(r"^excitation\[(\d+)\]\.(.+)$")
+
+
+@dataclass(frozen=True)
+class SweepParam:
+    """A resolved ``--param``: what it sets and its unit.
+
+    ``kind`` is ``"model"`` (a model value or template parameter, set like ``--params``) or
+    ``"load"`` (key ``path`` of excitation entry ``entry``); ``key`` is its config key path.
+    """
+
+    name: str
+    kind: str
+    key: str
+    unit: str
+    entry: int | None = None
+    path: tuple[str, ...] = ()
+    integer: bool = False
+
+
+def parse_values(text: str | Sequence[float]) -> list[float]:
+    """``"V1,V2,..."`` → floats; ConfigError naming ``--values`` for an empty list, an empty
+    item or a non-numeric / non-finite one."""
+    if not isinstance(text, str):
+        items = list(text)
+    else:
+        items = [s.strip() for s in text.split(",")]
+        if not text.strip():
+            raise ConfigError(
+                "expected a comma-separated list of numbers, found ''", key="--values"
+            )
+    if not items:
+        raise ConfigError("expected at least one value", key="--values")
+    out = []
+    for i, s in enumerate(items):
+        if isinstance(s, str) and not s:
+            raise ConfigError(f"item {i + 1} of {text!r} is empty", key="--values")
+        try:
+            x = float(s)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"expected a number, found {s!r} (item {i + 1})", key="--values"
+            ) from None
+        if not math.isfinite(x):
+            raise ConfigError(f"expected a finite number, found {s!r}", key="--values")
+        out.append(x)
+    return out
+
+
+def _entries(cfg: Config) -> list[Mapping[str, Any]]:
+    entries = cfg.data.get("excitation") or []
+    return [e for e in entries if isinstance(e, Mapping)] if isinstance(entries, list) else []
+
+
+def _numeric_leaves(d: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
+    out = []
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            out += _numeric_leaves(v, (*prefix, str(k)))
+        elif isinstance(v, int | float) and not isinstance(v, bool):
+            out.append((*prefix, str(k)))
+    return out
+
+
+def _entry_keys(e: Mapping[str, Any]) -> list[tuple[str, ...]]:
+    """The numeric keys of an excitation entry: its own, plus the generator's known ones."""
+    keys = _numeric_leaves({k: v for k, v in e.items() if k != "generator"})
+    if e.get("generator") == "cutterhead_loads":
+        mode = e.get("mode", "cutters")
+        for name in GENERATOR_COMMON + GENERATOR_MODE.get(mode, ()):
+            path = tuple(name.split("."))
+            if path not in keys and not _blocked(e, path):
+                keys.append(path)
+    return keys
+
+
+def _blocked(e: Mapping[str, Any], path: tuple[str, ...]) -> bool:
+    """True when a parent of ``path`` in ``e`` is a non-mapping (fluctuation: 0.3 vs .axial)."""
+    node: Any = e
+    for part in path[:-1]:
+        node = node.get(part) if isinstance(node, Mapping) else None
+        if node is None:
+            return False
+        if not isinstance(node, Mapping):
+            return True
+    return isinstance(node, Mapping) and isinstance(node.get(path[-1]), Mapping)
+
+
+def _unit_from_suffix(name: str) -> str:
+    last = name.rsplit(".", 1)[-1]
+    for suffix, unit in (
+        ("_mm", "mm"),
+        ("_mpa", "MPa"),
+        ("_knm", "kN·m"),
+        ("_kn", "kN"),
+        ("_hz", "Hz"),
+        ("_deg", "deg"),
+        ("_m", "m"),
+        ("_s", "s"),
+        ("_pa", "Pa"),
+    ):
+        if last.endswith(suffix):
+            return unit
+    return {"rpm": "rev/min", "amplitude": "N or m/s²"}.get(last, "-")
+
+
+def _model_unit(model: Model, name: str, template_units: Mapping[str, str]) -> str:
+    if name in template_units:
+        return template_units[name]
+    head, _, rest = name.partition(".")
+    if name == "load_scale" or name == "modal_zeta":
+        return "-"
+    if name == "rayleigh.alpha":
+        return "1/s"
+    if name == "rayleigh.beta":
+        return "s"
+    if rest == "mass":
+        return "kg"
+    if rest.startswith("inertia."):
+        return "kg·m²"
+    springs = {s.name: s for s in model.springs}
+    if head in springs:
+        rot = all(d.split(".")[1].startswith("r") for d in springs[head].gauge)
+        return {
+            "": "N·m/rad" if rot else "N/m",
+            "k": "N·m/rad" if rot else "N/m",
+            "c": "N·m·s/rad" if rot else "N·s/m",
+            "backlash": "rad" if rot else "m",
+        }[rest]
+    return "-"
+
+
+def _template_params(model: Model) -> dict[str, Any]:
+    """Numeric template parameters of the model's template → their Param (empty if none)."""
+    if not model.template:
+        return {}
+    from .model import templates
+
+    params = templates.TEMPLATES[model.template].parameters
+    return {n: p for n, p in params.items() if p.kind not in ("bool", "angles")}
+
+
+def model_names(scenario: Scenario) -> list[str]:
+    """The model values and numeric template parameters a sweep (or ``--params``) can set."""
+    tp = _template_params(scenario.model)
+    names = list(scenario.model.value_names()) + ["load_scale"] + list(tp)
+    return list(dict.fromkeys(names))
+
+
+def load_names(cfg: Config) -> list[str]:
+    """Every explicit load parameter name, ``excitation[i].KEY``."""
+    return [
+        f"excitation[{i}]." + ".".join(p)
+        for i, e in enumerate(_entries(cfg))
+        for p in _entry_keys(e)
+    ]
+
+
+def resolve_param(cfg: Config, name: str, scenario: Scenario | None = None) -> SweepParam:
+    """What ``name`` sets (module docstring: the naming rules); ConfigError naming ``--param``
+    with the nearest valid name for an unknown or ambiguous one."""
+    sc = scenario or build_scenario(cfg)
+    tp = _template_params(sc.model)
+    mnames = model_names(sc)
+    if name in mnames:
+        also = [
+            f"excitation[{i}]." + ".".join(q)
+            for i, e in enumerate(_entries(cfg))
+            if "generator" in e
+            for q in _entry_keys(e)
+            if ".".join(q) == name or q[-1] == name
+        ]
+        if also:
+            warnings.warn(
+                f"'{name}' is a model parameter and also a load parameter: sweeping the "
+                f"model's (give {also[0]} for the load's)",
+                TbmcalWarning,
+                stacklevel=2,
+            )
+        p = tp.get(name)
+        unit = _model_unit(sc.model, name, {n: q.unit for n, q in tp.items()})
+        key = f"model.parameters.{name}" if p is not None else name
+        return SweepParam(name, "model", key, unit, integer=p is not None and p.kind == "int")
+    entries = _entries(cfg)
+    m = _EXPLICIT.match(name)
+    if m:
+        i, path = int(m.group(1)), tuple(m.group(2).split("."))
+        if i >= len(entries):
+            raise ConfigError(
+                f"unknown parameter '{name}': the config has {len(entries)} excitation "
+                f"entr{'y' if len(entries) == 1 else 'ies'}",
+                key="--param",
+                file=cfg.file,
+            )
+        if path in _entry_keys(entries[i]):
+            return _load_param(name, i, path)
+    else:
+        hits = []
+        for i, e in enumerate(entries):
+            if "generator" not in e:
+                continue
+            for path in _entry_keys(e):
+                if ".".join(path) == name or path[-1] == name:
+                    hits.append((i, path))
+        if len(hits) == 1:
+            return _load_param(name, *hits[0])
+        if len(hits) > 1:
+            opts = ", ".join(f"excitation[{i}]." + ".".join(p) for i, p in hits)
+            raise ConfigError(
+                f"'{name}' is ambiguous: it is a key of several excitation entries; use one "
+                f"of {opts}",
+                key="--param",
+                file=cfg.file,
+            )
+    raise ConfigError(_unknown_message(name, sc, cfg), key="--param", file=cfg.file)
+
+
+def _load_param(name: str, entry: int, path: tuple[str, ...]) -> SweepParam:
+    key = f"excitation[{entry}]." + ".".join(path)
+    return SweepParam(
+        name, "load", key, _unit_from_suffix(key), entry, path, integer=path[-1] in INTEGER_KEYS
+    )
+
+
+def _unknown_message(name: str, sc: Scenario, cfg: Config) -> str:
+    mnames = model_names(sc)
+    lnames = load_names(cfg)
+    plain = [
+        ".".join(p) if len(p) == 1 else p[-1]
+        for e in _entries(cfg)
+        if "generator" in e
+        for p in _entry_keys(e)
+    ]
+    near = nearest(name, mnames + lnames + plain)
+    head = f"unknown parameter '{name}'; " + (f"did you mean '{near}'? " if near else "")
+    tp = list(_template_params(sc.model))
+    springs = [s.name for s in sc.model.springs]
+    bodies = [b.name for b in sc.model.bodies]
+
+    def few(xs: list[str], n: int = 8) -> str:
+        return ", ".join(xs[:n]) + (f", ... ({len(xs)} in all)" if len(xs) > n else "")
+
+    parts = []
+    if tp:
+        parts.append(f"template parameters {few(tp)}")
+    parts.append(f"springs {few(springs)} (or SPRING.k, .c, .backlash)")
+    parts.append(f"bodies {few(bodies)} as BODY.mass, BODY.inertia.rx|ry|rz")
+    parts.append("modal_zeta, rayleigh.alpha, rayleigh.beta, load_scale")
+    gens = [i for i, e in enumerate(_entries(cfg)) if "generator" in e]
+    if len(gens) == 1:
+        keys = [".".join(p) for p in _entry_keys(_entries(cfg)[gens[0]])]
+        parts.append(f"load parameters {few(keys, 12)} (or excitation[{gens[0]}].KEY)")
+    elif lnames:
+        parts.append(f"load parameters {few(lnames, 12)}")
+    return head + "valid: " + "; ".join(parts)
