@@ -111,7 +111,6 @@ from .batch_log import (
     _options,
     _read_json,
     _read_state,
-    _sha256,
     log_time,
 )
 from .batch_tables import (
@@ -120,6 +119,7 @@ from .batch_tables import (
     summary_frame,
 )
 from .config import Config, load_config
+from .data.readers import file_sha256
 from .exceptions import ConfigError, TbmcalError
 
 __all__ = ["BatchInterrupted", "BatchResult", "run_batch"]
@@ -348,7 +348,7 @@ class _Context:
         logs, used = [], set()
         for p in files:
             t, src = log_time(p)
-            sha = _sha256(p)
+            sha = file_sha256(p)
             key = hashlib.sha256(
                 json.dumps(
                     {"config": self.config_sha, "log": sha, "settings": self.settings},

@@ -110,14 +110,6 @@ def log_time(path: str | Path) -> tuple[datetime, str]:
     return datetime.fromtimestamp(mtime, UTC).replace(tzinfo=None, microsecond=0), "mtime"
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def _config_key(cfg: Config) -> str:
     """sha256 of the config's content that shapes a fit: the mapping without
     ``measurement.file`` (each log replaces it) and the ``batch`` section, canonical JSON (so

@@ -137,12 +137,17 @@ def _numeric_leaves(d: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> list[
 def _entry_keys(e: Mapping[str, Any]) -> list[tuple[str, ...]]:
     """The numeric keys of an excitation entry: its own, plus the generator's known ones."""
     keys = _numeric_leaves({k: v for k, v in e.items() if k != "generator"})
+    known: tuple[str, ...] = ()
     if e.get("generator") == "cutterhead_loads":
-        mode = e.get("mode", "cutters")
-        for name in GENERATOR_COMMON + GENERATOR_MODE.get(mode, ()):
-            path = tuple(name.split("."))
-            if path not in keys and not _blocked(e, path):
-                keys.append(path)
+        known = GENERATOR_COMMON + GENERATOR_MODE.get(e.get("mode", "cutters"), ())
+    elif e.get("generator") == "actuator_impacts":
+        from .simulation.loads import IMPACT_GENERATOR_KEYS
+
+        known = tuple(k for k in IMPACT_GENERATOR_KEYS if k != "body")
+    for name in known:
+        path = tuple(name.split("."))
+        if path not in keys and not _blocked(e, path):
+            keys.append(path)
     return keys
 
 

@@ -205,6 +205,17 @@ def test_default_run_dir_is_sweep_under_the_config_run_dir(tmp_path, monkeypatch
     assert (tmp_path / "reports" / "two-mass" / "sweep" / "sweep.csv").exists()
 
 
+def test_actuator_impact_keys_are_sweepable_when_left_at_their_default(tmp_path):
+    data = yaml.safe_load((CONFIGS / "scaled_testbed.yaml").read_text())
+    data["excitation"][0].pop("rate_hz")  # the generator's default, not written in the entry
+    cfg = tmp_path / "testbed.yaml"
+    cfg.write_text(yaml.safe_dump(data, sort_keys=False))
+    p = resolve_param(load_config(cfg), "rate_hz")
+    assert p.kind == "load" and p.key == "excitation[0].rate_hz"
+    res = sweep(cfg, "rate_hz", [1.0, 4.0], out=tmp_path / "sw")
+    assert res.status == ["ok", "ok"] and np.all(res.rms[1] > res.rms[0])
+
+
 def test_sweepable_generator_keys_are_generator_keys():
     """The sweep's list of numeric generator keys names only keys the generator accepts."""
     from tbmcal import sweep_names as sw
