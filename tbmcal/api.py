@@ -92,6 +92,20 @@ def condition(config: str | Path | Config, number: int | None = None) -> Config:
     return conds[n - 1]
 
 
+def check_param_names(sc: Scenario, values: Mapping[str, float], cfg: Config) -> None:
+    """ConfigError naming ``--params`` for a name the scenario cannot set."""
+    from ._validate import suggestion
+
+    valid = set(sc.value_names())
+    for name in values:
+        if name not in valid:
+            raise ConfigError(
+                f"unknown parameter '{name}'; {suggestion(name, valid)}",
+                key="--params",
+                file=cfg.file,
+            )
+
+
 def scenario_for(
     config: str | Path | Config,
     params: Mapping[str, float] | None = None,
@@ -104,17 +118,7 @@ def scenario_for(
     valid one."""
     cfg = condition(config, condition_number)
     if params:
-        sc = build_scenario(cfg, check=check)
-        valid = set(sc.value_names())
-        for name in params:
-            if name not in valid:
-                from ._validate import suggestion
-
-                raise ConfigError(
-                    f"unknown parameter '{name}'; {suggestion(name, valid)}",
-                    key="--params",
-                    file=cfg.file,
-                )
+        check_param_names(build_scenario(cfg, check=check), params, cfg)
         return build_scenario(cfg, params=params, check=False)
     return build_scenario(cfg, check=check)
 

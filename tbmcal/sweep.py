@@ -55,7 +55,7 @@ import numpy as np
 
 from ._io import atomic_write_bytes, atomic_write_text
 from ._progress import Progress
-from .api import band_upper_hz
+from .api import band_upper_hz, check_param_names
 from .config import Config, Scenario, build_scenario, load_config
 from .exceptions import ConfigError, DataError
 from .model import Model, modal_analysis
@@ -261,7 +261,7 @@ def sweep(
     p = resolve_param(cfg, param, base)
     numbers = [_as_number(p, v, cfg) for v in vals]
     base_values, samples, source = parameter_sets(params, draws, seed)
-    _check_names(base, base_values, cfg)
+    check_param_names(base, base_values, cfg)
     sets = [base_values, *samples]
 
     sensors = [s.name for s in base.sensors]
@@ -310,19 +310,6 @@ def sweep(
         atomic_write_bytes(run_dir / "sweep.png", sweep_plot(result))
         result = _with_files(result, [run_dir / "sweep.csv", run_dir / "sweep.png"])
     return result
-
-
-def _check_names(sc: Scenario, values: Mapping[str, float], cfg: Config) -> None:
-    from ._validate import suggestion
-
-    valid = set(sc.value_names())
-    for name in values:
-        if name not in valid:
-            raise ConfigError(
-                f"unknown parameter '{name}'; {suggestion(name, valid)}",
-                key="--params",
-                file=cfg.file,
-            )
 
 
 def _with_files(r: SweepResult, files: list[Path]) -> SweepResult:

@@ -662,15 +662,9 @@ class Solver:
         results = []
         for i, a in enumerate(prepared):
             code, step = int(status[i, 0]), int(status[i, 1])
-            st, msg, failed = STATUS[code], "", None
+            st = STATUS[code]
+            failed, msg = self._failure(code, step)
             if code != nk.OK:
-                failed = float(self.t[min(step, nt - 1)])
-                msg = {
-                    nk.DIVERGED: f"the response diverged (non-finite or > {nk.BLOWUP:g}) "
-                    f"at t = {failed:.4g} s",
-                    nk.NONLINEAR_FAILED: f"the nonlinear spring solve did not converge at "
-                    f"t = {failed:.4g} s",
-                }[code]
                 if a.args["limit_exceeded"]:
                     msg += (
                         f"; ω_max·dt = {a.args['wdt']:.3g} exceeds Newmark's stability limit "
@@ -687,6 +681,16 @@ class Solver:
                 )
             )
         return results
+
+    def _failure(self, code: int, step: int) -> tuple[float | None, str]:
+        """(time s, message) of a kernel status (both kernels share the codes); (None, "")
+        for OK."""
+        if code == nk.OK:
+            return None, ""
+        t = float(self.t[min(step, self.t.size - 1)])
+        if code == nk.DIVERGED:
+            return t, f"the response diverged (non-finite or > {nk.BLOWUP:g}) at t = {t:.4g} s"
+        return t, f"the nonlinear spring solve did not converge at t = {t:.4g} s"
 
     def _run_exact(self, prepared: list[_Arrays], path: str, y, status) -> list[SimulationResult]:
         """One call of :func:`tbmcal.kernels.exact.exact_run_batch` for every set."""
@@ -720,19 +724,10 @@ class Solver:
             status,
         )
         names_out = tuple(s.name for s in self.sensors)
-        nt = self.t.size
         results = []
         for i in range(len(prepared)):
             code, step = int(status[i, 0]), int(status[i, 1])
-            msg, failed = "", None
-            if code != ek.OK:
-                failed = float(self.t[min(step, nt - 1)])
-                msg = {
-                    ek.DIVERGED: f"the response diverged (non-finite or > {ek.BLOWUP:g}) "
-                    f"at t = {failed:.4g} s",
-                    ek.NONLINEAR_FAILED: f"the nonlinear spring solve did not converge at "
-                    f"t = {failed:.4g} s",
-                }[code]
+            failed, msg = self._failure(code, step)
             results.append(
                 SimulationResult(
                     self.t,
