@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .._spec import parse
 from .._validate import as_str, check_keys
 from ..exceptions import ConfigError, DataError
 from .yaml_io import load_yaml
@@ -105,14 +106,9 @@ def config_from_dict(data: Mapping[str, Any], base_dir: str | Path | None = None
     return Config(data, path, "")
 
 
-SEED_MAX = 2**32 - 1  # numpy's SeedSequence/RandomState take 0 .. 2**32 - 1
-
-
 def check_seed(value: Any, key: str) -> int:
     """A seed: an integer 0 .. 2**32 - 1 (ConfigError naming ``key`` otherwise)."""
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= SEED_MAX:
-        raise ConfigError(f"expected a whole number 0 .. {SEED_MAX}, found {value!r}", key=key)
-    return int(value)
+    return parse(value, "seed", key)
 
 
 def check_top_values(data: Mapping[str, Any]) -> None:

@@ -1,0 +1,122 @@
+"""Config sections as typed, frozen specs, each read once from its mapping.
+
+A section is a frozen dataclass whose fields are declared with :func:`option`; the allowed
+keys are its fields (a key that is accepted but never read cannot exist), the kind of each
+value is in its declaration, and :func:`from_mapping` builds it, raising ConfigError that
+names the key path, what was expected and what was found::
+
+    @dataclass(frozen=True)
+    class Output:
+        dir: str | None = option(None, "str")
+        plots: bool = option(True, "bool")
+
+    out = from_mapping(Output, data.get("output"), "output")
+
+Kinds: ``float`` (finite), ``float+`` (> 0), ``float0`` (>= 0), ``unit`` (0 < x <= 1),
+``fraction`` (0 < x < 1), ``int0`` / ``int1`` (integers >= 0 / >= 1), ``seed``
+(0 .. 2**32 - 1), ``str`` (non-empty), ``bool``, ``map`` (any mapping, copied), ``floats`` (a
+list of numbers), a tuple of allowed strings, another spec class (a nested section), or a
+callable ``parse(value, key) -> value`` for anything else. A YAML ``null`` means the default.
+A spec may define ``validate(self, key)`` for rules between fields; it runs after the fields
+are read.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from typing import Any, TypeVar
+
+from ._validate import as_float, as_int, as_str, check_keys, suggestion
+from .exceptions import ConfigError
+
+T = TypeVar("T")
+
+SEED_MAX = 2**32 - 1  # numpy's SeedSequence/RandomState take 0 .. 2**32 - 1
+
+
+def option(default: Any = dataclasses.MISSING, kind: Any = "str", *, key: str | None = None,
+           factory: Callable[[], Any] | None = None) -> Any:  # fmt: skip
+    """A config key of a spec: its default (absent: required), its kind, and its name in the
+    file when that is not the field's name."""
+    meta = {"kind": kind, "key": key}
+    if factory is not None:
+        return dataclasses.field(default_factory=factory, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def keys_of(cls: type) -> dict[str, dataclasses.Field]:
+    """The config keys of a spec class -> their fields."""
+    return {f.metadata.get("key") or f.name: f for f in dataclasses.fields(cls)}
+
+
+def _required(f: dataclasses.Field) -> bool:
+    return f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+
+
+def from_mapping(cls: type[T], data: Any, key: str) -> T:
+    """Build spec ``cls`` from ``data`` (a mapping, or None for all defaults) at ``key``."""
+    data = {} if data is None else data
+    fields = keys_of(cls)
+    required = [k for k, f in fields.items() if _required(f)]
+    check_keys(data, key, fields, required=required)
+    kw = {}
+    for k, f in fields.items():
+        path = f"{key}.{k}" if key else k
+        if data.get(k) is None:
+            if _required(f):
+                raise ConfigError(f"missing required key '{k}'", key=path)
+            continue
+        kw[f.name] = parse(data[k], f.metadata.get("kind", "str"), path)
+    obj = cls(**kw)
+    check = getattr(obj, "validate", None)
+    if check is not None:
+        check(key)
+    return obj
+
+
+def parse(value: Any, kind: Any, key: str) -> Any:
+    """One value of the given kind (see the module docstring)."""
+    if isinstance(kind, tuple):
+        if value not in kind:
+            raise ConfigError(
+                f"expected one of {', '.join(map(str, kind))}, found {value!r}; "
+                f"{suggestion(str(value), kind)}",
+                key=key,
+            )
+        return value
+    if isinstance(kind, type) and dataclasses.is_dataclass(kind):
+        return from_mapping(kind, value, key)
+    if callable(kind):
+        return kind(value, key)
+    if kind == "str":
+        return as_str(value, key)
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"expected true or false, found {value!r}", key=key)
+        return value
+    if kind == "map":
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"expected a mapping, found {value!r}", key=key)
+        return dict(value)
+    if kind == "floats":
+        if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
+            raise ConfigError(f"expected a list of numbers, found {value!r}", key=key)
+        return tuple(as_float(v, f"{key}[{i}]") for i, v in enumerate(value))
+    if kind == "seed":
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= SEED_MAX:
+            raise ConfigError(f"expected a whole number 0 .. {SEED_MAX}, found {value!r}", key=key)
+        return int(value)
+    if kind in ("int0", "int1"):
+        return as_int(value, key, minimum=int(kind[-1]))
+    if kind in ("float", "float+", "float0", "unit", "fraction"):
+        x = as_float(value, key, positive=kind in ("float+", "unit", "fraction"),
+                     nonnegative=kind == "float0")  # fmt: skip
+        if kind == "unit" and x > 1:
+            raise ConfigError(
+                f"must be in (0, 1] (a fraction of the range), found {value!r}", key=key
+            )
+        if kind == "fraction" and x >= 1:
+            raise ConfigError(f"must be in (0, 1), found {value!r}", key=key)
+        return x
+    raise TypeError(f"unknown option kind {kind!r}")  # a programming error, not a config one
