@@ -264,6 +264,25 @@ def test_linear_template_matches_an_independent_exact_discretisation():
     assert np.max(np.max(np.abs(r.outputs - ref), axis=1) / scale) < 1e-6
 
 
+@pytest.mark.parametrize("params", [LINEAR_MESH, None])
+def test_exact_kernel_matches_numpy_twin_on_the_template(params):
+    """The template's loads reach only some of the modal blocks (an axial force not the
+    torsion modes): the kernel skips those numerical zeros, the twin does not."""
+    sc = _scenario("tbm_main_drive.yaml", params=params)
+    solver = sc.solver()
+    _, args = _kernel_args(solver, sc.model)
+    f = np.abs(args["Ba"]) + np.abs(args["Bb"])
+    assert (f <= ek.NEGLIGIBLE * f.max(axis=0)).mean() > 0.3
+    nt = 400  # the first 2 s
+    args["p_in"] = args["p_in"][: (nt - 1) * args["n_sub"] + 1]
+    args["nl_err"] = args["nl_err"][:nt]
+    y1, y2 = np.zeros((nt, len(sc.sensors))), np.zeros((nt, len(sc.sensors)))
+    st1 = ek.exact_run(*args.values(), y1)
+    st2 = er.exact_run_numpy(*args.values(), y2)
+    assert tuple(st1) == tuple(st2) == (ek.OK, nt)
+    _close(y1[1:], y2[1:])
+
+
 def _converged(name):
     sc = _scenario(name)
     fine = _scenario(name, dt=sc.model.dt / 8)
