@@ -1,8 +1,9 @@
 """Layer 4: excitation assembly, the Newmark driver, sensor outputs, batch evaluation."""
 
 from .excitation import Load, base_influence, load_matrix, load_series, sine_load, time_grid
+from .newmark_args import stability_limit
 from .sensors import QUANTITIES, Sensor
-from .solver import SimulationResult, Solver, check_time_step, stability_limit
+from .solver import SimulationResult, Solver, check_time_step
 
 __all__ = [
     "QUANTITIES",
