@@ -415,12 +415,13 @@ def worker_single(repeat):
 def own_grid_loads(sc):
     """The scenario's generator loads on the generator's own time grid (loads.own_grid)."""
     from tbmcal.simulation import Load
+    from tbmcal.simulation.load_specs import cutterhead_spec
     from tbmcal.simulation.loads import generate_loads, own_grid
 
     (entry,) = [e for e in sc.config.data["excitation"] if "generator" in e]
     spec = {k: v for k, v in entry.items() if k != "generator"}
     tg = own_grid(float(sc.t[-1] - sc.t[0]), float(spec.get("band_hz", [0.2, 80.0])[1]))
-    series = generate_loads(spec, tg)
+    series = generate_loads(cutterhead_spec(spec), tg)
     return [
         Load(f"{d}:cutterhead_loads", sc.t[0] + tg, v, gauge={d: 1.0}) for d, v in series.items()
     ]

@@ -21,6 +21,7 @@ from .config import Config, Scenario, build_scenario, conditions_of, load_config
 from .config.yaml_io import load_yaml
 from .exceptions import ConfigError, DataError, TbmcalError
 from .model import Modes, modal_analysis
+from .rundir_schema import CALIBRATED_YAML, FIT_JSON
 from .simulation import SimulationResult, check_time_step
 
 
@@ -34,19 +35,17 @@ def read_params(path: str | Path) -> dict[str, float]:
     ``parameters.NAME.value``, else its calibrated.yaml)."""
     if Path(path).is_dir():
         run_dir = Path(path)
-        if (run_dir / "fit.json").is_file():
+        if (run_dir / FIT_JSON).is_file():
             import json
 
+            path = run_dir / FIT_JSON
             try:
-                data = json.loads((run_dir / "fit.json").read_text(encoding="utf-8"))
+                data = json.loads(path.read_text(encoding="utf-8"))
             except (OSError, ValueError) as exc:
-                raise ConfigError(
-                    f"cannot read fit.json: {exc}", file=str(run_dir / "fit.json")
-                ) from None
+                raise ConfigError(f"cannot read {FIT_JSON}: {exc}", file=str(path)) from None
             data = data.get("parameters") if isinstance(data, Mapping) else None
-            path = run_dir / "fit.json"
-        elif (run_dir / "calibrated.yaml").is_file():
-            return read_params(run_dir / "calibrated.yaml")
+        elif (run_dir / CALIBRATED_YAML).is_file():
+            return read_params(run_dir / CALIBRATED_YAML)
         else:
             raise ConfigError(
                 "expected a calibrated run directory (with fit.json or calibrated.yaml), "
@@ -94,16 +93,9 @@ def condition(config: str | Path | Config, number: int | None = None) -> Config:
 
 def check_param_names(sc: Scenario, values: Mapping[str, float], cfg: Config) -> None:
     """ConfigError naming ``--params`` for a name the scenario cannot set."""
-    from ._validate import suggestion
+    from .model.values import check_names
 
-    valid = set(sc.value_names())
-    for name in values:
-        if name not in valid:
-            raise ConfigError(
-                f"unknown parameter '{name}'; {suggestion(name, valid)}",
-                key="--params",
-                file=cfg.file,
-            )
+    check_names(values, sc.value_names(), key="--params", file=cfg.file)
 
 
 def scenario_for(
@@ -159,10 +151,10 @@ def simulate(
     check_time_step(modal_analysis(sc.model).frequencies_hz, sc.model.dt, band_upper_hz(sc),
                     integrator=sc.model.integrator)  # fmt: skip
     scale = sc.load_scales(params or {})
-    res = sc.solver().run(load_scale=scale)
+    res = sc.solver().run(load_scale=scale)  # type: ignore[arg-type]  # (a mapping works too)
     if not res.ok:
         raise SimulationFailed(f"simulation failed: {res.message}")
-    window = slice(None)
+    window: slice | np.ndarray = slice(None)
     if sc.measurement is not None:
         window = res.time >= sc.measurement.segment_start_s - 1e-9
     rms = {n: float(np.sqrt(np.mean(res.outputs[i, window] ** 2))) for i, n in enumerate(res.names)}

@@ -119,8 +119,9 @@ from .batch_tables import (
     summary_frame,
 )
 from .config import Config, load_config
-from .data.readers import file_sha256
+from .data.files import file_sha256
 from .exceptions import ConfigError, TbmcalError
+from .rundir_schema import DRIFT_CSV, FIT_JSON, SUMMARY_CSV
 
 __all__ = ["BatchInterrupted", "BatchResult", "run_batch"]
 
@@ -264,7 +265,7 @@ def run_batch(
             key="calibrate.parameters",
             file=cfg.file,
         )
-    full_spec, warm_spec = _optimizer_specs(cfg, max_evals, opts["warm_optimizer"])
+    full_spec, warm_spec = _optimizer_specs(cfg, max_evals, opts.warm_optimizer)
     data_dir = Path(data_dir).resolve()
     if not data_dir.is_dir():
         raise ConfigError(f"not a folder: {data_dir}", key="DATA_DIR")
@@ -276,10 +277,10 @@ def run_batch(
     settings = {
         "seed": seed,
         "optimizer": full_spec,
-        "warm_start": opts["warm_start"],
-        "reference": opts["reference"],
+        "warm_start": opts.warm_start,
+        "reference": opts.reference,
         "warm_optimizer": warm_spec,
-        "fallback_ratio": opts["fallback_ratio"],
+        "fallback_ratio": opts.fallback_ratio,
     }
     ctx = _Context(cfg, data_dir, out, opts, full_spec, warm_spec, settings, seed)
     if not watch and not ctx.listing():  # (watch waits for logs to arrive)
@@ -287,7 +288,7 @@ def run_batch(
         found = f"{len(there)} files there" + (f" ({', '.join(there[:5])}" + (
             ", ...)" if len(there) > 5 else ")") if there else "")  # fmt: skip
         raise ConfigError(
-            f"no log in {data_dir} matches the pattern {opts['pattern']!r}; found {found}; "
+            f"no log in {data_dir} matches the pattern {opts.pattern!r}; found {found}; "
             "give another --pattern (or batch.pattern)",
             key="--pattern" if pattern is not None else "batch.pattern",
             file=None if pattern is not None else cfg.file,
@@ -312,7 +313,7 @@ def run_batch(
             polls += 1
             if max_polls is not None and polls >= max_polls:
                 break
-            time.sleep(opts["poll_s"])
+            time.sleep(opts.poll_s)
     except KeyboardInterrupt:
         if result is None:
             raise BatchInterrupted("batch interrupted before the first pass finished") from None
@@ -333,7 +334,7 @@ class _Context:
         self.config_sha = _config_key(cfg)
 
     def listing(self) -> dict[Path, tuple[int, int]]:
-        files = sorted(p for p in self.data_dir.glob(self.opts["pattern"]) if p.is_file())
+        files = sorted(p for p in self.data_dir.glob(self.opts.pattern) if p.is_file())
         out = {}
         for p in files:
             try:
@@ -375,11 +376,11 @@ class _Context:
         t0 = time.monotonic()
         self.out.mkdir(parents=True, exist_ok=True)
         logs = self.plan(only)
-        ref_name = self.opts["reference"]
+        ref_name = self.opts.reference
         if ref_name is not None and not any(ref_name in (lg.name, lg.file.stem) for lg in logs):
             raise ConfigError(
                 f"reference log '{ref_name}' is not in {self.data_dir} "
-                f"(pattern {self.opts['pattern']})",
+                f"(pattern {self.opts.pattern})",
                 key="batch.reference",
                 file=self.cfg.file,
             )
@@ -388,7 +389,7 @@ class _Context:
             st = _read_state(lg.run_dir)
             final = st is not None and st.get("state") == "done" and st.get("key") == lg.key
             final = final and (st.get("result") == "ok" or st.get("failure_kind") == "data")
-            summary = _read_json(lg.run_dir / "fit.json") if final else None
+            summary = _read_json(lg.run_dir / FIT_JSON) if final else None
             if final and not force and (summary is not None or st.get("result") != "ok"):
                 lg.status, lg.result = "skipped", st["result"]
                 lg.start, lg.failure_kind = st.get("start", ""), st.get("failure_kind", "")
@@ -456,7 +457,7 @@ class _Context:
 
     # which values a log starts from: None (cold), a LogOutcome (warm from it), False (wait)
     def _start_for(self, lg: LogOutcome, logs: list[LogOutcome], running) -> Any:
-        mode = self.opts["warm_start"]
+        mode = self.opts.warm_start
         if mode == "none":
             return None
         if mode == "previous":
@@ -477,7 +478,7 @@ class _Context:
     def _anchor(self, logs: list[LogOutcome]) -> LogOutcome | None:
         """The reference log (finished ok) or the pending log that would become it."""
         order = list(logs)
-        ref = self.opts["reference"]
+        ref = self.opts.reference
         if ref is not None:
             order.sort(key=lambda o: ref not in (o.name, o.file.stem))
         for o in order:
@@ -512,15 +513,15 @@ class _Context:
             "warm_spec": self.warm_spec,
             "seed": self.seed,
             "resume": resume,
-            "fallback_ratio": self.opts["fallback_ratio"],
+            "fallback_ratio": self.opts.fallback_ratio,
         }
 
     # -- tables ----------------------------------------------------------------------------------
     def _write_tables(self, logs: list[LogOutcome], final: bool) -> BatchResult:
         summary = summary_frame(logs)
         ref = self._drift_reference(logs)
-        drift = drift_frame(logs, ref, self.opts["drift_min_pct"], self.opts["drift_z"])
-        files = {"summary": self.out / "summary.csv", "drift": self.out / "drift.csv"}
+        drift = drift_frame(logs, ref, self.opts.drift_min_pct, self.opts.drift_z)
+        files = {"summary": self.out / SUMMARY_CSV, "drift": self.out / DRIFT_CSV}
         _write_if_changed(files["summary"], _csv(summary))
         drift_changed = _write_if_changed(files["drift"], _csv(drift))
         if final:
@@ -531,7 +532,7 @@ class _Context:
 
     def _drift_reference(self, logs: list[LogOutcome]) -> str | None:
         ok = [lg for lg in logs if lg.result == "ok" and lg.summary]
-        ref = self.opts["reference"]
+        ref = self.opts.reference
         for lg in ok:
             if ref is not None and ref in (lg.name, lg.file.stem):
                 return lg.name

@@ -11,42 +11,21 @@ import re
 import shutil
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from ._io import atomic_write_text
-from ._validate import as_float, as_int, as_str, check_keys
+from ._spec import from_mapping, option
+from ._validate import as_int
 from .config import Config
 from .exceptions import ConfigError, DataError
+from .rundir_schema import FIT_JSON
 
-#: keys of the optional ``batch:`` config section
-BATCH_KEYS = (
-    "pattern",
-    "warm_start",
-    "reference",
-    "drift_min_pct",
-    "drift_z",
-    "threshold_pct",
-    "fallback_ratio",
-    "poll_s",
-    "warm_optimizer",
-)
 WARM_MODES = ("reference", "previous", "none")
 STATE_FILE = "batch.json"
 STATE_VERSION = 1
-DEFAULTS: dict[str, Any] = {
-    "pattern": "*.csv",
-    "warm_start": "reference",
-    "reference": None,
-    "drift_min_pct": 0.0,
-    "drift_z": 3.0,
-    "threshold_pct": None,  # deprecated alias of drift_min_pct
-    "fallback_ratio": 2.0,
-    "poll_s": 30.0,
-    "warm_optimizer": None,
-}
 _DEFAULT_BUDGET = 2000  # the optimizers' default max_evals
 
 
@@ -123,35 +102,48 @@ def _config_key(cfg: Config) -> str:
 
 
 # -- options -----------------------------------------------------------------------------------
-def batch_options(cfg: Config) -> dict[str, Any]:
+def _warm_optimizer(value: Any, key: str) -> Mapping[str, Any] | str:
+    if not isinstance(value, Mapping | str):
+        raise ConfigError(f"expected a mapping, found {value!r}", key=key)
+    return dict(value) if isinstance(value, Mapping) else value
+
+
+@dataclass(frozen=True, kw_only=True)
+class BatchOptions:
+    """The ``batch:`` section: which logs (``pattern``), how each starts (``warm_start``, the
+    ``reference`` log, ``warm_optimizer``, ``fallback_ratio``: a warm fit whose objective is
+    above this × the start's is redone cold), when a change is drift (``drift_z``, optional
+    ``drift_min_pct`` %) and how often ``--watch`` polls (``poll_s``, s)."""
+
+    pattern: str = option("*.csv", "str")
+    warm_start: str = option("reference", WARM_MODES)
+    reference: str | None = option(None, "str")
+    drift_min_pct: float = option(0.0, "float0")
+    drift_z: float = option(3.0, "float+")
+    threshold_pct: float | None = option(None, "float0")  # deprecated alias of drift_min_pct
+    fallback_ratio: float = option(2.0, "float+")
+    poll_s: float = option(30.0, "float+")
+    warm_optimizer: Mapping[str, Any] | str | None = option(None, _warm_optimizer)
+
+
+def batch_options(cfg: Config) -> BatchOptions:
     """The config's ``batch`` section validated, with the defaults (what ``tbmcal check``
     checks, with the optimizers of a first and a warm-started log); ConfigError naming file
     and key otherwise."""
     opts = _options(cfg, {})
-    _check_optimizer_specs(cfg, *_optimizer_specs(cfg, None, opts["warm_optimizer"]))
+    _check_optimizer_specs(cfg, *_optimizer_specs(cfg, None, opts.warm_optimizer))
     return opts
 
 
-def _options(cfg: Config, overrides: Mapping[str, Any]) -> dict[str, Any]:
+def _options(cfg: Config, overrides: Mapping[str, Any]) -> BatchOptions:
+    """The ``batch`` section with ``overrides`` (run_batch's keywords; None: not given)."""
     section = cfg.data.get("batch") or {}
     try:
-        check_keys(section, "batch", BATCH_KEYS)
-    except ConfigError as exc:
-        raise exc.located(file=cfg.file) from None
-    opts = dict(DEFAULTS)
-    opts.update({k: v for k, v in section.items() if v is not None})
-    opts.update({k: v for k, v in overrides.items() if v is not None})
-    try:
-        opts["pattern"] = as_str(opts["pattern"], "batch.pattern")
-        if opts["warm_start"] not in WARM_MODES:
-            raise ConfigError(
-                f"expected one of {', '.join(WARM_MODES)}, found {opts['warm_start']!r}",
-                key="batch.warm_start",
-            )
-        if opts["reference"] is not None:
-            opts["reference"] = as_str(opts["reference"], "batch.reference")
-        if opts["threshold_pct"] is not None:
-            if "drift_min_pct" in section or overrides.get("drift_min_pct") is not None:
+        given = {k: v for k, v in overrides.items() if v is not None}
+        data = {**section, **given} if isinstance(section, Mapping) else section
+        opts = from_mapping(BatchOptions, data, "batch")
+        if opts.threshold_pct is not None:
+            if "drift_min_pct" in section or "drift_min_pct" in given:
                 raise ConfigError(
                     "give drift_min_pct only (threshold_pct is its deprecated alias)",
                     key="batch.threshold_pct",
@@ -162,16 +154,7 @@ def _options(cfg: Config, overrides: Mapping[str, Any]) -> dict[str, Any]:
                 FutureWarning,
                 stacklevel=3,
             )
-            opts["drift_min_pct"] = opts["threshold_pct"]
-        opts["drift_min_pct"] = as_float(opts["drift_min_pct"], "batch.drift_min_pct",
-                                         nonnegative=True)  # fmt: skip
-        opts["drift_z"] = as_float(opts["drift_z"], "batch.drift_z", positive=True)
-        opts["fallback_ratio"] = as_float(opts["fallback_ratio"], "batch.fallback_ratio",
-                                          positive=True)  # fmt: skip
-        opts["poll_s"] = as_float(opts["poll_s"], "batch.poll_s", positive=True)
-        wo = opts["warm_optimizer"]
-        if wo is not None and not isinstance(wo, Mapping | str):
-            raise ConfigError(f"expected a mapping, found {wo!r}", key="batch.warm_optimizer")
+            opts = replace(opts, drift_min_pct=opts.threshold_pct, threshold_pct=None)
     except ConfigError as exc:
         raise exc.located(file=cfg.file) from None
     return opts
@@ -181,11 +164,11 @@ def _optimizer_specs(
     cfg: Config, max_evals: int | None, warm: Any
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """(full, warm) optimizer specs (checked by :func:`_check_optimizer_specs`)."""
-    from .calibration.optimizers import optimizer_spec
+    from .calibration.optimizers import optimizer_section
 
     cal = cfg.data.get("calibrate") or {}
     try:
-        full = optimizer_spec(cal)
+        full = optimizer_section(cal.get("optimizer"))
     except ConfigError as exc:
         raise exc.located(file=cfg.file) from None
     if max_evals is not None:
@@ -303,7 +286,7 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
             if not poor and ref is not None and _finite(ref):
                 poor = s["objective_after"] > ratio * max(float(ref), 1e-300)
             if poor:
-                shutil.copyfile(run_dir / "fit.json", run_dir / "warm_attempt.json")
+                shutil.copyfile(run_dir / FIT_JSON, run_dir / "warm_attempt.json")
                 state["warm_objective"] = s.get("objective_after")
                 res = run("cold-fallback", False)
                 out["start"] = "cold-fallback"
@@ -346,7 +329,7 @@ def _fit_is_attempts(run_dir: Path, log_sha256: str, attempt: str) -> bool:
     ``fit(resume=True)`` continues it). Not when a kill came after batch.json recorded the
     attempt and before its fit wrote its first fit.json: fit.json is then still an earlier
     log's, or the finished warm attempt's (copied to warm_attempt.json) for a cold fallback."""
-    fit_json = run_dir / "fit.json"
+    fit_json = run_dir / FIT_JSON
     fit = _read_json(fit_json)
     if fit is None:
         return True

@@ -3,7 +3,6 @@ against the reference and its z-score, the flags) and drift.png."""
 
 from __future__ import annotations
 
-import io
 import math
 import re
 from collections.abc import Mapping
@@ -207,54 +206,8 @@ def drift_frame(
 
 
 def plot_drift(drift: pd.DataFrame, path: str | Path) -> None:
-    """drift.png: value vs log time per parameter, each with its 95 % interval as an error
-    bar, the reference (and its interval) and the flags."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    params = list(dict.fromkeys(drift["parameter"])) if len(drift) else []
-    n = max(len(params), 1)
-    fig = Figure(figsize=(8, 2.2 * n + 0.6), constrained_layout=True)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
-    if not params:
-        axes[0].text(0.5, 0.5, "no calibrated log", ha="center", va="center")
-        axes[0].set_axis_off()
-    for ax, name in zip(axes, params, strict=False):
-        d = drift[drift["parameter"] == name]
-        t = pd.DatetimeIndex(pd.to_datetime(d["log_time"]))
-        v = d["value"].to_numpy(dtype=float)
-        lo, hi = d["lower"].to_numpy(dtype=float), d["upper"].to_numpy(dtype=float)
-        has = np.isfinite(lo) & np.isfinite(hi)
-        ax.plot(t, v, "-", color="C0", lw=1, alpha=0.6)
-        ax.errorbar(t[has], v[has], yerr=[np.maximum(v[has] - lo[has], 0),
-                    np.maximum(hi[has] - v[has], 0)], fmt="o", color="C0", capsize=3,
-                    label="calibrated, 95 % interval")  # fmt: skip
-        if (~has).any():
-            ax.plot(t[~has], v[~has], "o", color="C0", mfc="none",
-                    label="calibrated (no interval)")  # fmt: skip
-        ref = d["reference"].iloc[0]
-        if _finite(ref):
-            ax.axhline(ref, color="0.4", ls="--", lw=1, label="reference")
-            rlo, rhi = d["reference_lower"].iloc[0], d["reference_upper"].iloc[0]
-            if _finite(rlo) and _finite(rhi):
-                ax.axhspan(rlo, rhi, color="0.5", alpha=0.15, lw=0,
-                           label="reference's 95 % interval")  # fmt: skip
-        f = d[d["flagged"].astype(bool)]
-        if len(f):
-            ax.plot(pd.to_datetime(f["log_time"]), f["value"], "x", color="C3", ms=10, mew=2,
-                    label="flagged")  # fmt: skip
-        vals = d["value"].to_numpy(dtype=float)
-        if len(vals) and np.all(vals > 0) and vals.max() / vals.min() > 10:
-            ax.set_yscale("log")
-        ax.set_ylabel(name)
-        ax.grid(alpha=0.3)
-    if params:  # (no calibrated log: nothing to label)
-        axes[0].legend(loc="best", fontsize="small")
-    axes[-1].set_xlabel("log time (UTC)")
-    fig.autofmt_xdate()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
+    """Write drift.png to ``path``: :func:`tbmcal.report.plot_batch.drift_intervals`."""
     from ._io import atomic_write_bytes
+    from .report.plot_batch import drift_intervals  # imported late: it loads matplotlib
 
-    atomic_write_bytes(path, buf.getvalue())
+    atomic_write_bytes(path, drift_intervals(drift))

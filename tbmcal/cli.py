@@ -11,6 +11,7 @@ from collections.abc import Sequence
 
 from . import __version__
 from ._io import json_default
+from .calibration.optimizers import NAMES
 
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_FAILED = 0, 1, 2, 3
 
@@ -75,7 +76,7 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fit", help="calibrate: write calibrated.yaml, errors, history, fit.json")
     p.add_argument("config")
-    p.add_argument("--optimizer", metavar="NAME", help="auto, hooke-jeeves, optuna, least-squares")
+    p.add_argument("--optimizer", metavar="NAME", help=", ".join(NAMES))
     p.add_argument("--max-evals", type=int, metavar="N", help="evaluation budget")
     p.add_argument("--workers", type=int, metavar="N", help="threads of the batch kernels")
     p.add_argument("--resume", action="store_true", help="continue an interrupted fit")
@@ -489,7 +490,7 @@ def cmd_batch(args) -> int:
     text = res.text()
     if not args.no_report:
         from .report import render_report
-        from .report.render import report_is_current
+        from .report.freshness import report_is_current
 
         if res.fitted or not report_is_current(res.out):
             text += f"\nwrote {render_report(res.out).html}"

@@ -21,10 +21,9 @@ import numpy as np
 from .calibration import mcmc
 from .calibration import uncertainty as uq
 from .calibration.identifiability import Identifiability
-from .calibration.objective import MODEL_METRICS
 from .calibration.uncertainty import Uncertainty
 from .exceptions import TbmcalError
-from .fit_problem import Problem, build_problem, uncertainty_spec
+from .fit_problem import Problem, build_problem
 from .model import modal_analysis
 
 #: auto samples with mcmc when walkers × steps × (model time steps × DOFs per evaluation) is at
@@ -42,14 +41,16 @@ def intervals(
     residuals_batch: Callable[[np.ndarray], np.ndarray],
     seed: Any,
     run_dir: Path | None,
+    *,
+    finished: bool = True,
 ) -> Uncertainty:
     """The parameters' intervals by ``calibrate.uncertainty.method`` (auto: laplace, and mcmc
-    when the posterior may be far from Gaussian and sampling fits MCMC_BUDGET_WORK). run_dir None
-    (an interrupted fit): laplace only."""
+    when the posterior may be far from Gaussian and sampling fits MCMC_BUDGET_WORK). run_dir:
+    where mcmc keeps its chain (None: nowhere); not finished (an interrupted fit): laplace only."""
     space, obj = problem.space, problem.objective
-    spec = uncertainty_spec(problem.config.data.get("calibrate") or {})
+    spec = problem.calibrate.uncertainty
     blocks = None
-    if obj.targets.metric == "waveform":  # one block of samples per sensor and condition
+    if obj.targets.kind.waveform:  # one block of samples per sensor and condition
         blocks = [c.measured.shape[1] for c in obj.conditions for _ in c.sensors]
     base = uq.laplace(space.free_names, x, J, r, space.from_unit, blocks=blocks,
                       undetermined=ident.undetermined)  # fmt: skip
@@ -63,7 +64,7 @@ def intervals(
     if solver.integrator == "exact" and not solver.n_nonlinear:  # no step error to measure
         base = base.replace(extra={"discretisation": {"dt": model.dt, "integrator": "exact",
                                                       "bias_pct": None}})  # fmt: skip
-    elif fs and obj.targets.metric not in MODEL_METRICS:
+    elif fs and not obj.targets.kind.model:
         bias = step_bias(problem, x, J, r)
         base = uq.widen(base, bias, lo_b, hi_b)
         pct = {n: round(100 * float(b), 6) for n, b in zip(space.free_names, bias, strict=True)}
@@ -75,13 +76,13 @@ def intervals(
                 f"{pct[worst]:+.2g} % on {worst}, from a rerun at dt/2); the intervals include "
                 "it, a smaller model.dt removes it"
             )
-    n_walkers = spec["n_walkers"] or mcmc.default_walkers(space.dim)
+    n_walkers = spec.n_walkers or mcmc.default_walkers(space.dim)
     # work of one evaluation: time steps × DOFs; the model metrics: residuals × DOFs
-    size = r.size if obj.targets.metric in MODEL_METRICS else None
+    size = r.size if obj.targets.kind.model else None
     per_eval = sum((size or c.solver.t.size) * c.solver.model.n_dofs for c in obj.conditions)
-    cost = n_walkers * spec["n_steps"] * per_eval / MCMC_BUDGET_WORK  # in budgets
-    method, reason = spec["method"], "configured"
-    if run_dir is None and method != "laplace":
+    cost = n_walkers * spec.n_steps * per_eval / MCMC_BUDGET_WORK  # in budgets
+    method, reason = spec.method, "configured"
+    if not finished and method != "laplace":
         method, reason = "laplace", "the fit did not finish: laplace only"
     if method == "auto":
         why = uq.needs_sampling(base, x, ident.correlation)
@@ -110,7 +111,7 @@ def intervals(
 
     state = run_dir / "mcmc_state.npz" if run_dir is not None else None
     cov = uq.unit_covariance(base, ident.correlation)  # the walkers start from the Laplace fit
-    kw = {"n_walkers": spec["n_walkers"], "n_steps": spec["n_steps"], "init_scale": cov,
+    kw = {"n_walkers": spec.n_walkers, "n_steps": spec.n_steps, "init_scale": cov,
           "seed": seed if isinstance(seed, int) else None}  # fmt: skip
     try:
         post = mcmc.sample(log_prob_batch, np.asarray(x, dtype=float), checkpoint=state, **kw)

@@ -19,18 +19,20 @@ from .calibration.objective import Objective
 from .config import Config, dump_yaml
 from .config.problem import set_load_levels
 from .fit_problem import Problem
+from .model import values as model_values
+from .rundir_schema import CALIBRATED_YAML, ERRORS_CSV, ERRORS_MD, FIT_JSON, SIGNALS_CSV, FitRecord
 
 
 def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
     obj = problem.objective
-    metric = obj.targets.metric
-    scale = problem.unit_factor if metric in ("rms", "waveform", "psd_bands", "rainflow") else 1
+    kind = obj.targets.kind
+    scale = problem.unit_factor if kind.signal_units else 1
     rows = []
     for i, label in enumerate(obj.labels):
         sensor, _, feature = label.partition("[")
         row = {"sensor": sensor}
         if feature:
-            row["band" if metric == "psd_bands" else "feature"] = feature.rstrip("]")
+            row[kind.feature_column] = feature.rstrip("]")
         meas = obj.measured[i] / scale
         sb = before.simulated[i] / scale
         sa = after.simulated[i] / scale
@@ -122,49 +124,14 @@ def calibrated_config(
     """The config with the calibrated values in place (and file paths valid from run_dir)."""
     cfg = problem.config
     data = copy.deepcopy(dict(cfg.data))
-    model = data["model"]
     targets = problem.space.targets(problem.space.to_unit(values))
-    load_scale = targets.pop("load_scale", None)
-    levels = {n: targets.pop(n) for n in problem.scenarios[0].level_names() if n in targets}
+    sc = problem.scenarios[0]
+    levels = {n: targets.pop(n) for n in sc.level_names() if n in targets}
     set_load_levels(data, levels)  # each actuator_impacts entry's axial_kn / horizontal_kn
-    for name, value in targets.items():
-        _set_value(model, name, float(value))
-    if load_scale is not None:
-        for e in data.get("excitation") or []:
-            if "base" in e:
-                continue
-            key = "load_scale" if "generator" in e else "scale"
-            e[key] = float(e.get(key, 1.0)) * float(load_scale)
+    model_values.write_config(data, targets, sc.model)
     _rebase_paths(data, cfg, run_dir)
     data["calibration"] = dict(calibration)
     return data
-
-
-def _set_value(model: dict, name: str, value: float) -> None:
-    if name in ("modal_zeta", "rayleigh.alpha", "rayleigh.beta"):
-        damping = model.setdefault("damping", {}) or {}
-        model["damping"] = damping
-        if name == "modal_zeta":
-            damping["modal_zeta"] = value
-        else:
-            damping.setdefault("rayleigh", {})[name.split(".")[1]] = value
-        return
-    if model.get("template"):
-        model.setdefault("parameters", {})[name] = value
-        return
-    head, _, rest = name.partition(".")
-    for s in model.get("springs") or []:
-        if s["name"] == head and rest in ("", "k", "c", "backlash"):
-            s[rest or "k"] = value
-            return
-    for b in model.get("bodies") or []:
-        if b["name"] == head and rest == "mass":
-            b["mass"] = value
-            return
-        if b["name"] == head and rest.startswith("inertia."):
-            b.setdefault("inertia", {})[rest.split(".", 1)[1]] = value
-            return
-    raise KeyError(name)
 
 
 def _rebase_paths(data: dict, cfg: Config, run_dir: Path) -> None:
@@ -188,7 +155,7 @@ def _rebase_paths(data: dict, cfg: Config, run_dir: Path) -> None:
 
 
 def write_outputs(
-    problem: Problem, run_dir: Path, summary: dict, errors: pd.DataFrame, x_best: np.ndarray
+    problem: Problem, run_dir: Path, summary: FitRecord, errors: pd.DataFrame, x_best: np.ndarray
 ) -> None:
     values = {k: v["value"] for k, v in summary["parameters"].items()}
     calibration = {
@@ -231,14 +198,14 @@ def write_outputs(
     cal = calibrated_config(problem, values, run_dir, calibration)
     buf = io.StringIO()
     errors.to_csv(buf, index=False, float_format="%.6g")
-    atomic_write_text(run_dir / "errors.csv", buf.getvalue())
+    atomic_write_text(run_dir / ERRORS_CSV, buf.getvalue())
     atomic_write_text(
-        run_dir / "errors.md", _markdown(errors, f"Errors: {problem.config.name}", params)
+        run_dir / ERRORS_MD, _markdown(errors, f"Errors: {problem.config.name}", params)
     )
-    atomic_write_text(run_dir / "calibrated.yaml", dump_yaml(cal))
+    atomic_write_text(run_dir / CALIBRATED_YAML, dump_yaml(cal))
     buf = io.StringIO()
     signals_frame(problem, x_best).to_csv(buf, index=False, float_format="%.7g")
-    atomic_write_text(run_dir / "signals.csv", buf.getvalue())
+    atomic_write_text(run_dir / SIGNALS_CSV, buf.getvalue())
     atomic_write_text(
-        run_dir / "fit.json", json.dumps(summary, indent=2, default=json_default, allow_nan=True)
+        run_dir / FIT_JSON, json.dumps(summary, indent=2, default=json_default, allow_nan=True)
     )

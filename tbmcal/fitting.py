@@ -5,9 +5,10 @@ whole batches, and ``resume=True`` replays the (deterministic, seeded) optimizer
 evaluation cache loaded from history.csv (and history_residuals.bin), so no finished evaluation
 is repeated and the result is that of an uninterrupted run (optuna replays its seeded study).
 Resuming refuses another config, other data or another seed than the run's; on a finished fit
-it does nothing (``FitOutput.note`` says so). One live fit per run directory: ``.lock`` (see
+it does nothing (``FitResult.note`` says so). One live fit per run directory: ``.lock`` (see
 tbmcal._lock). An interruption (Ctrl-C, SIGTERM on the command line) writes fit.json with
 ``status: interrupted`` and the best point so far, then raises :class:`FitInterrupted`.
+``write=False`` runs the same fit in memory: no run directory, no file.
 """
 
 from __future__ import annotations
@@ -15,10 +16,10 @@ from __future__ import annotations
 import json
 import time
 import warnings
-from dataclasses import dataclass
+from collections.abc import Mapping
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -33,10 +34,11 @@ from .calibration.objective import (
     PENALTY,
     Objective,
 )
-from .calibration.optimizers import get_optimizer
+from .calibration.optimizers import Optimizer, get_optimizer
 from .calibration.optimizers.least_squares import LeastSquares
 from .calibration.optimizers.optuna_search import OptunaSearch, drop_study
 from .calibration.optimizers.staged import Staged
+from .calibration.result import OptimizeResult
 from .calibration.space import ParameterSpace
 from .calibration.uncertainty import Uncertainty
 from .config import Config, load_config
@@ -44,27 +46,24 @@ from .exceptions import ConfigError, DataError, FitWarning, TbmcalError, TbmcalW
 from .fit_intervals import intervals
 from .fit_outputs import error_table, write_outputs
 from .fit_problem import Problem, config_seed, preflight, staged
+from .fit_result import FitResult
 from .model import modal_analysis
 from .model_metrics import judge_fit
+from .rundir_schema import (
+    ERRORS_CSV,
+    FIT_JSON,
+    HISTORY_CSV,
+    OPTIMIZER_STATE,
+    RESET_FILES,
+    STUDY_DB,
+    FitRecord,
+    FitState,
+    ParameterRecord,
+)
 
 
 class FitInterrupted(TbmcalError):
     """The fit was interrupted; what was finished is on disk and ``resume`` continues it."""
-
-
-@dataclass(frozen=True)
-class FitOutput:
-    """What a fit produced (the same as fit.json, as Python objects)."""
-
-    run_dir: Path
-    summary: dict[str, Any]
-    errors: pd.DataFrame
-    #: set when nothing was done (``resume`` on a finished fit): what the user is told
-    note: str = ""
-
-    @property
-    def parameters(self) -> dict[str, float]:
-        return {k: v["value"] for k, v in self.summary["parameters"].items()}
 
 
 # -- the fit ---------------------------------------------------------------------------------------
@@ -72,60 +71,94 @@ def fit(
     config: str | Path | Config,
     *,
     out: str | Path | None = None,
-    optimizer: str | None = None,
+    optimizer: str | Optimizer | None = None,
     max_evals: int | None = None,
     seed: int | None = None,
     resume: bool = False,
     storage: str | None = None,
     workers: int | None = None,
     progress: bool | None = None,
-) -> FitOutput:
+    write: bool = True,
+) -> FitResult:
     """Calibrate the config's ``calibrate.parameters`` and write the run directory.
 
-    optimizer/max_evals/seed/storage override ``calibrate.optimizer``; workers sets the number
-    of threads of the batch kernels (default: all cores); progress: None = on a terminal only.
+    optimizer: a name or an Optimizer (its seed counts as the config's), replacing
+    ``calibrate.optimizer``; max_evals/seed/storage override it; workers sets the number of
+    threads of the batch kernels (default: all cores); progress: None = on a terminal only;
+    write=False: nothing is written (``out`` is ignored, the result's run_dir is None).
     """
+    if resume and not write:
+        raise ValueError("resume=True continues a run directory: it needs write=True")
+    args = (config, out, optimizer, max_evals, seed, resume, storage, progress, write)
     if not workers:
-        return _fit(config, out, optimizer, max_evals, seed, resume, storage, progress)
+        return _fit(*args)
     import numba
 
     before = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(int(workers), numba.config.NUMBA_NUM_THREADS)))
+    limit = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
+    numba.set_num_threads(max(1, min(int(workers), limit)))
     try:
-        return _fit(config, out, optimizer, max_evals, seed, resume, storage, progress)
+        return _fit(*args)
     finally:
         numba.set_num_threads(before)  # the caller's setting, for later fits in this process
 
 
-def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> FitOutput:
+def _optimizer(
+    opt_spec: dict[str, Any],
+    optimizer: str | Optimizer | None,
+    max_evals: int | None,
+    storage: str | None,
+    run_dir: Path | None,
+) -> Optimizer:
+    """The optimizer to run: the config's ``opt_spec``, or ``optimizer`` (a name or an
+    instance), with the max_evals and optuna storage overrides (a fit that writes keeps its
+    optuna study in the run directory's study.db by default)."""
+    if isinstance(optimizer, Optimizer):
+        opt_spec = optimizer.settings()
+    elif optimizer:
+        opt_spec = {"name": optimizer}
+    if max_evals is not None:
+        n_trials = opt_spec.get("name") == "optuna" and "n_trials" in opt_spec
+        opt_spec["n_trials" if n_trials else "max_evals"] = int(max_evals)
+    if opt_spec.get("name") == "optuna":
+        own = f"sqlite:///{(run_dir / STUDY_DB).resolve()}" if run_dir is not None else None
+        opt_spec["storage"] = storage or opt_spec.get("storage") or own
+    if isinstance(optimizer, Optimizer) and opt_spec == optimizer.settings():
+        return optimizer
+    return get_optimizer(opt_spec)
+
+
+def _fit(
+    config: str | Path | Config,
+    out: str | Path | None,
+    optimizer: str | Optimizer | None,
+    max_evals: int | None,
+    seed: int | None,
+    resume: bool,
+    storage: str | None,
+    progress: bool | None,
+    write: bool,
+) -> FitResult:
     started = datetime.now(UTC)
     t0 = time.monotonic()
     cfg = config if isinstance(config, Config) else load_config(config)
     problem, opt_spec = preflight(cfg)
-    run_dir = cfg.run_dir(str(out) if out else None)
-    seed_in_config = config_seed(cfg.data.get("calibrate") or {}, opt_spec)
-    if optimizer:
-        opt_spec = {"name": optimizer}
-    if max_evals is not None:
-        opt_spec[
-            "n_trials"
-            if opt_spec.get("name") == "optuna" and "n_trials" in opt_spec
-            else "max_evals"
-        ] = int(max_evals)
-    if opt_spec.get("name") == "optuna":
-        opt_spec["storage"] = (
-            storage or opt_spec.get("storage") or (f"sqlite:///{(run_dir / 'study.db').resolve()}")
-        )
+    run_dir = cfg.run_dir(str(out) if out else None) if write else None
+    seed_in_config = config_seed(problem.calibrate)
+    if isinstance(optimizer, Optimizer) and optimizer.seed is not None:
+        seed_in_config = optimizer.seed
     try:
-        opt = get_optimizer(opt_spec)
+        opt = _optimizer(opt_spec, optimizer, max_evals, storage, run_dir)
     except ConfigError as exc:
         raise exc.located(file=cfg.file) from None
-    run_dir.mkdir(parents=True, exist_ok=True)  # after every check of the input: nothing left
+    if run_dir is not None:
+        run_dir.mkdir(parents=True, exist_ok=True)  # after every check of the input: nothing left
 
     opt = staged(problem, opt)
-    lock = RunLock(run_dir, "tbmcal fit").acquire()  # RunLocked when a live run holds it
+    lock = RunLock(run_dir, "tbmcal fit").acquire() if run_dir is not None else None
+    # (acquire raises RunLocked when a live run holds the run directory)
     try:
-        old = _check_resume(run_dir, cfg, problem, seed) if resume else None
+        old = _check_resume(run_dir, cfg, problem, seed) if run_dir and resume else None
         if resume and old is None:  # (a history.csv without fit.json is not a run to continue)
             warnings.warn(
                 f"--resume: no earlier run in {run_dir} (no fit.json): starting a fresh fit",
@@ -134,21 +167,20 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
             )
             resume = False
         if old is not None and old.get("status") in ("ok", "failed") and old.get("finished_utc"):
-            return _finished_output(run_dir, old)
-        if seed is None and resume:  # a resumed run keeps its seed (another --seed is refused)
-            seed = _recorded_seed(run_dir)
+            return _finished_output(cast(Path, run_dir), old)
+        if seed is None and run_dir and resume:  # a resumed run keeps its seed (another --seed
+            seed = _recorded_seed(run_dir)  # is refused)
         if seed is None:
             seed = seed_in_config
         if seed is None:  # an unseeded fit draws one and records it: it can be rerun, and resumed
-            seed = int(np.random.SeedSequence().entropy % 2**31)
-        if not resume:  # the earlier run's files go first, fit.json before history.csv: a kill
-            # in between never leaves one run's fit.json with another run's history
-            for name in ("fit.json", "history.csv", "history_residuals.bin"):
-                (run_dir / name).unlink(missing_ok=True)
+            seed = int(cast(int, np.random.SeedSequence().entropy) % 2**31)
+        if not resume:  # the earlier run's files go first (see RESET_FILES)
+            for path in [run_dir / name for name in RESET_FILES] if run_dir else []:
+                path.unlink(missing_ok=True)
             if isinstance(opt, OptunaSearch):
                 _fresh_study(opt, run_dir)
         meas_sha = [sc.measurement.sha256 for sc in problem.scenarios if sc.measurement is not None]
-        state = {
+        state: FitState = {
             "config_sha256": cfg.sha256,
             "seed": seed,
             "measurement_sha256": meas_sha,
@@ -160,14 +192,15 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
             # it still is); the first start is kept
             state["started_utc"] = old.get("started_utc") or state["started_utc"]
             state["resumed_utc"] = started.isoformat(timespec="seconds")
-        atomic_write_text(run_dir / "fit.json", json.dumps(state, indent=2))
+        if run_dir is not None:
+            atomic_write_text(run_dir / FIT_JSON, json.dumps(state, indent=2))
 
         space, objective = problem.space, problem.objective
         total = opt.max_evals
         bar = Progress("fit", total, "evaluations", progress)
         evals: Evaluations | None = None
 
-        def batch_fn(values: list[dict[str, float]]):
+        def batch_fn(values: list[dict[str, float]]) -> Any:
             res = objective.batch_fn(values)
             if evals is not None:
                 best = min(evals.best_objective, float(np.min(res[0])))
@@ -181,7 +214,7 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         evals = Evaluations(
             space,
             batch_fn,
-            path=run_dir / "history.csv",
+            path=run_dir / HISTORY_CSV if run_dir is not None else None,
             resume=resume,
             residuals=True,
             penalty=PENALTY,
@@ -191,7 +224,10 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         result = None
         try:
             result = opt.minimize(
-                evals, x0=space.x0(), seed=seed, checkpoint=run_dir / "optimizer_state.json"
+                evals,
+                x0=space.x0(),
+                seed=seed,
+                checkpoint=run_dir / OPTIMIZER_STATE if run_dir is not None else None,
             )
         except KeyboardInterrupt:
             status, message = "interrupted", "interrupted; rerun with --resume to continue"
@@ -200,6 +236,7 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         if result is not None:
             x_best = np.asarray(result.x)
             message = result.message
+            result = result.replace(parameters=space.values(x_best))
         elif evals.best_x is not None:
             x_best = np.asarray(evals.best_x)
         else:
@@ -207,21 +244,25 @@ def _fit(config, out, optimizer, max_evals, seed, resume, storage, progress) -> 
         summary, errors = _summarise(
             problem, x_best, result, evals, status, message, opt, started, t0, seed, run_dir
         )
-        write_outputs(problem, run_dir, summary, errors, x_best)
+        if run_dir is not None:
+            write_outputs(problem, run_dir, summary, errors, x_best)
     finally:
-        lock.release()
+        if lock is not None:
+            lock.release()
     if status == "interrupted":
-        raise FitInterrupted(
-            f"fit interrupted after {evals.count} evaluations; what is done "
-            f"is in {run_dir}; rerun with --resume to continue"
+        where = (
+            f"what is done is in {run_dir}; rerun with --resume to continue"
+            if run_dir is not None
+            else "nothing was written (write=False)"
         )
-    return FitOutput(run_dir, summary, errors)
+        raise FitInterrupted(f"fit interrupted after {evals.count} evaluations; {where}")
+    return FitResult.from_summary(summary, errors, run_dir=run_dir, optimize=result)
 
 
-def _finished_output(run_dir: Path, old: dict[str, Any]) -> FitOutput:
+def _finished_output(run_dir: Path, old: Mapping[str, Any]) -> FitResult:
     """``resume`` on a finished fit: its output as on disk, nothing written."""
     try:
-        errors = pd.read_csv(run_dir / "errors.csv")
+        errors = pd.read_csv(run_dir / ERRORS_CSV)
     except (OSError, ValueError):
         errors = pd.DataFrame(old.get("errors") or [])
     note = (
@@ -229,16 +270,17 @@ def _finished_output(run_dir: Path, old: dict[str, Any]) -> FitOutput:
         f"{old.get('nfev', '?')} evaluations, {old['finished_utc']}); its files are unchanged. "
         "Run without --resume to fit again."
     )
-    return FitOutput(run_dir, old, errors, note=note)
+    return FitResult.from_summary(cast(FitRecord, old), errors, run_dir=run_dir, note=note)
 
 
-def _fresh_study(opt: OptunaSearch, run_dir: Path) -> None:
+def _fresh_study(opt: OptunaSearch, run_dir: Path | None) -> None:
     """A fresh (not resumed) optuna fit starts a new study: the run directory's study.db is
     removed, a study of the same name in another storage is replaced (with a warning)."""
-    own = f"sqlite:///{(run_dir / 'study.db').resolve()}"
-    if opt.storage == own:
+    if opt.storage is None:  # in memory (write=False): always fresh
+        return
+    if run_dir is not None and opt.storage == f"sqlite:///{(run_dir / STUDY_DB).resolve()}":
         for suffix in ("", "-journal", "-wal", "-shm"):
-            (run_dir / f"study.db{suffix}").unlink(missing_ok=True)
+            (run_dir / f"{STUDY_DB}{suffix}").unlink(missing_ok=True)
         return
     n = drop_study(opt.storage, opt.study_name)
     if n:
@@ -254,7 +296,7 @@ def _check_resume(run_dir: Path, cfg: Config, problem: Problem, seed: int | None
     """The earlier run's fit.json (None when there is none); ConfigError/DataError, naming the
     file that changed, when resuming would mix two problems: another config, other data, or
     another seed than the run's."""
-    state_file = run_dir / "fit.json"
+    state_file = run_dir / FIT_JSON
     if not state_file.exists():
         return None
     try:
@@ -309,7 +351,7 @@ def _check_resume(run_dir: Path, cfg: Config, problem: Problem, seed: int | None
 def _recorded_seed(run_dir: Path) -> int | None:
     """The seed an interrupted run in run_dir drew (fit.json), if any."""
     try:
-        seed = json.loads((run_dir / "fit.json").read_text()).get("seed")
+        seed = json.loads((run_dir / FIT_JSON).read_text()).get("seed")
     except (OSError, ValueError):
         return None
     return int(seed) if isinstance(seed, int) else None
@@ -318,16 +360,17 @@ def _recorded_seed(run_dir: Path) -> int | None:
 def _summarise(
     problem: Problem,
     x_best: np.ndarray,
-    result: Any,
+    result: OptimizeResult | None,
     evals: Evaluations,
     status: str,
     message: str,
     opt: Any,
     started: datetime,
     t0: float,
-    seed: Any,
+    seed: int,
     run_dir: Path | None = None,
-) -> tuple[dict, pd.DataFrame]:
+) -> tuple[FitRecord, pd.DataFrame]:
+    """fit.json's content and errors.csv's table at x_best (unit cube)."""
     space, objective = problem.space, problem.objective
     before, after = objective.evaluate([{}, space.targets(x_best)])
 
@@ -340,9 +383,9 @@ def _summarise(
         J = jacobian(residuals_batch, x_best)
         ident = analyse(space.free_names, x_best, J, after.residuals)
         unc = intervals(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
-                           run_dir if status == "ok" else None)  # fmt: skip
+                        run_dir, finished=status == "ok")  # fmt: skip
     values = space.values(x_best)
-    params = {}
+    params: dict[str, ParameterRecord] = {}
     for p in space.names:
         spec = space[p]
         params[p] = {
@@ -357,13 +400,14 @@ def _summarise(
             params[p]["at_bound"] = p in ident.at_bound
             params[p]["determined"] = p in ident.determined
         if unc is not None and p in unc.names:
-            params[p].update(unc.parameter(p))
+            params[p].update(cast(ParameterRecord, unc.parameter(p)))
     errors = error_table(problem, before, after)
     ok = status == "ok" and after.ok
     residuals = None
-    if objective.targets.metric == "waveform" and after.ok:
+    if objective.targets.kind.waveform and after.ok:
         best = space.targets(x_best)
-        residuals = [c.measured - Objective.signals(c, [best])[0] for c in objective.conditions]
+        residuals = [cast(np.ndarray, c.measured) - Objective.signals(c, [best])[0]
+                     for c in objective.conditions]  # fmt: skip
     model_best = problem.scenarios[0].model_for(space.targets(x_best))[0]
     at_bound = ident.at_bound if ident is not None else ()
     verdict = judge_fit(problem.scenarios, objective.targets, model_best, after.objective,
@@ -372,7 +416,7 @@ def _summarise(
         warnings.warn(reason, FitWarning, stacklevel=2)
     model_after, _ = problem.scenarios[0].model_for(space.targets(x_best))
     freqs = modal_analysis(model_after).frequencies_hz
-    summary = {
+    summary: FitRecord = {
         "status": status if status != "ok" or after.ok else "failed",
         "message": message if after.ok else after.message,
         "success": bool(result.success) if result is not None else False,

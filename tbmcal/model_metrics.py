@@ -1,41 +1,26 @@
 """The logs seen as a linear system: measured FRFs and modes, and the objectives built on them.
 
-Used by a fit for ``targets.metric: frf | modal``, for the smooth first stage of ``auto`` and for
-the verdict's mode check. Every measured signal here is what the fit compares: sensors in SI with
-sign and alignment, the configured filter applied, cut to the segment.
+Used by a fit for a model metric (``targets.metric: frf | modal``), for the smooth first stage of
+``auto`` and for the verdict's mode check. Every measured signal here is what the fit compares:
+sensors in SI with sign and alignment, the configured filter applied, cut to the segment.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .calibration.frf_objective import FrfData, FrfObjective, measured_frf
-from .calibration.objective import Condition, Targets
+from .calibration.metric_kinds import METRICS, MeasuredIO, Targets
+from .calibration.metric_kinds.modal import condition_modes
+from .calibration.objective import Condition
 from .config import Scenario
 from .exceptions import ConfigError
-from .simulation import Load, Sensor
 
 if TYPE_CHECKING:
-    from .calibration.modal_objective import ModalObjective
     from .calibration.verdict import Verdict
-    from .data.modes import MeasuredModes
     from .model import Model
-
-
-@dataclass(frozen=True)
-class MeasuredIO:
-    """Sensor signals y (n_sensors, n) and measured excitation u (n_inputs, n) at fs Hz."""
-
-    sensors: tuple[Sensor, ...]
-    y: np.ndarray
-    inputs: tuple[Load, ...]
-    u: np.ndarray
-    fs: float
-    band_hz: tuple[float, float]
 
 
 def measured_io(sc: Scenario, band_hz: tuple[float, float] | None = None) -> MeasuredIO:
@@ -56,73 +41,35 @@ def measured_io(sc: Scenario, band_hz: tuple[float, float] | None = None) -> Mea
     return MeasuredIO(tuple(by_name[n] for n in names), y, tuple(loads), u, m.fs, band)
 
 
-def condition_modes(io: MeasuredIO, *, output_only: bool = False) -> MeasuredModes:
-    """The modes identified in a condition's logs (input-output when the excitation is
-    measured, unless output_only)."""
-    from .data.modes import identify_modes
-
-    use_inputs = io.u.shape[0] > 0 and not output_only
-    return identify_modes(
-        io.y,
-        io.fs,
-        sensors=[s.name for s in io.sensors],
-        inputs=io.u if use_inputs else None,
-        fmin=io.band_hz[0],
-        fmax=io.band_hz[1],
-    )
-
-
-def frf_objective(
+def model_objective(
     scenarios: Sequence[Scenario], conditions: Sequence[Condition], targets: Targets
-) -> FrfObjective:
-    """The ``frf`` objective; a ConfigError names targets.metric when nothing measures the
-    excitation."""
-    data = []
-    for sc in scenarios:
-        io = measured_io(sc, targets.band_hz)
-        if not io.inputs:
-            raise ConfigError(
-                "metric frf needs a measured excitation: an excitation entry with a log "
-                "'channel' (a force, or a base acceleration)",
-                key="targets.metric",
-            )
-        est, w = measured_frf(io.y, io.u, io.fs, io.band_hz, nperseg=targets.nperseg)
-        if est.f.size < 4:
-            raise ConfigError(f"the band {io.band_hz[0]:g}-{io.band_hz[1]:g} Hz holds "
-                              f"{est.f.size} FRF bins", key="targets.frf.band_hz")  # fmt: skip
-        data.append(FrfData(est, w, io.inputs, io.sensors))
-    return FrfObjective(conditions, data, targets)
-
-
-def modal_objective(
-    scenarios: Sequence[Scenario], conditions: Sequence[Condition], targets: Targets
-) -> ModalObjective:
-    """The ``modal`` objective on the modes identified in each condition's logs."""
-    from .calibration.modal_objective import ModalObjective
-
-    ios = [measured_io(sc, targets.band_hz) for sc in scenarios]
-    modes = [condition_modes(io, output_only=targets.output_only) for io in ios]
-    return ModalObjective(conditions, modes, [io.sensors for io in ios], targets)
+) -> Any:
+    """The objective of a model metric (``targets.kind.build``) on each scenario's logs."""
+    build = targets.kind.build
+    if build is None:
+        raise ValueError(f"metric {targets.metric} is not a model metric")
+    return build(conditions, [measured_io(sc, targets.band_hz) for sc in scenarios], targets)
 
 
 def smooth_objectives(
     scenarios: Sequence[Scenario], conditions: Sequence[Condition], targets: Targets
-) -> list[FrfObjective | ModalObjective]:
+) -> list[Any]:
     """The smooth stand-ins for a waveform or PSD target that ``auto`` searches globally first:
     the FRF distance when every condition measures its excitation, and the identified modes
     when any can be identified. Their optima can disagree where the model's form cannot fit
     the data (the shake table's FRF antiresonances): the target decides among the candidates
     of both. None for published values."""
-    if targets.metric not in ("waveform", "psd_bands") or any(
-        sc.measurement is None for sc in scenarios
-    ):
+    if not targets.kind.smooth_first or any(sc.measurement is None for sc in scenarios):
         return []
-    smooth = replace(targets, error="relative_rms", weights=targets.weights)
-    out: list[FrfObjective | ModalObjective] = []
+
+    def stand_in(name: str) -> Targets:
+        return METRICS[name].targets(metric=name, error="relative_rms", weights=targets.weights)
+
+    out = []
     if all(sc.measured_inputs()[0] for sc in scenarios):
-        out.append(frf_objective(scenarios, conditions, replace(smooth, metric="frf")))
+        out.append(model_objective(scenarios, conditions, stand_in("frf")))
     try:
-        out.append(modal_objective(scenarios, conditions, replace(smooth, metric="modal")))
+        out.append(model_objective(scenarios, conditions, stand_in("modal")))
     except (ConfigError, ValueError):
         pass
     return out
@@ -177,8 +124,8 @@ def judge_fit(
         except (ValueError, np.linalg.LinAlgError):
             measured = None
         freqs, shapes = model_modes_at(model, io.sensors)
-        if targets.metric == "waveform" and residuals is not None:
+        if targets.kind.waveform and residuals is not None:
             floor = noise_floor(scenarios, residuals, targets)
-    return judge(objective=objective, metric=targets.metric, at_bound=at_bound,
+    return judge(objective=objective, waveform=targets.kind.waveform, at_bound=at_bound,
                  noise_floor=floor, measured=measured, model_freq_hz=freqs,
                  model_shapes=shapes, ok=ok)  # fmt: skip

@@ -63,8 +63,6 @@ from .simulation import SimulationResult, check_time_step
 from .sweep_draws import DRAWS, parameter_sets
 from .sweep_names import SweepParam, parse_values, resolve_param
 
-PLOT_UNITS = {"m/s2": "m/s²", "rad/s2": "rad/s²"}
-
 
 # -- running ---------------------------------------------------------------------------------
 @dataclass(frozen=True)
@@ -187,11 +185,13 @@ def _as_number(p: SweepParam, v: float, cfg: Config) -> float | int:
 def _check_model_value(p: SweepParam, sc: Scenario, v: float, cfg: Config) -> None:
     """Range checks for values set directly on the model (Model.with_values does none; a
     template parameter that is not also a model value is checked by the template)."""
+    from .model.values import names
+
     name = p.name
-    if name not in sc.model.value_names() and name != "load_scale":
+    kind = getattr(names(sc.model).get(name), "kind", None)
+    if kind not in ("spring", "body", "damping", "load_scale"):
         return
-    rest = name.partition(".")[2]
-    if rest == "mass" or rest.startswith("inertia."):
+    if kind == "body":
         ok, rule = v > 0, "> 0"
     elif name == "modal_zeta":
         ok, rule = 0 <= v < 1, "in [0, 1)"
@@ -307,7 +307,9 @@ def sweep(
     if write:
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(run_dir / "sweep.csv", sweep_csv(result))
-        atomic_write_bytes(run_dir / "sweep.png", sweep_plot(result))
+        from .report.plot_sweep import sweep_rms  # imported late: it loads matplotlib
+
+        atomic_write_bytes(run_dir / "sweep.png", sweep_rms(result))
         result = _with_files(result, [run_dir / "sweep.csv", run_dir / "sweep.png"])
     return result
 
@@ -473,44 +475,4 @@ def sweep_csv(r: SweepResult) -> str:
     return buf.getvalue()
 
 
-def sweep_plot(r: SweepResult) -> bytes:
-    """``sweep.png``: RMS per sensor against the value (one axis per sensor unit), with the
-    95 % band shaded when there is one."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    x = np.asarray(r.values, dtype=float)
-    order = np.argsort(x, kind="stable")
-    groups = list(dict.fromkeys(r.units))
-    fig = Figure(figsize=(9.0, 3.2 * len(groups) + 0.6), dpi=100, layout="constrained")
-    axes = fig.subplots(len(groups), 1, squeeze=False)[:, 0]
-    failed = x[[s != "ok" for s in r.status]]
-    logx = bool(np.all(x > 0) and x.max() / x.min() >= 10)
-    for ax, unit in zip(axes, groups, strict=True):
-        for j, s in enumerate(r.sensors):
-            if r.units[j] == unit:
-                (line,) = ax.plot(x[order], r.rms[order, j], marker="o", ms=4, label=s)
-                if r.lo is not None and r.hi is not None:
-                    ax.fill_between(x[order], r.lo[order, j], r.hi[order, j], alpha=0.2, lw=0,
-                                    color=line.get_color(),
-                                    label=f"{s}: 95 % band ({r.draws} draws)")  # fmt: skip
-        for k, xf in enumerate(failed):
-            ax.axvline(xf, color="#d1242f", ls=":", lw=1, label="failed" if k == 0 else None)
-        if logx:
-            ax.set_xscale("log")
-        what = {"m/s2": "RMS acceleration", "m/s": "RMS velocity", "m": "RMS displacement",
-                "rad/s2": "RMS angular acceleration", "rad/s": "RMS angular velocity",
-                "rad": "RMS rotation"}  # fmt: skip
-        ax.set_ylabel(f"{what.get(unit, 'RMS')} [{PLOT_UNITS.get(unit, unit)}]")
-        ax.set_xlabel(f"{r.param.name} [{r.param.unit}]")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
-    axes[0].set_title(f"sensor RMS against {r.param.name}")
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    return buf.getvalue()
-
-
-__all__ = ["SweepResult", "sweep", "sweep_csv", "sweep_plot"]
+__all__ = ["SweepResult", "sweep", "sweep_csv"]

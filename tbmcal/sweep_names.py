@@ -14,62 +14,10 @@ from typing import Any
 from ._validate import nearest
 from .config import Config, Scenario, build_scenario
 from .exceptions import ConfigError, TbmcalWarning
-from .model import Model
+from .model import values as model_values
+from .model.model import ROTATIONS
+from .simulation.load_specs import INTEGER_KEYS, numeric_keys, spec_class
 
-#: numeric keys of the cutterhead_loads generator (docs/templates.md), by mode
-GENERATOR_COMMON = (
-    "penetration_mm",
-    "rpm",
-    "seed",
-    "motors",
-    "ring_teeth",
-    "pinion_teeth",
-    "reducer_ratio",
-    "gear_efficiency",
-    "motor_ripple",
-    "load_scale",
-    "ramp_s",
-)
-GENERATOR_MODE = {
-    "cutters": (
-        "fluctuation",
-        "face_offset_m",
-        "rock.ucs_mpa",
-        "rock.tensile_mpa",
-        "cutter.radius_m",
-        "cutter.tip_width_m",
-        "cutter.spacing_m",
-        "cutter.c",
-        "cutter.psi",
-        "layout.count",
-        "layout.face_radius_m",
-        "layout.arms",
-        "layout.twist_deg",
-        "impacts.rate_hz",
-        "impacts.factor",
-        "impacts.duration_s",
-        "composite.interface_m",
-        "composite.soft_share",
-        "composite.direction_deg",
-        "composite.soft_ucs_mpa",
-        "composite.soft_tensile_mpa",
-        "composite.hard_coefficient",
-    ),
-    "statistical": (
-        "periodic_share",
-        "fluctuation.torque",
-        "fluctuation.axial",
-        "torque_law.a_knm",
-        "torque_law.b_knm",
-        "rms.torque_knm",
-        "rms.axial_kn",
-        "rms.lateral_kn",
-        "rms.vertical_kn",
-        "rms.overturning_y_knm",
-        "rms.overturning_x_knm",
-    ),
-}
-INTEGER_KEYS = {"seed", "motors", "ring_teeth", "pinion_teeth", "count", "arms"}
 _EXPLICIT = re.compile(r"^excitation\[(\d+)\]\.(.+)$")
 
 
@@ -137,13 +85,8 @@ def _numeric_leaves(d: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> list[
 def _entry_keys(e: Mapping[str, Any]) -> list[tuple[str, ...]]:
     """The numeric keys of an excitation entry: its own, plus the generator's known ones."""
     keys = _numeric_leaves({k: v for k, v in e.items() if k != "generator"})
-    known: tuple[str, ...] = ()
-    if e.get("generator") == "cutterhead_loads":
-        known = GENERATOR_COMMON + GENERATOR_MODE.get(e.get("mode", "cutters"), ())
-    elif e.get("generator") == "actuator_impacts":
-        from .simulation.loads import IMPACT_GENERATOR_KEYS
-
-        known = tuple(k for k in IMPACT_GENERATOR_KEYS if k != "body")
+    cls = spec_class(e.get("generator"), e.get("mode", "cutters"))
+    known = [name for name, _ in numeric_keys(cls)] if cls is not None else []
     for name in known:
         path = tuple(name.split("."))
         if path not in keys and not _blocked(e, path):
@@ -163,65 +106,14 @@ def _blocked(e: Mapping[str, Any], path: tuple[str, ...]) -> bool:
     return isinstance(node, Mapping) and isinstance(node.get(path[-1]), Mapping)
 
 
-def _unit_from_suffix(name: str) -> str:
-    last = name.rsplit(".", 1)[-1]
-    for suffix, unit in (
-        ("_mm", "mm"),
-        ("_mpa", "MPa"),
-        ("_knm", "kN·m"),
-        ("_kn", "kN"),
-        ("_hz", "Hz"),
-        ("_deg", "deg"),
-        ("_m", "m"),
-        ("_s", "s"),
-        ("_pa", "Pa"),
-    ):
-        if last.endswith(suffix):
-            return unit
-    return {"rpm": "rev/min", "amplitude": "N or m/s²"}.get(last, "-")
-
-
-def _model_unit(model: Model, name: str, template_units: Mapping[str, str]) -> str:
-    if name in template_units:
-        return template_units[name]
-    head, _, rest = name.partition(".")
-    if name == "load_scale" or name == "modal_zeta":
-        return "-"
-    if name == "rayleigh.alpha":
-        return "1/s"
-    if name == "rayleigh.beta":
-        return "s"
-    if rest == "mass":
-        return "kg"
-    if rest.startswith("inertia."):
-        return "kg·m²"
-    springs = {s.name: s for s in model.springs}
-    if head in springs:
-        rot = all(d.split(".")[1].startswith("r") for d in springs[head].gauge)
-        return {
-            "": "N·m/rad" if rot else "N/m",
-            "k": "N·m/rad" if rot else "N/m",
-            "c": "N·m·s/rad" if rot else "N·s/m",
-            "backlash": "rad" if rot else "m",
-        }[rest]
-    return "-"
-
-
-def _template_params(model: Model) -> dict[str, Any]:
-    """Numeric template parameters of the model's template → their Param (empty if none)."""
-    if not model.template:
-        return {}
-    from .model import templates
-
-    params = templates.TEMPLATES[model.template].parameters
-    return {n: p for n, p in params.items() if p.kind not in ("bool", "angles")}
-
-
 def model_names(scenario: Scenario) -> list[str]:
     """The model values and numeric template parameters a sweep (or ``--params``) can set."""
-    tp = _template_params(scenario.model)
-    names = list(scenario.model.value_names()) + ["load_scale"] + list(tp)
-    return list(dict.fromkeys(names))
+    return list(_model_values(scenario))
+
+
+def _model_values(scenario: Scenario) -> dict[str, model_values.ValueName]:
+    names = model_values.names(scenario.model).items()
+    return {n: v for n, v in names if v.numeric}
 
 
 def load_names(cfg: Config) -> list[str]:
@@ -237,9 +129,8 @@ def resolve_param(cfg: Config, name: str, scenario: Scenario | None = None) -> S
     """What ``name`` sets (module docstring: the naming rules); ConfigError naming ``--param``
     with the nearest valid name for an unknown or ambiguous one."""
     sc = scenario or build_scenario(cfg)
-    tp = _template_params(sc.model)
-    mnames = model_names(sc)
-    if name in mnames:
+    mvalues = _model_values(sc)
+    if name in mvalues:
         also = [
             f"excitation[{i}]." + ".".join(q)
             for i, e in enumerate(_entries(cfg))
@@ -254,10 +145,8 @@ def resolve_param(cfg: Config, name: str, scenario: Scenario | None = None) -> S
                 TbmcalWarning,
                 stacklevel=2,
             )
-        p = tp.get(name)
-        unit = _model_unit(sc.model, name, {n: q.unit for n, q in tp.items()})
-        key = f"model.parameters.{name}" if p is not None else name
-        return SweepParam(name, "model", key, unit, integer=p is not None and p.kind == "int")
+        v = mvalues[name]
+        return SweepParam(name, "model", v.key, v.unit, integer=v.integer)
     entries = _entries(cfg)
     m = _EXPLICIT.match(name)
     if m:
@@ -294,9 +183,8 @@ def resolve_param(cfg: Config, name: str, scenario: Scenario | None = None) -> S
 
 def _load_param(name: str, entry: int, path: tuple[str, ...]) -> SweepParam:
     key = f"excitation[{entry}]." + ".".join(path)
-    return SweepParam(
-        name, "load", key, _unit_from_suffix(key), entry, path, integer=path[-1] in INTEGER_KEYS
-    )
+    unit = model_values.suffix_unit(key)
+    return SweepParam(name, "load", key, unit, entry, path, integer=path[-1] in INTEGER_KEYS)
 
 
 def _unknown_message(name: str, sc: Scenario, cfg: Config) -> str:
@@ -310,7 +198,7 @@ def _unknown_message(name: str, sc: Scenario, cfg: Config) -> str:
     ]
     near = nearest(name, mnames + lnames + plain)
     head = f"unknown parameter '{name}'; " + (f"did you mean '{near}'? " if near else "")
-    tp = list(_template_params(sc.model))
+    tp = model_values.template_names(sc.model)
     springs = [s.name for s in sc.model.springs]
     bodies = [b.name for b in sc.model.bodies]
 
@@ -320,9 +208,9 @@ def _unknown_message(name: str, sc: Scenario, cfg: Config) -> str:
     parts = []
     if tp:
         parts.append(f"template parameters {few(tp)}")
-    parts.append(f"springs {few(springs)} (or SPRING.k, .c, .backlash)")
-    parts.append(f"bodies {few(bodies)} as BODY.mass, BODY.inertia.rx|ry|rz")
-    parts.append("modal_zeta, rayleigh.alpha, rayleigh.beta, load_scale")
+    parts.append(f"springs {few(springs)} (or SPRING.{', .'.join(model_values.SPRING_FIELDS)})")
+    parts.append(f"bodies {few(bodies)} as BODY.mass, BODY.inertia.{'|'.join(ROTATIONS)}")
+    parts.append(", ".join([*model_values.DAMPING, model_values.LOAD_SCALE]))
     gens = [i for i, e in enumerate(_entries(cfg)) if "generator" in e]
     if len(gens) == 1:
         keys = [".".join(p) for p in _entry_keys(_entries(cfg)[gens[0]])]

@@ -45,6 +45,7 @@ import numpy as np
 
 from tbmcal._io import atomic_write_text
 from tbmcal.exceptions import ConfigError, DataError
+from tbmcal.rundir_schema import history_columns
 
 from .space import ParameterSpace
 
@@ -61,7 +62,6 @@ RECENT_RESIDUALS = 256
 #: int64 and n float64 values
 RESIDUALS_MAGIC = b"TBMCALR1"
 _RECORD = struct.Struct("<qq")
-_FIXED_COLS = ("index", "batch", "objective", "status", "best", "elapsed_s", "residuals")
 
 
 def point_key(x: Any) -> bytes:
@@ -106,13 +106,10 @@ class Evaluations:
         self.has_residuals = bool(residuals)
         if residuals:
             self.residuals_batch = self._residuals_batch
-        clash = set(space.names) & (set(_FIXED_COLS) | {f"unit.{n}" for n in space.free_names})
+        clash = set(space.names) & set(history_columns((), space.free_names))
         if clash:
             raise ConfigError(f"parameter name(s) {sorted(clash)} clash with history.csv columns")
-        self.columns = [
-            "index", "batch", *space.names, "objective", "status", "best", "elapsed_s",
-            *(f"unit.{n}" for n in space.free_names), "residuals",
-        ]  # fmt: skip
+        self.columns = history_columns(space.names, space.free_names)
         self._cache: dict[bytes, tuple[float, np.ndarray | None]] = {}
         self._long_residuals: collections.deque[bytes] = collections.deque()
         self._index: dict[bytes, int] = {}  # point -> its row in history.csv

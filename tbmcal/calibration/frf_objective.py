@@ -25,7 +25,8 @@ from ..model import Model
 from ..simulation import Load, Sensor, load_matrix
 from ..simulation.sensors import output_matrices
 from .frf import MeasuredFRF, estimate_frf, model_frf
-from .objective import PENALTY, Condition, Evaluation, Targets, combine_errors
+from .metric_kinds import Targets
+from .objective import PENALTY, Condition, Evaluation, combine_errors
 
 WEIGHT_CAP = 100.0
 MIN_COHERENCE = 0.5

@@ -26,7 +26,8 @@ from ..model.modal import undamped_modes
 from ..simulation import Sensor
 from ..simulation.sensors import output_matrices
 from .frf_objective import _failed
-from .objective import Condition, Evaluation, Targets, combine_errors
+from .metric_kinds import Targets
+from .objective import Condition, Evaluation, combine_errors
 
 if TYPE_CHECKING:
     from ..data.modes import MeasuredModes

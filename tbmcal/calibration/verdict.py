@@ -78,7 +78,7 @@ def mode_table(
 def judge(
     *,
     objective: float,
-    metric: str,
+    waveform: bool,
     at_bound: Sequence[str],
     noise_floor: float | None,
     measured: MeasuredModes | None,
@@ -86,7 +86,8 @@ def judge(
     model_shapes: np.ndarray | None,
     ok: bool = True,
 ) -> Verdict:
-    """The verdict of a finished fit (see the module docstring)."""
+    """The verdict of a finished fit (see the module docstring); ``waveform``: the metric
+    compares waveforms (the only objective the noise floor bounds)."""
     reasons: list[str] = []
     if not ok:
         reasons.append("the fit did not finish with a valid simulation")
@@ -119,12 +120,12 @@ def judge(
                 )
         reasons += _unmatched_model_modes(measured, model_freq_hz, model_shapes)
     floor = noise_floor
-    if floor is not None and metric == "waveform" and objective > FAR * floor + FLOOR_MARGIN:
+    if floor is not None and waveform and objective > FAR * floor + FLOOR_MARGIN:
         reasons.append(
             f"the objective {objective:.4g} is far above the {floor:.4g} that the data's noise "
             "allows (the share of each sensor's power its measured excitation does not explain)"
         )
-    if at_bound and (floor is None or metric != "waveform" or objective > AT_BOUND_FAR * floor):
+    if at_bound and (floor is None or not waveform or objective > AT_BOUND_FAR * floor):
         for name in at_bound:
             reasons.append(
                 f"parameter {name} sits at a bound of its range and the objective "

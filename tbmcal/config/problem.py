@@ -8,18 +8,26 @@ entries (load files, log channels, base acceleration, generators, harmonic force
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._spec import from_mapping
 from .._validate import as_float, as_str, check_keys, suggestion
+from ..calibration.metric_kinds import METRICS
+from ..data.units import normalize_unit, si_factor, unit_quantity, units_for
 from ..exceptions import ConfigError, DataError
 from ..model import Model, build_model
+from ..model import values as model_values
 from ..model.build import _dof
 from ..model.model import TRANSLATIONS
-from ..simulation import QUANTITIES, Load, Sensor, Solver, time_grid
+from ..simulation import Load, Sensor, Solver, time_grid
 from .schema import Config
+from .sections import SensorSpec, SolverSpec, read_sensors, sensors_for
+
+if TYPE_CHECKING:
+    from ..data.measurement import Measurement
 
 EXCITATION_SOURCES = ("file", "channel", "generator", "sine")
 EXCITATION_KEYS = (
@@ -40,8 +48,6 @@ EXCITATION_KEYS = (
 #: linear between samples) or ``bandlimited`` (the anti-aliased polyphase resampler: right for a
 #: log filtered before sampling; linear keeps only sinc²(f/fs) of a component at f)
 INTERPOLATIONS = ("linear", "bandlimited")
-SENSOR_KEYS = ("name", "channel", "dof", "gauge", "quantity", "relative", "units", "sign")
-SOLVER_KEYS = ("path", "max_mode_hz")
 
 
 @dataclass
@@ -54,30 +60,53 @@ class Scenario:
     loads: list[Load]
     sensors: list[Sensor]
     t: np.ndarray
-    channels: dict[str, str | None] = field(default_factory=dict)  # sensor -> log channel
-    measurement: Any = None
-    solver_options: dict = field(default_factory=dict)
+    sensor_specs: tuple[SensorSpec, ...] = ()
+    measurement: Measurement | None = None
+    solver_spec: SolverSpec = field(default_factory=SolverSpec)
+    # the last template model model_for built: (its template parameter values, the model)
+    _template_model: tuple[Any, Model] | None = field(
+        default=None, init=False, repr=False, compare=False
+    )
+
+    @property
+    def channels(self) -> dict[str, str | None]:
+        """Sensor name -> its log channel (None: not compared with the log)."""
+        return {s.name: s.channel for s in self.sensor_specs}
 
     def solver(self) -> Solver:
-        return Solver(self.model, self.loads, self.sensors, self.t, **self.solver_options)
+        sp = self.solver_spec
+        return Solver(self.model, self.loads, self.sensors, self.t, path=sp.path,
+                      max_mode_hz=sp.max_mode_hz)  # fmt: skip
 
     def model_for(self, values: Mapping[str, float]) -> tuple[Model, float | dict[str, float]]:
         """The model with calibrated ``values`` in place, and the load scale (default 1) or,
         when ``values`` sets excitation levels, :meth:`load_scales`."""
-        values = dict(values)
         load_scale = self.load_scales(values)
-        for name in ["load_scale", *self.level_names()]:
-            values.pop(name, None)
-        settable = set(self.model.value_names())
-        direct = {k: v for k, v in values.items() if k in settable}
-        template = {k: v for k, v in values.items() if k not in settable}
-        model = self.model
-        if template:
+        own = model_values.model_names(self.model)
+        loads = {model_values.LOAD_SCALE, *self.level_names()}
+        direct, template = {}, {}
+        for name, value in values.items():
+            if name in loads:
+                continue
+            v = own.get(name)
+            if v is not None and v.kind in model_values.DIRECT:
+                direct[name] = value
+            else:  # a template parameter, or an unknown name the template build will name
+                template[name] = value
+        model = self._template_for(template) if template else self.model
+        return model_values.apply(model, direct) if direct else model, load_scale
+
+    def _template_for(self, parameters: Mapping[str, Any]) -> Model:
+        """The template model with ``parameters`` over the config's; rebuilt only when they
+        differ from the last call's."""
+        key = tuple(sorted((k, type(v), v) for k, v in parameters.items()))
+        cached = self._template_model
+        if cached is None or cached[0] != key:
             spec = dict(self.spec)
-            spec["parameters"] = {**(spec.get("parameters") or {}), **template}
+            spec["parameters"] = {**(spec.get("parameters") or {}), **parameters}
             spec.pop("solver", None)
-            model = build_model(spec, check=False)
-        return model.with_values(direct) if direct else model, load_scale
+            cached = self._template_model = (key, build_model(spec, check=False))
+        return cached[1]
 
     def level_names(self) -> list[str]:
         """The calibratable excitation levels of the config's generators (actuator peaks)."""
@@ -105,18 +134,18 @@ class Scenario:
         gaps, constant, clipped, units), each error naming ``sensors[i].channel``."""
         names, measured = [], []
         m = self.measurement
-        for i, s in enumerate(self.config.data.get("sensors") or []):
-            if m is None or not self.channels.get(s["name"]):
+        for i, s in enumerate(self.sensor_specs):
+            if m is None or not s.channel:
                 continue
             x = m.channel(
-                s["channel"],
+                s.channel,
                 quantity="acceleration",
-                units=s.get("units"),
+                units=s.units,
                 key=f"sensors[{i}].channel",
                 window="simulation",
             )
-            names.append(s["name"])
-            measured.append(x * float(s.get("sign", 1.0)))
+            names.append(s.name)
+            measured.append(x * s.sign)
         return names, np.array(measured)
 
     def measured_inputs(self) -> tuple[list[Load], np.ndarray]:
@@ -139,14 +168,9 @@ class Scenario:
         return picked, np.array(values).reshape(len(values), times.size)
 
     def value_names(self) -> list[str]:
-        """Every name a calibration may set: model values, template parameters, load_scale,
-        excitation levels."""
-        names = self.model.value_names() + ["load_scale"] + self.level_names()
-        if self.model.template:
-            from ..model import templates
-
-            names += list(templates.defaults(self.model.template))
-        return names
+        """Every name a calibration may set: model values, load_scale, excitation levels,
+        template parameters (:func:`tbmcal.model.values.names`)."""
+        return list(model_values.names(self.model, self.level_names()))
 
 
 def _located(exc: ConfigError | DataError, cfg: Config) -> ConfigError | DataError:
@@ -166,22 +190,9 @@ def build_scenario(
 def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     data = cfg.data
     spec = dict(data["model"] or {})
-    solver_spec = spec.pop("solver", None) or {}
-    check_keys(solver_spec, "model.solver", SOLVER_KEYS)
-    solver_options: dict[str, Any] = {}
-    if "path" in solver_spec:
-        if solver_spec["path"] not in ("auto", "modal", "dense"):
-            raise ConfigError(
-                f"expected auto, modal or dense, found {solver_spec['path']!r}",
-                key="model.solver.path",
-            )
-        solver_options["path"] = solver_spec["path"]
-    if solver_spec.get("max_mode_hz") is not None:
-        solver_options["max_mode_hz"] = as_float(
-            solver_spec["max_mode_hz"], "model.solver.max_mode_hz", positive=True
-        )
+    solver = from_mapping(SolverSpec, spec.pop("solver", None), "model.solver")
     model = build_model(spec, check=check)
-    scenario = Scenario(cfg, spec, model, [], [], np.zeros(0), solver_options=solver_options)
+    scenario = Scenario(cfg, spec, model, [], [], np.zeros(0), solver_spec=solver)
     if params:
         model, scale = scenario.model_for(params)
         scenario.model = model
@@ -189,6 +200,8 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     measurement = None
     if data.get("measurement") is not None:
         measurement = _measurement(cfg, data["measurement"])
+        if check:  # a rule that needs the log: the band below its Nyquist frequency
+            measurement.check_band()
     scenario.measurement = measurement
     entries = data.get("excitation") or []
     if not isinstance(entries, list):
@@ -243,8 +256,8 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
             loads.append(_channel_load(model, e, measurement, key))
         else:
             loads.append(_sine_load(model, e, t, key))
-    if not loads and ((data.get("targets") or {}).get("metric") != "modal"):
-        # metric modal compares the logs' modes with the model's: nothing to simulate
+    metric = METRICS.get(str((data.get("targets") or {}).get("metric", "rms")))
+    if not loads and (metric is None or metric.needs_excitation):
         raise ConfigError("no excitation: add at least one entry", key="excitation")
     hold = model.dt if measurement is not None else 0.0  # the grid's overhang (see above)
     for ld in loads:
@@ -255,7 +268,8 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
                 key="excitation",
             )
     scenario.loads = loads
-    scenario.sensors, scenario.channels = _sensors(model, data.get("sensors"), loads)
+    scenario.sensor_specs = read_sensors(data.get("sensors"))
+    scenario.sensors = sensors_for(model, scenario.sensor_specs)
     return scenario
 
 
@@ -267,7 +281,7 @@ MAX_STEP_DOFS = 5e7
 MIN_PERIODS = 3.0
 
 
-def check_time_grid(model: Model, measurement: Any, duration: float) -> None:
+def check_time_grid(model: Model, measurement: Measurement | None, duration: float) -> None:
     """Reject a time grid that cannot work (ConfigError naming the key):
 
     - ``model.dt`` more than DT_COARSE_FACTOR (4) times the log's sample step;
@@ -315,26 +329,21 @@ def check_time_grid(model: Model, measurement: Any, duration: float) -> None:
             + (f", the lowest above highpass_hz = {hp:g}" if hp is not None else "")
             + "): the data cannot tell its stiffness; give a longer segment "
             f"(segment.duration_s >= {need:.3g}) or a highpass_hz above {f[0]:.3g} Hz",
-            key=f"{measurement.spec.key}.segment",
+            key=f"{measurement.key}.segment",
         )
 
 
-def _measurement(cfg: Config, spec: Any) -> Any:
-    """Load the measurement, its file paths resolved as every config path is."""
-    from ..data import load_measurement
+def _measurement(cfg: Config, data: Any) -> Measurement:
+    """Read the ``measurement`` section and load its log, the file paths resolved as every
+    config path is (absolute, so that load_measurement joins nothing to them)."""
+    from ..data import load_measurement, parse_measurement_spec
 
-    if not isinstance(spec, Mapping):
+    if not isinstance(data, Mapping):
         raise ConfigError("expected a mapping", key="measurement")
-    spec = dict(spec)
-    f = spec.get("file")
-    # absolute: load_measurement joins a relative path to base_dir once more (configs/configs/..)
-    if isinstance(f, str):
-        spec["file"] = str(cfg.resolve(f, "measurement.file").absolute())
-    elif isinstance(f, Mapping):
-        spec["file"] = {
-            k: str(cfg.resolve(v, f"measurement.file.{k}").absolute()) for k, v in f.items()
-        }
-    return load_measurement(spec, base_dir=cfg.base_dir, config_file=cfg.file)
+    spec = parse_measurement_spec(data, config_file=cfg.file)
+    keys = {p: "measurement.file" + (f".{p}" if p else "") for p in spec.file}
+    files = {p: str(cfg.resolve(f, keys[p]).absolute()) for p, f in spec.file.items()}
+    return load_measurement(replace(spec, file=files), config_file=cfg.file)
 
 
 def _target(model: Model, e: Mapping[str, Any], key: str) -> dict[str, Any]:
@@ -366,8 +375,6 @@ def _target(model: Model, e: Mapping[str, Any], key: str) -> dict[str, Any]:
 def _unit_factor(e: Mapping[str, Any], key: str, base: bool, default_acc: str = "m/s2") -> float:
     """SI factor of an excitation entry's ``units`` (tbmcal.data.units: one table for the
     config and the logs) times its ``scale``."""
-    from ..data.units import normalize_unit, si_factor, unit_quantity, units_for
-
     unit = e.get("units", default_acc if base else "N")
     allowed = ("acceleration",) if base else ("force", "moment")
     canonical = normalize_unit(unit) if isinstance(unit, str) else None
@@ -425,7 +432,9 @@ def _first_column(path: Any, key: str) -> str:
         ) from None
 
 
-def _channel_load(model: Model, e: Mapping[str, Any], measurement: Any, key: str) -> Load:
+def _channel_load(
+    model: Model, e: Mapping[str, Any], measurement: Measurement | None, key: str
+) -> Load:
     target = _target(model, e, key)
     if measurement is None:
         raise ConfigError(
@@ -499,6 +508,7 @@ def _generator_loads(
         raise ConfigError(
             f"unknown generator '{name}'; valid: {', '.join(GENERATORS)}", key=f"{key}.generator"
         )
+    from ..simulation.load_specs import cutterhead_spec, impacts_spec
     from ..simulation.loads import (
         generate_impacts,
         generate_loads_own,
@@ -510,10 +520,11 @@ def _generator_loads(
     levels: dict[str, tuple[str, float]] = {}  # DOF -> its calibratable level (name, value)
     if name == "actuator_impacts":
         spec.update({k: params[n] for n, k in impact_levels(spec).items() if n in params})
-        times, series = t, generate_impacts(spec, t, key=key)
-        levels = impact_dof_levels(spec)
+        imp = impacts_spec(spec, key)
+        times, series = t, generate_impacts(imp, t, key=key)
+        levels = impact_dof_levels(imp)
     else:  # on the generator's own grid (see generate_loads_own)
-        times, series = generate_loads_own(spec, t, key=key)
+        times, series = generate_loads_own(cutterhead_spec(spec, key), t, key=key)
     dofs = set(model.dof_names)
     loads = []
     for dof, values in series.items():
@@ -551,48 +562,6 @@ def set_load_levels(data: dict, levels: Mapping[str, float]) -> None:
                 for name, k in impact_levels(e).items():
                     if name in levels:
                         e[k] = float(levels[name])
-
-
-def _sensors(model: Model, items: Any, loads: list[Load]) -> tuple[list[Sensor], dict]:
-    if items is None:
-        raise ConfigError("no sensors: add at least one {name, dof} entry", key="sensors")
-    if not isinstance(items, list) or not items:
-        raise ConfigError("expected a non-empty list of sensors", key="sensors")
-    sensors, channels = [], {}
-    dofs = set(model.dof_names)
-    bodies = list(model.bodies)
-    for i, s in enumerate(items):
-        key = f"sensors[{i}]"
-        check_keys(s, key, SENSOR_KEYS, required=("name",))
-        name = as_str(s["name"], f"{key}.name")
-        if name in channels:
-            raise ConfigError(f"duplicate sensor name '{name}'", key=f"{key}.name")
-        if ("dof" in s) == ("gauge" in s):
-            raise ConfigError("give exactly one of dof or gauge", key=key)
-        if "dof" in s:
-            gauge = {_dof(s["dof"], f"{key}.dof", bodies, dofs): 1.0}
-        else:
-            g = s["gauge"]
-            if not isinstance(g, Mapping) or not g:
-                raise ConfigError("expected a mapping {dof: coefficient}", key=f"{key}.gauge")
-            gauge = {
-                _dof(d, f"{key}.gauge.{d}", bodies, dofs): as_float(c, f"{key}.gauge.{d}")
-                for d, c in g.items()
-            }
-        if "ground" in gauge:
-            raise ConfigError("a sensor cannot read 'ground'", key=key)
-        quantity = s.get("quantity", "acceleration")
-        if quantity not in QUANTITIES:
-            raise ConfigError(
-                f"unknown quantity '{quantity}'; {suggestion(quantity, QUANTITIES)}",
-                key=f"{key}.quantity",
-            )
-        relative = s.get("relative", False)
-        if not isinstance(relative, bool):
-            raise ConfigError(f"expected true or false, found {relative!r}", key=f"{key}.relative")
-        sensors.append(Sensor(name, gauge, quantity, relative))
-        channels[name] = s.get("channel")
-    return sensors, channels
 
 
 def conditions_of(cfg: Config) -> list[Config]:

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .._spec import parse
+from .._spec import from_mapping, option, parse
 from .._validate import as_str, check_keys
 from ..exceptions import ConfigError, DataError
 from .yaml_io import load_yaml
@@ -28,6 +28,26 @@ TOP_KEYS = (
 )
 
 
+@dataclass(frozen=True, kw_only=True)
+class OutputSpec:
+    """``output``: ``dir``, the run directory (relative: to the config's folder, inside it)."""
+
+    dir: str | None = option(None, "str")
+
+    def validate(self, key: str) -> None:
+        d = self.dir
+        if (
+            d is not None
+            and not Path(d).is_absolute()
+            and os.path.normpath(d).split(os.sep)[0] == ".."
+        ):
+            raise ConfigError(
+                f"{d!r} leaves the config's folder (a relative output.dir is taken from the "
+                "config's folder); give a folder inside it, an absolute path, or --out",
+                key=f"{key}.dir",
+            )
+
+
 @dataclass(frozen=True)
 class Config:
     """A loaded config: the raw mapping, where it came from and its sha256."""
@@ -39,6 +59,10 @@ class Config:
     @property
     def name(self) -> str:
         return str(self.data.get("name") or (self.path.stem if self.path else "run"))
+
+    @property
+    def output(self) -> OutputSpec:
+        return from_mapping(OutputSpec, self.data.get("output"), "output")
 
     @property
     def base_dir(self) -> Path:
@@ -71,15 +95,19 @@ class Config:
         writable."""
         if out:
             return check_out_dir(out, "--out")
-        o = self.data.get("output") or {}
-        if o.get("dir"):
-            d = Path(o["dir"])
+        if self.output.dir:
+            d = Path(self.output.dir)
             return check_out_dir(d if d.is_absolute() else self.base_dir / d, "output.dir",
                                  file=self.file)  # fmt: skip
         return check_out_dir(Path("reports") / self.name, "name", file=self.file)
 
     def with_data(self, data: Mapping[str, Any]) -> Config:
         return Config(data, self.path, self.sha256)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], base_dir: str | Path | None = None) -> Config:
+        """See :func:`config_from_dict`."""
+        return config_from_dict(data, base_dir)
 
 
 def load_config(path: str | Path) -> Config:
@@ -122,16 +150,7 @@ def check_top_values(data: Mapping[str, Any]) -> None:
                 "to write elsewhere use output.dir or --out",
                 key="name",
             )
-    out = data.get("output") or {}
-    check_keys(out, "output", ("dir",))
-    if out.get("dir") is not None:
-        d = as_str(out["dir"], "output.dir")
-        if not Path(d).is_absolute() and os.path.normpath(d).split(os.sep)[0] == "..":
-            raise ConfigError(
-                f"{d!r} leaves the config's folder (a relative output.dir is taken from the "
-                "config's folder); give a folder inside it, an absolute path, or --out",
-                key="output.dir",
-            )
+    from_mapping(OutputSpec, data.get("output"), "output")
     cal = data.get("calibrate")
     if isinstance(cal, Mapping) and cal.get("seed") is not None:
         check_seed(cal["seed"], "calibrate.seed")

@@ -1,29 +1,16 @@
 """Measurements: readers to one Record type, the ``measurement:`` section, preprocessing."""
 
-from .measurement import (
-    AlignSpec,
-    ChannelOptions,
-    Measurement,
-    MeasurementSpec,
-    clip_fraction,
-    load_measurement,
-    parse_measurement_spec,
-)
+from .binary_logs import read_mat, read_parquet, read_tdms
+from .csv_logs import read_csv
+from .files import file_sha256
+from .measurement import Measurement, clip_fraction, load_measurement
+from .measurement_spec import AlignSpec, ChannelOptions, MeasurementSpec, parse_measurement_spec
+from .published import PublishedValues, read_published
 from .quality import quality_table
-from .readers import (
-    PublishedValues,
-    ReadOptions,
-    file_sha256,
-    merge_records,
-    read_csv,
-    read_mat,
-    read_parquet,
-    read_published,
-    read_record,
-    read_tdms,
-)
+from .readers import merge_records, read_record
 from .record import Record, TimeBase, make_record, time_stats
 from .signal import FilterSpec, bandpass, estimate_lag, resample, resample_length, shift_signal
+from .timebase import ReadOptions
 from .units import G0, check_unit, normalize_unit, si_factor
 
 __all__ = [

@@ -1,8 +1,10 @@
-"""Layer 3: bodies, springs and gauges → M, C, K and the nonlinear springs; modal analysis."""
+"""Layer 3: bodies, springs and gauges → M, C, K and the nonlinear springs; modal analysis;
+the names of calibrated values (:mod:`.values`)."""
 
 from .build import build_model, rigid_body_dofs
 from .modal import Modes, modal_analysis, undamped_modes
 from .model import Body, Damping, Mesh, MeshError, Model, NonlinearSprings, Spring
+from .values import ValueName
 
 __all__ = [
     "Body",
@@ -13,6 +15,7 @@ __all__ = [
     "Modes",
     "NonlinearSprings",
     "Spring",
+    "ValueName",
     "build_model",
     "modal_analysis",
     "rigid_body_dofs",

@@ -12,13 +12,11 @@ contribute their nominal k to the linear K and the difference to the nonlinear p
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
 import numpy as np
-
-from ..exceptions import ConfigError
 
 TRANSLATIONS = ("x", "y", "z")
 ROTATIONS = ("rx", "ry", "rz")
@@ -139,7 +137,7 @@ class Model:
     integrator: str = "exact"
 
     # -- DOFs -------------------------------------------------------------------------------
-    # The DOFs and the spring gauges (the structure) never change in with_values, which hands
+    # The DOFs and the spring gauges (the structure) never change in values.apply, which hands
     # this cache on: a calibration's thousands of models share one.
     @cached_property
     def _structure(self) -> tuple[tuple[str, ...], dict[str, int], np.ndarray]:
@@ -244,81 +242,16 @@ class Model:
     def is_nonlinear(self) -> bool:
         return any(s.nonlinear or s.has_error for s in self.springs)
 
-    # -- changing values (calibration) --------------------------------------------------------
+    # -- changing values (calibration): the names are model/values.py's ------------------------
     def with_values(self, values: Mapping[str, float]) -> Model:
-        """A copy with named values replaced (SI units).
+        """A copy with spring, body and damping values replaced (name → SI value, see
+        :mod:`tbmcal.model.values`)."""
+        from .values import apply
 
-        Names: a spring (its k) or ``spring.k`` / ``spring.c`` / ``spring.backlash``;
-        ``body.mass`` / ``body.inertia.rx`` (ry, rz); ``modal_zeta``, ``rayleigh.alpha``,
-        ``rayleigh.beta``. Template parameters are set by rebuilding from the template.
-        """
-        springs = {s.name: s for s in self.springs}
-        bodies = {b.name: b for b in self.bodies}
-        damping = self.damping
-        for name, value in values.items():
-            value = float(value)
-            head, _, rest = name.partition(".")
-            _check_value(name, value, positive=rest in ("", "k", "mass") or "inertia" in rest)
-            if name == "modal_zeta":
-                damping = replace(damping, modal_zeta=value)
-            elif name == "rayleigh.alpha":
-                damping = replace(damping, rayleigh_alpha=value)
-            elif name == "rayleigh.beta":
-                damping = replace(damping, rayleigh_beta=value)
-            elif head in springs and rest in ("", "k", "c", "backlash"):
-                springs[head] = replace(springs[head], **{rest or "k": value})
-            elif head in bodies and rest == "mass":
-                bodies[head] = replace(bodies[head], mass=value)
-            elif head in bodies and rest.startswith("inertia."):
-                inertia = dict(bodies[head].inertia)
-                inertia[rest.split(".", 1)[1]] = value
-                bodies[head] = replace(bodies[head], inertia=inertia)
-            else:
-                raise KeyError(name)
-        new = replace(
-            self,
-            springs=tuple(springs[s.name] for s in self.springs),
-            bodies=tuple(bodies[b.name] for b in self.bodies),
-            damping=damping,
-        )
-        if "_structure" in self.__dict__:  # values only: the same DOFs and gauges
-            new.__dict__["_structure"] = self.__dict__["_structure"]
-        return new
-
-    def value_names(self) -> list[str]:
-        """Every name :meth:`with_values` accepts."""
-        names = ["modal_zeta", "rayleigh.alpha", "rayleigh.beta"]
-        for s in self.springs:
-            names += [s.name, f"{s.name}.k", f"{s.name}.c", f"{s.name}.backlash"]
-        for b in self.bodies:
-            names.append(f"{b.name}.mass")
-            names += [f"{b.name}.inertia.{d}" for d in ROTATIONS if d in b.dofs]
-        return names
+        return apply(self, values)
 
     def value(self, name: str) -> float:
-        """The current value of a name :meth:`with_values` accepts."""
-        head, _, rest = name.partition(".")
-        d = self.damping
-        if name == "modal_zeta":
-            return float(d.modal_zeta or 0.0)
-        if name == "rayleigh.alpha":
-            return d.rayleigh_alpha
-        if name == "rayleigh.beta":
-            return d.rayleigh_beta
-        for s in self.springs:
-            if s.name == head and rest in ("", "k", "c", "backlash"):
-                return float(getattr(s, rest or "k") or 0.0)
-        for b in self.bodies:
-            if b.name == head and rest == "mass":
-                return b.mass
-            if b.name == head and rest.startswith("inertia."):
-                return float(b.inertia[rest.split(".", 1)[1]])
-        raise KeyError(name)
+        """The current value of a spring, body or damping name (SI)."""
+        from .values import read
 
-
-def _check_value(name: str, value: float, positive: bool) -> None:
-    """Stiffness, mass and inertia must be > 0; damping, backlash and ratios >= 0."""
-    if not np.isfinite(value) or value < 0 or (positive and value == 0):
-        raise ConfigError(
-            f"must be {'> 0' if positive else '>= 0'} and finite, found {value:g}", key=name
-        )
+        return read(self, name)

@@ -1,4 +1,6 @@
-"""Report plots: matplotlib (Agg, object-oriented API, no pyplot state) → PNG bytes.
+"""The figures of a fit's report (signals, spectra, targets, search, parameters, posterior) →
+PNG bytes; the style is :mod:`.plot_style`'s, the batch's drift is in :mod:`.plot_batch`, the
+sweep's plot in :mod:`.plot_sweep`.
 
 Every function takes plain arrays or DataFrames and returns the PNG; none reads files. Axes are
 labelled with units; accelerations are in the report's unit (the fit's ``units``, g or m/s²).
@@ -6,64 +8,15 @@ labelled with units; accelerations are in the report's unit (the fit's ``units``
 
 from __future__ import annotations
 
-import functools
-import io
-import math
-from collections.abc import Callable, Mapping, Sequence
-from typing import ParamSpec
+from collections.abc import Mapping, Sequence
 
-import matplotlib
+import numpy as np
+from matplotlib.colors import LinearSegmentedColormap
 
-matplotlib.use("Agg")  # no display: headless rendering only (before anything imports pyplot)
+from tbmcal.calibration.metrics import moving_rms
 
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from .format import bound_position, fmt_num, fmt_unit  # noqa: E402
-
-P = ParamSpec("P")
-
-DPI = 100
-WIDTH = 11.0  # in: 1100 px, the report's content width
-C_MEAS, C_BEFORE, C_AFTER, C_TARGET = "#24292f", "#8c959f", "#d1242f", "#0969da"
-_RC = {
-    "font.size": 9,
-    "axes.titlesize": 10,
-    "axes.labelsize": 9,
-    "legend.fontsize": 8,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-}
-
-
-def _png(fig: Figure) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    return buf.getvalue()
-
-
-def _figure(w: float, h: float) -> Figure:
-    return Figure(figsize=(w, h), dpi=DPI, layout="constrained")
-
-
-def _styled(fn: Callable[P, bytes]) -> Callable[P, bytes]:
-    """Run a plot function under the report's rc style (artists read rcParams when made)."""
-
-    @functools.wraps(fn)
-    def wrapper(*args: P.args, **kwargs: P.kwargs) -> bytes:
-        with matplotlib.rc_context(_RC):
-            return fn(*args, **kwargs)
-
-    return wrapper
-
-
-def _grid(n: int, ncols: int) -> tuple[int, int]:
-    ncols = max(1, min(ncols, n))
-    return math.ceil(n / ncols), ncols
+from .format import bound_position, fmt_num, fmt_unit
+from .plot_style import C_AFTER, C_BEFORE, C_MEAS, C_TARGET, WIDTH, figure, grid, png, styled
 
 
 def sample_rate(t: np.ndarray) -> float:
@@ -73,16 +26,22 @@ def sample_rate(t: np.ndarray) -> float:
     return float(1.0 / np.median(d)) if d.size else 1.0
 
 
-def moving_rms(t: np.ndarray, x: np.ndarray, window_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """RMS over consecutive windows of window_s seconds: (window centres, RMS)."""
+def rms_envelope(t: np.ndarray, x: np.ndarray, window_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """RMS over consecutive windows of window_s seconds (calibration.metrics.moving_rms);
+    non-finite samples are left out of their window's mean: (window centres (s), RMS)."""
     x = np.asarray(x, dtype=float)
     n = max(1, int(round(window_s * sample_rate(t))))
     m = x.size // n
     if m == 0:
         return np.asarray(t[:1], float), np.array([np.sqrt(np.nanmean(x**2))])
-    xs = x[: m * n].reshape(m, n)
-    ts = np.asarray(t[: m * n], float).reshape(m, n)
-    return ts.mean(axis=1), np.sqrt(np.nanmean(xs**2, axis=1))
+    x = x[: m * n]
+    centres = np.asarray(t[: m * n], float).reshape(m, n).mean(axis=1)
+    ok = np.isfinite(x)
+    if ok.all():
+        return centres, moving_rms(x, n)
+    count = ok.reshape(m, n).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return centres, moving_rms(np.where(ok, x, 0.0), n) * np.sqrt(n / count)
 
 
 def readable_zoom(
@@ -115,7 +74,7 @@ def zoom_window(t: np.ndarray, width_s: float) -> tuple[float, float]:
 # -- signals -------------------------------------------------------------------------------------
 
 
-@_styled
+@styled
 def time_series(
     t: np.ndarray,
     channels: Sequence[tuple[str, np.ndarray | None, np.ndarray | None, np.ndarray | None]],
@@ -128,7 +87,7 @@ def time_series(
     zoom_s: the window's width in s (default: about 12 periods of the dominant frequency)."""
     unit = fmt_unit(unit)
     n = len(channels)
-    fig = _figure(WIDTH, 0.4 + 2.1 * n)
+    fig = figure(WIDTH, 0.4 + 2.1 * n)
     gs = fig.add_gridspec(n, 2, width_ratios=[1.0, 1.35])
     t = np.asarray(t, dtype=float)
     if zoom_s is None:
@@ -156,7 +115,7 @@ def time_series(
                 if kind == "zoom":
                     ax.plot(t[zm], sig[zm], label=name, **style)
                 else:
-                    tc, r = moving_rms(t, sig, win)
+                    tc, r = rms_envelope(t, sig, win)
                     ax.plot(tc, r, label=name, **style)
         az.set_title(f"{label}: {b - a:.3g} s window")
         ae.set_title(f"{label}: moving RMS, {win:.2g} s windows, whole record")
@@ -168,10 +127,10 @@ def time_series(
             ae.set_xlabel("time (s)")
         if i == 0:
             az.legend(loc="upper right", ncols=3, frameon=False)
-    return _png(fig)
+    return png(fig)
 
 
-@_styled
+@styled
 def psd_overlay(
     t: np.ndarray,
     channels: Sequence[tuple[str, np.ndarray | None, np.ndarray | None, np.ndarray | None]],
@@ -187,8 +146,8 @@ def psd_overlay(
     unit = fmt_unit(unit)
     fs = sample_rate(t)
     n = len(channels)
-    rows, cols = _grid(n, ncols)
-    fig = _figure(WIDTH, 0.5 + 2.9 * rows)
+    rows, cols = grid(n, ncols)
+    fig = figure(WIDTH, 0.5 + 2.9 * rows)
     axes = fig.subplots(rows, cols, squeeze=False)
     nper = int(min(len(t), 2 ** int(np.ceil(np.log2(max(fs * 4.0, 256))))))
     fmax = fs / 2
@@ -224,7 +183,7 @@ def psd_overlay(
             ax.legend(loc="upper right", frameon=False)
     for k in range(n, rows * cols):
         axes[k // cols][k % cols].set_visible(False)
-    return _png(fig)
+    return png(fig)
 
 
 #: decades of PSD shown below the data's peak (the dynamic range of a good accelerometer log)
@@ -256,7 +215,7 @@ def psd_limits(
     return (lo, hi), xhi
 
 
-@_styled
+@styled
 def target_bars(
     labels: Sequence[str],
     target: Sequence[float],
@@ -268,7 +227,7 @@ def target_bars(
 ) -> bytes:
     """Grouped bars per item: target (measured or published), simulated before and after."""
     n = len(labels)
-    fig = _figure(min(WIDTH, 2.5 + 0.9 * n), 3.4)
+    fig = figure(min(WIDTH, 2.5 + 0.9 * n), 3.4)
     ax = fig.add_subplot()
     x = np.arange(n)
     w = 0.27
@@ -279,13 +238,13 @@ def target_bars(
     ax.set_ylabel(ylabel)
     ax.grid(axis="x", visible=False)
     ax.legend(frameon=False, ncols=3, loc="upper center", bbox_to_anchor=(0.5, 1.15))
-    return _png(fig)
+    return png(fig)
 
 
 # -- the search ----------------------------------------------------------------------------------
 
 
-@_styled
+@styled
 def convergence(
     index: np.ndarray,
     objective: np.ndarray,
@@ -298,7 +257,7 @@ def convergence(
     index = np.asarray(index, dtype=float)
     obj = np.asarray(objective, dtype=float)
     ok = np.asarray(ok, dtype=bool) & np.isfinite(obj) & (obj > 0)
-    fig = _figure(WIDTH, 3.6)
+    fig = figure(WIDTH, 3.6)
     ax = fig.add_subplot()
     if ok.any():
         ax.scatter(index[ok], obj[ok], s=9, color=C_BEFORE, alpha=0.7, label="evaluation", lw=0)
@@ -322,10 +281,10 @@ def convergence(
     ax.set_xlabel("evaluation index")
     ax.set_ylabel(f"objective ({metric})" if metric else "objective")
     ax.legend(frameon=False, loc="upper right")
-    return _png(fig)
+    return png(fig)
 
 
-@_styled
+@styled
 def parameter_traces(
     index: np.ndarray,
     values: Mapping[str, np.ndarray],
@@ -337,8 +296,8 @@ def parameter_traces(
 ) -> bytes:
     """Each parameter's value per evaluation (log y for log-scale ones), bounds dashed."""
     names = list(values)
-    rows, cols = _grid(len(names), ncols)
-    fig = _figure(WIDTH, 0.4 + 2.3 * rows)
+    rows, cols = grid(len(names), ncols)
+    fig = figure(WIDTH, 0.4 + 2.3 * rows)
     axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
     for k, name in enumerate(names):
         ax = axes[k // cols][k % cols]
@@ -359,10 +318,10 @@ def parameter_traces(
             ax.legend(frameon=False, loc="upper right")
     for k in range(len(names), rows * cols):
         axes[k // cols][k % cols].set_visible(False)
-    return _png(fig)
+    return png(fig)
 
 
-@_styled
+@styled
 def parameter_positions(
     names: Sequence[str],
     value: Sequence[float],
@@ -375,7 +334,7 @@ def parameter_positions(
     """Each parameter's calibrated (and initial) value as a position within its bounds, with its
     95 % interval (SI [lo, hi] or None per parameter) as a band."""
     n = len(names)
-    fig = _figure(WIDTH * 0.8, 0.8 + 0.42 * n)
+    fig = figure(WIDTH * 0.8, 0.8 + 0.42 * n)
     ax = fig.add_subplot()
     y = np.arange(n)[::-1]
     ivs = list(intervals) if intervals is not None else [None] * n
@@ -413,19 +372,19 @@ def parameter_positions(
     ax.grid(axis="y", visible=False)
     for s in ("left", "bottom"):
         ax.spines[s].set_visible(False)
-    return _png(fig)
+    return png(fig)
 
 
 _CORR = LinearSegmentedColormap.from_list("corr", ["#0550ae", "#f6f8fa", "#cf222e"])
 
 
-@_styled
+@styled
 def correlation_heatmap(names: Sequence[str], corr: np.ndarray) -> bytes:
     """The parameter correlation matrix, annotated; undefined entries grey."""
     c = np.asarray(corr, dtype=float)
     n = len(names)
     side = min(7.5, 1.8 + 0.62 * n)
-    fig = _figure(side + 1.2, side)
+    fig = figure(side + 1.2, side)
     ax = fig.add_subplot()
     cmap = _CORR.with_extremes(bad="#d0d7de")
     im = ax.imshow(np.ma.masked_invalid(c), cmap=cmap, vmin=-1, vmax=1)
@@ -448,10 +407,10 @@ def correlation_heatmap(names: Sequence[str], corr: np.ndarray) -> bytes:
     ax.grid(False)
     fig.colorbar(im, ax=ax, shrink=0.8, label="correlation")
     ax.set_title("parameter correlation (Gauss-Newton covariance at the optimum)")
-    return _png(fig)
+    return png(fig)
 
 
-@_styled
+@styled
 def corner_plot(
     names: Sequence[str],
     samples_si: np.ndarray,
@@ -468,7 +427,7 @@ def corner_plot(
     sc = list(scales) if scales is not None else ["linear"] * n
     logs = [s == "log" and bool(np.all(x[:, j] > 0)) for j, s in enumerate(sc)]
     side = min(WIDTH, 1.2 + 2.2 * n)
-    fig = _figure(side, side)
+    fig = figure(side, side)
     axes = fig.subplots(n, n, squeeze=False)
     nb = int(np.clip(np.sqrt(x.shape[0]) / 2, 10, 40))
 
@@ -519,52 +478,4 @@ def corner_plot(
         f"posterior samples ({x.shape[0]}): 2.5 / 50 / 97.5 % quantiles"
         + (", red: reference values" if truths is not None else "")
     )
-    return _png(fig)
-
-
-# -- batch ---------------------------------------------------------------------------------------
-
-
-@_styled
-def drift(df: pd.DataFrame, *, ncols: int = 2) -> bytes:
-    """Each parameter's calibrated value over the logs (with lower/upper when given);
-    flagged logs in red. df: log, [log_time], parameter, value, [lower, upper], [flagged]."""
-    params = list(dict.fromkeys(df["parameter"].astype(str)))
-    rows, cols = _grid(len(params), ncols)
-    fig = _figure(WIDTH, 0.6 + 2.6 * rows)
-    axes = fig.subplots(rows, cols, squeeze=False)
-    use_time = False
-    if "log_time" in df:
-        tt = pd.to_datetime(df["log_time"], errors="coerce", utc=True)
-        use_time = bool(tt.notna().all())
-    for k, p in enumerate(params):
-        ax = axes[k // cols][k % cols]
-        d = df[df["parameter"].astype(str) == p]
-        if use_time:
-            x = pd.to_datetime(d["log_time"], utc=True).dt.tz_localize(None).to_numpy()
-        else:
-            x = np.arange(len(d))
-        v = pd.to_numeric(d["value"], errors="coerce").to_numpy(float)
-        ax.plot(x, v, "-o", color=C_TARGET, ms=4, lw=1)
-        if {"lower", "upper"} <= set(d.columns):
-            lo = pd.to_numeric(d["lower"], errors="coerce").to_numpy(float)
-            hi = pd.to_numeric(d["upper"], errors="coerce").to_numpy(float)
-            if np.isfinite(lo).any() and np.isfinite(hi).any():
-                ax.fill_between(x, lo, hi, color=C_TARGET, alpha=0.15, lw=0, label="range")
-        if "flagged" in d:
-            fl = d["flagged"].astype(str).str.lower().isin(["1", "true", "yes"]).to_numpy()
-            if fl.any():
-                ax.plot(x[fl], v[fl], "o", color="#cf222e", ms=7, label="flagged")
-                ax.legend(frameon=False)
-        if not use_time:
-            labels = d["log"].astype(str).tolist() if "log" in d else [str(i) for i in x]
-            ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=7)
-            ax.set_xlabel("log")
-        else:
-            ax.set_xlabel("log time")
-            ax.tick_params(axis="x", rotation=30)
-        ax.set_title(p)
-        ax.set_ylabel("value (SI)")
-    for k in range(len(params), rows * cols):
-        axes[k // cols][k % cols].set_visible(False)
-    return _png(fig)
+    return png(fig)

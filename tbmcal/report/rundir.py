@@ -22,11 +22,20 @@ import pandas as pd
 
 from tbmcal.data.units import G0
 from tbmcal.exceptions import DataError
+from tbmcal.rundir_schema import (
+    BATCH_FILES,
+    CALIBRATED_YAML,
+    DRIFT_CSV,
+    ERRORS_CSV,
+    FIT_JSON,
+    HISTORY_CSV,
+    RUN_FILES,
+    SIGNALS_CSV,
+    SUMMARY_CSV,
+    history_parameters,
+)
 
-#: the files a finished fit writes (fit.json first: it says what the run is)
-RUN_FILES = ("fit.json", "errors.csv", "history.csv", "signals.csv", "calibrated.yaml")
-BATCH_FILES = ("summary.csv", "drift.csv")
-_HISTORY_FIXED = {"index", "batch", "objective", "status", "best", "elapsed_s", "residuals"}
+__all__ = ["BATCH_FILES", "RUN_FILES", "RunData", "finite", "load_run"]
 
 
 @dataclass
@@ -34,6 +43,7 @@ class RunData:
     """Everything a report shows, as read from ``path`` (None/empty where absent)."""
 
     path: Path
+    #: fit.json: a FitRecord (see tbmcal.rundir_schema), a FitState while the fit runs
     fit: dict[str, Any] = field(default_factory=dict)
     errors: pd.DataFrame | None = None
     history: pd.DataFrame | None = None
@@ -91,11 +101,7 @@ class RunData:
 
     def history_parameters(self) -> list[str]:
         """Calibrated parameter columns of history.csv (physical values), in file order."""
-        if self.history is None:
-            return []
-        return [
-            c for c in self.history.columns if c not in _HISTORY_FIXED and not c.startswith("unit.")
-        ]
+        return [] if self.history is None else history_parameters(self.history.columns)
 
     def parameter_scale(self, name: str) -> str:
         """linear | log: from fit.json, else log when the explored values span a decade."""
@@ -164,22 +170,22 @@ def load_run(run_dir: str | Path) -> RunData:
     if not path.is_dir():
         raise DataError("expected a run directory, found a file", file=str(path))
     data = RunData(path=path)
-    is_batch = any((path / f).exists() for f in BATCH_FILES) and not (path / "fit.json").exists()
+    is_batch = any((path / f).exists() for f in BATCH_FILES) and not (path / FIT_JSON).exists()
     if is_batch:
-        data.summary = _read_csv(path / "summary.csv", data)
-        data.drift = _read_csv(path / "drift.csv", data)
-        data.runs = sorted(p.parent for p in path.glob("*/fit.json"))
+        data.summary = _read_csv(path / SUMMARY_CSV, data)
+        data.drift = _read_csv(path / DRIFT_CSV, data)
+        data.runs = sorted(p.parent for p in path.glob(f"*/{FIT_JSON}"))
         return data
     from tbmcal._lock import LOCK_NAME, holder, read_lock
 
     data.holder = holder(path)  # before fit.json: a run that finishes meanwhile reads as done
     if data.holder is None:
         data.stale_lock = read_lock(path / LOCK_NAME) or None
-    data.fit = _read_json(path / "fit.json", data)
-    data.errors = _read_csv(path / "errors.csv", data)
-    data.history = _read_csv(path / "history.csv", data)
-    data.signals = _read_csv(path / "signals.csv", data)
-    data.calibrated = _read_yaml(path / "calibrated.yaml", data)
+    data.fit = _read_json(path / FIT_JSON, data)
+    data.errors = _read_csv(path / ERRORS_CSV, data)
+    data.history = _read_csv(path / HISTORY_CSV, data)
+    data.signals = _read_csv(path / SIGNALS_CSV, data)
+    data.calibrated = _read_yaml(path / CALIBRATED_YAML, data)
     if data.errors is None and data.fit.get("errors"):
         data.errors = pd.DataFrame(data.fit["errors"])
     return data

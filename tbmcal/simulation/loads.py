@@ -2,7 +2,9 @@
 
 ``generate_loads(spec, t)`` maps DOF names (``cutterhead.x`` … ``cutterhead.rz``,
 ``motor_1.rz`` …) to force (N) and moment (N·m) series on the uniform time grid ``t`` (s),
-deterministic for a given ``seed``. Two modes (docs/templates.md, "Cutterhead loads"):
+deterministic for a given ``seed``; ``spec`` is the config entry read once by
+:func:`~tbmcal.simulation.load_specs.cutterhead_spec`. Two modes (docs/templates.md,
+"Cutterhead loads"):
 
 - ``cutters`` (default): every disc cutter of a layout gets its CSM force (Rostami, [E]) from
   the rock strength and the penetration, a band-limited chipping fluctuation and occasional
@@ -37,10 +39,16 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_float, as_int, as_str, check_keys
 from ..exceptions import ConfigError
-
-COMPONENTS = ("x", "y", "z", "rx", "ry", "rz")
+from .load_specs import (
+    COMPONENTS,
+    ActuatorImpacts,
+    Composite,
+    CutterheadLoads,
+    CutterLoads,
+    Layout,
+    StatisticalLoads,
+)
 
 #: [A] table 4, class II rock: penetration (mm/rev) → RMS of torque (kN·m), axial (kN), lateral
 #: (kN), longitudinal (kN), lateral overturning (kN·m), longitudinal overturning (kN·m).
@@ -64,53 +72,9 @@ RMS_KEYS = {
     "overturning_y_knm": ("ry", 1e3),
     "overturning_x_knm": ("rx", 1e3),
 }
-TORQUE_LAW = (212.9, 1659.0)  # [A] eq. 9: T_L = a·p + b, kN·m with p in mm/rev
 #: the generator's own grid runs at (a power of two at or above) this many times the band's
 #: upper edge, independent of the model step (own_grid)
 OWN_RATE_FACTOR = 16.0
-#: the highest band edge the generator synthesises (its own grid then runs at 8192 Hz)
-MAX_BAND_HZ = 500.0
-
-COMMON_KEYS = (
-    "generator",
-    "mode",
-    "penetration_mm",
-    "rpm",
-    "seed",
-    "body",
-    "components",
-    "motors",
-    "motor_dofs",
-    "ring_teeth",
-    "pinion_teeth",
-    "reducer_ratio",
-    "gear_efficiency",
-    "motor_balance",
-    "motor_ripple",
-    "load_scale",
-    "include_mean",
-    "ramp_s",
-    "band_hz",
-)
-CUTTER_KEYS = ("rock", "layout", "cutter", "fluctuation", "impacts", "composite", "face_offset_m")
-STAT_KEYS = ("rms", "torque_law", "fluctuation", "periodic_share")
-ROCK_KEYS = ("ucs_mpa", "tensile_mpa")
-LAYOUT_KEYS = ("count", "face_radius_m", "arms", "twist_deg", "radii_m", "angles_deg")
-CUTTER_GEOM_KEYS = ("radius_m", "tip_width_m", "spacing_m", "c", "psi")
-IMPACT_KEYS = ("rate_hz", "factor", "duration_s")
-COMPOSITE_KEYS = (
-    "interface_m",
-    "soft_share",
-    "direction_deg",
-    "soft_ucs_mpa",
-    "soft_tensile_mpa",
-    "hard_coefficient",
-)
-
-# defaults: class II rock (BQ 451-550, UCS ~100 MPa), 19-inch cutters, 8.53 m head
-DEFAULT_ROCK = {"ucs_mpa": 100.0, "tensile_mpa": 8.0}
-DEFAULT_CUTTER = {"radius_m": 0.2413, "tip_width_m": 0.019, "c": 2.12, "psi": 0.2}
-DEFAULT_LAYOUT = {"count": 55, "face_radius_m": 4.265, "arms": 6, "twist_deg": 30.0}
 
 
 def csm_forces(
@@ -152,43 +116,29 @@ def table4_rms(penetration_mm: float) -> dict[str, float]:
     }
 
 
-def gear_ratio(spec: Mapping[str, Any], key: str) -> float:
-    """Cutterhead torque per unit motor torque: reducer × ring/pinion teeth × efficiency."""
-    zr = as_int(spec.get("ring_teeth", 174), f"{key}.ring_teeth", minimum=1)
-    zp = as_int(spec.get("pinion_teeth", 14), f"{key}.pinion_teeth", minimum=1)
-    red = as_float(spec.get("reducer_ratio", 22.0), f"{key}.reducer_ratio", positive=True)
-    eta = as_float(spec.get("gear_efficiency", 1.0), f"{key}.gear_efficiency", positive=True)
-    if eta > 1:
-        raise ConfigError(f"must be <= 1, found {eta}", key=f"{key}.gear_efficiency")
-    return red * zr / zp * eta
-
-
 def generate_loads(
-    spec: Mapping[str, Any], t: np.ndarray, *, key: str = "excitation[0]"
+    spec: CutterheadLoads, t: np.ndarray, *, key: str = "excitation[0]"
 ) -> dict[str, np.ndarray]:
     """Cutterhead (and motor) loads on the time grid ``t`` (s): DOF name → series (N, N·m),
     the linear interpolant of :func:`generate_loads_own` at ``t``.
 
-    ``spec`` keys: see docs/templates.md ("Cutterhead loads"). Raises ConfigError naming
-    ``<key>.<field>`` for a bad spec.
+    ``spec``: a read entry (:func:`~tbmcal.simulation.load_specs.cutterhead_spec`; keys in
+    docs/templates.md, "Cutterhead loads"). Raises ConfigError naming ``<key>.<field>`` for a
+    composite interface that misses the face or cutters that do not fit on it.
     """
     times, own = generate_loads_own(spec, t, key=key)
     return {d: np.interp(t, times, v) for d, v in own.items()}
 
 
 def generate_loads_own(
-    spec: Mapping[str, Any], t: np.ndarray, *, key: str = "excitation[0]"
+    spec: CutterheadLoads, t: np.ndarray, *, key: str = "excitation[0]"
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The loads of :func:`generate_loads` on the generator's own grid (:func:`own_grid`,
     from t[0] to the first sample at or after t[-1]): (times (s), DOF name → series). The
     exact integrator takes them at this resolution (a 5 ms model grid would drop the 60-80 Hz
     content of the default band)."""
-    if not isinstance(spec, Mapping):
-        raise ConfigError(f"expected a mapping, found {spec!r}", key=key)
-    mode = as_str(spec.get("mode", "cutters"), f"{key}.mode")
-    if mode not in ("cutters", "statistical"):
-        raise ConfigError(f"unknown mode '{mode}'; valid: cutters, statistical", key=f"{key}.mode")
-    check_keys(spec, key, COMMON_KEYS + (CUTTER_KEYS if mode == "cutters" else STAT_KEYS))
+    if not isinstance(spec, CutterLoads | StatisticalLoads):
+        raise TypeError(f"expected a cutterhead_loads spec (cutterhead_spec), found {spec!r}")
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 4:
         raise ValueError(f"the time grid needs at least 4 samples, found shape {t.shape}")
@@ -196,31 +146,9 @@ def generate_loads_own(
     if dt <= 0 or not np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12):
         raise ValueError("the time grid must be uniform and increasing")
 
-    p_mm = as_float(spec.get("penetration_mm", 5.0), f"{key}.penetration_mm", positive=True)
-    rpm = as_float(spec.get("rpm", 5.0), f"{key}.rpm", positive=True)
-    seed = as_int(spec.get("seed", 0), f"{key}.seed", minimum=0)
-    body = as_str(spec.get("body", "cutterhead"), f"{key}.body")
-    comps = spec.get("components", list(COMPONENTS))
-    if not isinstance(comps, list) or any(c not in COMPONENTS for c in comps):
-        raise ConfigError(
-            f"expected a list of {', '.join(COMPONENTS)}, found {comps!r}", key=f"{key}.components"
-        )
-    motor_dofs = _motor_dofs(spec, key)
-    scale = as_float(spec.get("load_scale", 1.0), f"{key}.load_scale", nonnegative=True)
-    include_mean = spec.get("include_mean", True)
-    if not isinstance(include_mean, bool):
-        raise ConfigError(
-            f"expected true or false, found {include_mean!r}", key=f"{key}.include_mean"
-        )
-    ramp_s = as_float(spec.get("ramp_s", 1.0), f"{key}.ramp_s", nonnegative=True)
-    band = _band(spec.get("band_hz", [0.2, 80.0]), f"{key}.band_hz")
-    if band[1] > MAX_BAND_HZ:
-        raise ConfigError(
-            f"the generator synthesises up to {MAX_BAND_HZ:g} Hz, found {band[1]:g}",
-            key=f"{key}.band_hz",
-        )
-    omega = 2.0 * math.pi * rpm / 60.0
-    rng = np.random.default_rng(seed)
+    band, ramp_s = spec.band_hz, spec.ramp_s
+    omega = 2.0 * math.pi * spec.rpm / 60.0
+    rng = np.random.default_rng(spec.seed)
     tau = t - t[0]
     # the generator's own time base (see own_grid): the same series whatever the model step;
     # only content above the model grid's Nyquist frequency, which it cannot carry, is left out
@@ -230,20 +158,20 @@ def generate_loads_own(
     inside = tau_g <= tau[-1] * (1.0 + 1e-12)  # the overhang to the whole second is not used
     steady = inside & (tau_g >= ramp_s) if tau[-1] > ramp_s else inside
 
-    if mode == "cutters":
-        loads = _cutter_loads(spec, tau_g, dt_g, p_mm, omega, band_g, rng, key)
+    if isinstance(spec, CutterLoads):
+        loads = _cutter_loads(spec, tau_g, dt_g, omega, band_g, rng, key)
     else:
-        loads = _statistical_loads(spec, tau_g, dt_g, p_mm, omega, band_g, rng, steady, key)
-    if not include_mean:
+        loads = _statistical_loads(spec, tau_g, dt_g, omega, band_g, rng, steady)
+    if not spec.include_mean:
         loads = {c: v - v[steady].mean() for c, v in loads.items()}
     ramp = _ramp(tau_g, ramp_s)
     loads = {c: v * ramp for c, v in loads.items()}
 
-    own = {f"{body}.{c}": scale * loads[c] for c in comps}
+    scale = spec.load_scale
+    own = {f"{spec.body}.{c}": scale * loads[c] for c in spec.components}
+    motor_dofs = spec.motor_dof_names
     if motor_dofs:
-        torques = _motor_torques(
-            spec, loads["rz"], ramp, steady, dt_g, band_g, motor_dofs, rng, key, include_mean
-        )
+        torques = _motor_torques(spec, loads["rz"], ramp, steady, dt_g, band_g, motor_dofs, rng)
         own.update({d: scale * torques[d] for d in motor_dofs})
     stop = int(np.searchsorted(tau_g, tau[-1] * (1.0 - 1e-12))) + 1
     return t[0] + tau_g[:stop], {d: v[:stop] for d, v in own.items()}
@@ -264,32 +192,6 @@ def own_grid(span_s: float, band_hi_hz: float) -> np.ndarray:
 
 
 # -- helpers ------------------------------------------------------------------------------
-
-
-def _motor_dofs(spec: Mapping[str, Any], key: str) -> list[str]:
-    if "motor_dofs" in spec:
-        if "motors" in spec:
-            raise ConfigError("give motors (a count) or motor_dofs (names), not both", key=key)
-        dofs = spec["motor_dofs"]
-        if not isinstance(dofs, list) or any(not isinstance(d, str) or "." not in d for d in dofs):
-            raise ConfigError(
-                f"expected a list of 'body.rz' names, found {dofs!r}", key=f"{key}.motor_dofs"
-            )
-        return list(dofs)
-    n = spec.get("motors", 8)
-    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
-        raise ConfigError(f"expected a motor count >= 0, found {n!r}", key=f"{key}.motors")
-    return [f"motor_{i}.rz" for i in range(1, n + 1)]
-
-
-def _band(value: Any, key: str) -> tuple[float, float]:
-    if not isinstance(value, list | tuple) or len(value) != 2:
-        raise ConfigError(f"expected [low_hz, high_hz], found {value!r}", key=key)
-    lo = as_float(value[0], f"{key}[0]", nonnegative=True)
-    hi = as_float(value[1], f"{key}[1]", positive=True)
-    if hi <= lo:
-        raise ConfigError(f"need low < high, found {value!r}", key=key)
-    return lo, hi
 
 
 def _ramp(tau: np.ndarray, ramp_s: float) -> np.ndarray:
@@ -315,95 +217,43 @@ def band_noise(
     return x / np.where(std > 0, std, 1.0)
 
 
-def _sub(spec: Mapping[str, Any], name: str, allowed: tuple, key: str) -> Mapping[str, Any]:
-    d = spec.get(name) or {}
-    check_keys(d, f"{key}.{name}", allowed)
-    return d
-
-
-def _layout(spec: Mapping[str, Any], key: str, spacing: float | None) -> tuple:
-    lay = _sub(spec, "layout", LAYOUT_KEYS, key)
-    k = f"{key}.layout"
-    if "radii_m" in lay or "angles_deg" in lay:
-        radii, angles = lay.get("radii_m"), lay.get("angles_deg")
-        if not isinstance(radii, list) or not isinstance(angles, list) or not radii:
-            raise ConfigError("give both radii_m and angles_deg as lists", key=k)
-        if len(radii) != len(angles):
-            raise ConfigError(f"radii_m has {len(radii)} entries, angles_deg {len(angles)}", key=k)
-        r = np.array(
-            [as_float(x, f"{k}.radii_m[{i}]", nonnegative=True) for i, x in enumerate(radii)]
-        )
-        a = np.radians([as_float(x, f"{k}.angles_deg[{i}]") for i, x in enumerate(angles)])
+def _layout(lay: Layout, key: str, spacing: float | None) -> tuple:
+    """(radii (m), angles (rad), spacing (m)) of the cutters."""
+    if lay.radii_m is not None and lay.angles_deg is not None:
+        r = np.array(lay.radii_m)
+        a = np.radians(lay.angles_deg)
         s = spacing if spacing is not None else float(np.median(np.diff(np.sort(r))))
         return r, a, max(s, 1e-3)
-    n = as_int(lay.get("count", DEFAULT_LAYOUT["count"]), f"{k}.count", minimum=1)
-    big_r = as_float(
-        lay.get("face_radius_m", DEFAULT_LAYOUT["face_radius_m"]),
-        f"{k}.face_radius_m",
-        positive=True,
-    )
-    arms = as_int(lay.get("arms", DEFAULT_LAYOUT["arms"]), f"{k}.arms", minimum=1)
-    twist = as_float(lay.get("twist_deg", DEFAULT_LAYOUT["twist_deg"]), f"{k}.twist_deg")
+    n, big_r, arms = lay.count, lay.face_radius_m, lay.arms
     s = big_r / n if spacing is None else spacing
     r = (np.arange(n) + 0.5) * s
     if r[-1] > big_r + 1e-9:
-        raise ConfigError(f"{n} cutters at {s} m spacing do not fit in radius {big_r} m", key=k)
+        raise ConfigError(
+            f"{n} cutters at {s} m spacing do not fit in radius {big_r} m", key=f"{key}.layout"
+        )
     # multi-arm spiral: consecutive cutters on consecutive arms, each arm twisted with radius
-    a = 2.0 * np.pi * (np.arange(n) % arms) / arms + np.radians(twist) * r / big_r
+    a = 2.0 * np.pi * (np.arange(n) % arms) / arms + np.radians(lay.twist_deg) * r / big_r
     return r, a, s
 
 
-def _cutter_loads(spec, tau, dt, p_mm, omega, band, rng, key) -> dict[str, np.ndarray]:
-    rock = _sub(spec, "rock", ROCK_KEYS, key)
-    ucs = (
-        as_float(rock.get("ucs_mpa", DEFAULT_ROCK["ucs_mpa"]), f"{key}.rock.ucs_mpa", positive=True)
-        * 1e6
-    )
-    sig_t = (
-        as_float(
-            rock.get("tensile_mpa", DEFAULT_ROCK["tensile_mpa"]),
-            f"{key}.rock.tensile_mpa",
-            positive=True,
-        )
-        * 1e6
-    )
-    cut = _sub(spec, "cutter", CUTTER_GEOM_KEYS, key)
-    ck = f"{key}.cutter"
-    radius = as_float(
-        cut.get("radius_m", DEFAULT_CUTTER["radius_m"]), f"{ck}.radius_m", positive=True
-    )
-    tip = as_float(
-        cut.get("tip_width_m", DEFAULT_CUTTER["tip_width_m"]), f"{ck}.tip_width_m", positive=True
-    )
-    c = as_float(cut.get("c", DEFAULT_CUTTER["c"]), f"{ck}.c", positive=True)
-    psi = as_float(cut.get("psi", DEFAULT_CUTTER["psi"]), f"{ck}.psi")
-    if not -0.2 <= psi <= 0.2:
-        raise ConfigError(f"psi must be in [-0.2, 0.2], found {psi}", key=f"{ck}.psi")
-    spacing = None
-    if "spacing_m" in cut:
-        spacing = as_float(cut["spacing_m"], f"{ck}.spacing_m", positive=True)
-    p = p_mm / 1000.0
-    if p >= radius:
-        raise ConfigError(
-            f"penetration {p_mm} mm/rev must be below the cutter radius",
-            key=f"{key}.penetration_mm",
-        )
-    r, a0, s = _layout(spec, key, spacing)
+def _cutter_loads(spec: CutterLoads, tau, dt, omega, band, rng, key) -> dict[str, np.ndarray]:
+    ucs = spec.rock.ucs_mpa * 1e6
+    sig_t = spec.rock.tensile_mpa * 1e6
+    cut = spec.cutter
+    radius, tip, c, psi = cut.radius_m, cut.tip_width_m, cut.c, cut.psi
+    p = spec.penetration_mm / 1000.0
+    r, a0, s = _layout(spec.layout, key, cut.spacing_m)
     n_cut = r.size
     _, fn_hard, fr_hard = csm_forces(ucs, sig_t, p, radius, tip, s, c, psi)
 
-    fluct = as_float(spec.get("fluctuation", 0.35), f"{key}.fluctuation", nonnegative=True)
-    imp = _sub(spec, "impacts", IMPACT_KEYS, key)
-    rate = as_float(imp.get("rate_hz", 0.2), f"{key}.impacts.rate_hz", nonnegative=True)
-    factor = as_float(imp.get("factor", 2.0), f"{key}.impacts.factor", nonnegative=True)
-    dur = as_float(imp.get("duration_s", 0.02), f"{key}.impacts.duration_s", positive=True)
-    d_face = as_float(spec.get("face_offset_m", 0.8), f"{key}.face_offset_m")
+    fluct = spec.fluctuation
+    rate, factor, dur = spec.impacts.rate_hz, spec.impacts.factor, spec.impacts.duration_s
+    d_face = spec.face_offset_m
 
     # composite face: soft rock beyond a straight interface at distance d from the centre
-    comp = spec.get("composite")
     soft = None
-    if comp is not None:
-        soft = _composite(comp, r.max(), key, ucs, sig_t, p, radius, tip, s, c, psi)
+    if spec.composite is not None:
+        soft = _composite(spec.composite, r.max(), key, p, radius, tip, s, c, psi)
 
     n = tau.size
     # impacts: Poisson arrivals, each on a random cutter, half-sine pulse of `dur`
@@ -445,31 +295,20 @@ def _cutter_loads(spec, tau, dt, p_mm, omega, band, rng, key) -> dict[str, np.nd
     return out
 
 
-def _composite(comp, face_r, key, ucs, sig_t, p, radius, tip, s, c, psi) -> tuple:
-    k = f"{key}.composite"
-    check_keys(comp, k, COMPOSITE_KEYS)
-    if ("interface_m" in comp) == ("soft_share" in comp):
-        raise ConfigError("give exactly one of interface_m or soft_share", key=k)
-    if "interface_m" in comp:
-        dist = as_float(comp["interface_m"], f"{k}.interface_m")
+def _composite(comp: Composite, face_r, key, p, radius, tip, s, c, psi) -> tuple:
+    if comp.interface_m is not None:
+        dist = comp.interface_m
         if abs(dist) >= face_r:
             raise ConfigError(
                 f"the interface must cross the face (|d| < {face_r:.3f} m), found {dist}",
-                key=f"{k}.interface_m",
+                key=f"{key}.composite.interface_m",
             )
     else:
-        share = as_float(comp["soft_share"], f"{k}.soft_share")
-        if not 0.0 < share < 1.0:
-            raise ConfigError(f"must be in (0, 1), found {share}", key=f"{k}.soft_share")
-        dist = face_r * _interface_for_share(share)
-    direction = math.radians(as_float(comp.get("direction_deg", 90.0), f"{k}.direction_deg"))
-    soft_ucs = as_float(comp.get("soft_ucs_mpa", 60.0), f"{k}.soft_ucs_mpa", positive=True)
-    soft_t = as_float(
-        comp.get("soft_tensile_mpa", soft_ucs / 12.5), f"{k}.soft_tensile_mpa", positive=True
-    )
-    coef = as_float(comp.get("hard_coefficient", 1.2438), f"{k}.hard_coefficient", positive=True)
+        dist = face_r * _interface_for_share(comp.soft_share)
+    direction = math.radians(comp.direction_deg)
+    soft_ucs, soft_t = comp.soft_ucs_mpa, comp.soft_tensile
     _, fn_soft, fr_soft = csm_forces(soft_ucs * 1e6, soft_t * 1e6, p, radius, tip, s, c, psi)
-    return math.cos(direction), math.sin(direction), dist, coef, fn_soft, fr_soft
+    return math.cos(direction), math.sin(direction), dist, comp.hard_coefficient, fn_soft, fr_soft
 
 
 def _interface_for_share(share: float) -> float:
@@ -489,35 +328,13 @@ def _interface_for_share(share: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def _statistical_loads(spec, tau, dt, p_mm, omega, band, rng, steady, key) -> dict:
-    rms_in = _sub(spec, "rms", tuple(RMS_KEYS), key)
-    given = {name: as_float(v, f"{key}.rms.{name}", nonnegative=True) for name, v in rms_in.items()}
-    law = spec.get("torque_law", False)
-    if law is not False:
-        if law is True:
-            a, b = TORQUE_LAW
-        else:
-            check_keys(law, f"{key}.torque_law", ("a_knm", "b_knm"))
-            a = as_float(law.get("a_knm", TORQUE_LAW[0]), f"{key}.torque_law.a_knm")
-            b = as_float(law.get("b_knm", TORQUE_LAW[1]), f"{key}.torque_law.b_knm")
-        if "torque_knm" in given:
-            raise ConfigError(
-                "give rms.torque_knm or torque_law, not both", key=f"{key}.torque_law"
-            )
-    missing = [k for k in RMS_KEYS if k not in given and not (k == "torque_knm" and law)]
-    if missing and not 3.0 <= p_mm <= 7.0:
-        raise ConfigError(
-            f"[A] table 4 covers 3-7 mm/rev, found {p_mm}; give rms values for "
-            + ", ".join(missing),
-            key=f"{key}.penetration_mm",
-        )
+def _statistical_loads(spec: StatisticalLoads, tau, dt, omega, band, rng, steady) -> dict:
+    p_mm, law = spec.penetration_mm, spec.torque_law
+    if law is not None:
+        a, b = law.a_knm, law.b_knm
     table = table4_rms(p_mm)
-    fl = _sub(spec, "fluctuation", ("torque", "axial"), key)
-    f_t = as_float(fl.get("torque", 0.03), f"{key}.fluctuation.torque", nonnegative=True)
-    f_a = as_float(fl.get("axial", 0.09), f"{key}.fluctuation.axial", nonnegative=True)
-    share = as_float(spec.get("periodic_share", 0.3), f"{key}.periodic_share", nonnegative=True)
-    if share > 1:
-        raise ConfigError(f"must be in [0, 1], found {share}", key=f"{key}.periodic_share")
+    f_t, f_a = spec.fluctuation.torque, spec.fluctuation.axial
+    share = spec.periodic_share
 
     n = tau.size
     noise = band_noise(rng, n, dt, band, 6)
@@ -535,32 +352,27 @@ def _statistical_loads(spec, tau, dt, p_mm, omega, band, rng, steady, key) -> di
 
     out = {}
     for i, (name, (comp, unit)) in enumerate(RMS_KEYS.items()):
-        if name == "torque_knm" and law:
+        given = getattr(spec.rms, name)
+        rms = (table[name] if given is None else given) * unit
+        if name == "torque_knm" and law is not None:
             mean = (a * p_mm + b) * unit
             out[comp] = -(mean + fluctuation(i, f_t * mean, 0.0))
         elif name in ("torque_knm", "axial_kn"):
             f = f_t if name == "torque_knm" else f_a
-            rms = given.get(name, table[name]) * unit
             mean = rms / math.sqrt(1.0 + f * f)  # RMS of table 4 includes the mean
             out[comp] = -(mean + fluctuation(i, f * mean, 0.0))
         else:
-            rms = given.get(name, table[name]) * unit
             # x and y (rx and ry) parts of a rotating imbalance are 90° apart
             out[comp] = fluctuation(i, rms, 0.0 if comp in ("x", "rx") else -np.pi / 2)
     return out
 
 
 def _motor_torques(
-    spec, load_rz, ramp, steady, dt, band, motor_dofs, rng, key, include_mean
+    spec: CutterheadLoads, load_rz, ramp, steady, dt, band, motor_dofs, rng
 ) -> dict[str, np.ndarray]:
     """Motor torques (N·m, +rz) balancing the load torque through the gear train."""
-    g = gear_ratio(spec, key)
-    how = as_str(spec.get("motor_balance", "mean"), f"{key}.motor_balance")
-    if how not in ("mean", "instantaneous"):
-        raise ConfigError(
-            f"unknown motor_balance '{how}'; valid: mean, instantaneous", key=f"{key}.motor_balance"
-        )
-    ripple = as_float(spec.get("motor_ripple", 0.01), f"{key}.motor_ripple", nonnegative=True)
+    g = spec.gear_ratio
+    how, ripple, include_mean = spec.motor_balance, spec.motor_ripple, spec.include_mean
     nm = len(motor_dofs)
     if how == "mean":
         unramped = np.divide(load_rz, ramp, out=np.zeros_like(load_rz), where=ramp > 0)
@@ -575,17 +387,6 @@ def _motor_torques(
 
 # -- actuator impacts ---------------------------------------------------------------------
 
-#: the ``actuator_impacts`` generator's keys
-IMPACT_GENERATOR_KEYS = (
-    "body",
-    "seed",
-    "rate_hz",
-    "duration_s",
-    "spread",
-    "axial_kn",
-    "horizontal_kn",
-    "load_scale",
-)
 #: actuator direction → (its peak-force key, the DOF component it loads, the force's sign)
 ACTUATORS = {"axial": ("axial_kn", "z", -1.0), "horizontal": ("horizontal_kn", "x", 1.0)}
 
@@ -600,19 +401,18 @@ def impact_levels(spec: Mapping[str, Any]) -> dict[str, str]:
     return {f"impact_{name}_kn": k for name, (k, _, _) in ACTUATORS.items() if k in spec}
 
 
-def impact_dof_levels(spec: Mapping[str, Any]) -> dict[str, tuple[str, float]]:
-    """The DOF each actuator of a (validated) ``actuator_impacts`` entry loads → (its level's
-    name, the entry's value in kN)."""
-    body = spec.get("body", "cutterhead")
+def impact_dof_levels(spec: ActuatorImpacts) -> dict[str, tuple[str, float]]:
+    """The DOF each actuator of an ``actuator_impacts`` spec loads → (its level's name, the
+    spec's value in kN)."""
     return {
-        f"{body}.{comp}": (f"impact_{name}_kn", float(spec[k]))
+        f"{spec.body}.{comp}": (f"impact_{name}_kn", getattr(spec, k))
         for name, (k, comp, _) in ACTUATORS.items()
-        if k in spec
+        if getattr(spec, k) is not None
     }
 
 
 def generate_impacts(
-    spec: Mapping[str, Any], t: np.ndarray, *, key: str = "excitation[0]"
+    spec: ActuatorImpacts, t: np.ndarray, *, key: str = "excitation[0]"
 ) -> dict[str, np.ndarray]:
     """Impact loads of hydraulic actuators at the cutterhead (a test bed's excitation), on the
     uniform time grid ``t`` (s): DOF name → force (N).
@@ -626,39 +426,28 @@ def generate_impacts(
     pulses are evaluated at the grid's times, so the load is the same at any step that resolves
     a pulse (``duration_s`` ≥ 2 steps, else a ConfigError).
     """
-    if not isinstance(spec, Mapping):
-        raise ConfigError(f"expected a mapping, found {spec!r}", key=key)
-    check_keys(spec, key, IMPACT_GENERATOR_KEYS)
-    given = [d for d, (k, _, _) in ACTUATORS.items() if k in spec]
-    if not given:
-        raise ConfigError("give axial_kn, horizontal_kn or both (peak force, kN)", key=key)
+    if not isinstance(spec, ActuatorImpacts):
+        raise TypeError(f"expected an actuator_impacts spec (impacts_spec), found {spec!r}")
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 4:
         raise ValueError(f"the time grid needs at least 4 samples, found shape {t.shape}")
     dt = float(t[1] - t[0])
-    seed = as_int(spec.get("seed", 0), f"{key}.seed", minimum=0)
-    body = as_str(spec.get("body", "cutterhead"), f"{key}.body")
-    rate = as_float(spec.get("rate_hz", 2.0), f"{key}.rate_hz", positive=True)
-    dur = as_float(spec.get("duration_s", 0.02), f"{key}.duration_s", positive=True)
-    spread = as_float(spec.get("spread", 0.5), f"{key}.spread", nonnegative=True)
-    if spread > 1:
-        raise ConfigError(f"must be in [0, 1], found {spread}", key=f"{key}.spread")
+    dur, spread = spec.duration_s, spec.spread
     if dur < 2.0 * dt * (1 - 1e-9):
         raise ConfigError(
             f"a {dur:g} s pulse is not resolved by the model step dt = {dt:g} s: give "
             f"duration_s >= {2 * dt:g} s (two steps) or a smaller model.dt",
             key=f"{key}.duration_s",
         )
-    scale = as_float(spec.get("load_scale", 1.0), f"{key}.load_scale", nonnegative=True)
     tau = t - t[0]
     span = max(1.0, math.ceil(float(tau[-1]) - 1e-9))
     out = {}
-    for i, (name, (k, comp, sign)) in enumerate(ACTUATORS.items()):
-        if name not in given:
+    for i, (k, comp, sign) in enumerate(ACTUATORS.values()):
+        if getattr(spec, k) is None:
             continue
-        level = as_float(spec[k], f"{key}.{k}", positive=True) * 1e3
-        rng = np.random.default_rng([seed, i])
-        n_imp = int(rng.poisson(rate * span))
+        level = getattr(spec, k) * 1e3
+        rng = np.random.default_rng([spec.seed, i])
+        n_imp = int(rng.poisson(spec.rate_hz * span))
         starts = np.sort(rng.uniform(0.0, span, n_imp))
         peaks = level * rng.uniform(1.0 - spread, 1.0 + spread, n_imp)
         f = np.zeros(t.size)
@@ -666,7 +455,7 @@ def generate_impacts(
         hi = np.searchsorted(tau, starts + dur, side="right")
         for t0, a, j0, j1 in zip(starts, peaks, lo, hi, strict=True):
             f[j0:j1] += a * np.sin(np.pi * (tau[j0:j1] - t0) / dur)
-        out[f"{body}.{comp}"] = sign * scale * f
+        out[f"{spec.body}.{comp}"] = sign * spec.load_scale * f
     return out
 
 

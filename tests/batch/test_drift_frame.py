@@ -178,14 +178,14 @@ def _cfg(batch: dict) -> Config:
 def test_threshold_pct_is_a_deprecated_alias():
     from tbmcal.batch_log import _options
 
-    assert _options(_cfg({}), {})["drift_min_pct"] == 0.0
-    assert _options(_cfg({}), {})["drift_z"] == 3.0
-    assert _options(_cfg({"drift_z": 1.96}), {})["drift_z"] == 1.96
+    assert _options(_cfg({}), {}).drift_min_pct == 0.0
+    assert _options(_cfg({}), {}).drift_z == 3.0
+    assert _options(_cfg({"drift_z": 1.96}), {}).drift_z == 1.96
     with pytest.raises(ConfigError, match="batch.drift_z"):
         _options(_cfg({"drift_z": 0}), {})
-    assert _options(_cfg({"drift_min_pct": 4}), {})["drift_min_pct"] == 4.0
+    assert _options(_cfg({"drift_min_pct": 4}), {}).drift_min_pct == 4.0
     with pytest.warns(FutureWarning, match="drift_min_pct"):
-        assert _options(_cfg({"threshold_pct": 7}), {})["drift_min_pct"] == 7.0
+        assert _options(_cfg({"threshold_pct": 7}), {}).drift_min_pct == 7.0
     with pytest.raises(ConfigError, match="drift_min_pct only"):
         _options(_cfg({"threshold_pct": 7, "drift_min_pct": 1}), {})
     with pytest.raises(ConfigError, match="batch.drift_min_pct"):

@@ -7,22 +7,34 @@ import importlib.util
 import numpy as np
 import pytest
 
-from tbmcal.calibration.optimizers import get_optimizer
+from tbmcal.calibration.optimizers import NAMES, REGISTRY, get_optimizer, optimizer_class
 from tbmcal.calibration.result import STATUS_ALL_FAILED, STATUS_CALLBACK, OptimizeResult
 
 HAS_CMAES = importlib.util.find_spec("cmaes") is not None
 
-PARAMS = [
-    pytest.param({"name": "hooke-jeeves"}, id="hooke-jeeves"),
-    pytest.param({"name": "optuna", "sampler": "tpe", "batch_size": 4}, id="optuna-tpe"),
-    pytest.param(
-        {"name": "optuna", "sampler": "cmaes", "batch_size": 4},
-        id="optuna-cmaes",
+#: per registered name, settings that suit the 60-evaluation budget of these tests
+SMALL_BUDGET = {"optuna": {"batch_size": 4}, "auto": {"n_screen": 16}}
+
+
+def _registered() -> list:
+    """One case per optimizer of the registry, and optuna's CMA-ES sampler as well."""
+    cases = [pytest.param({"name": n, **SMALL_BUDGET.get(n, {})}, id=n) for n in NAMES]
+    cases.append(pytest.param(
+        {"name": "optuna", "sampler": "cmaes", **SMALL_BUDGET["optuna"]}, id="optuna-cmaes",
         marks=pytest.mark.skipif(not HAS_CMAES, reason="needs the 'cmaes' package"),
-    ),
-    pytest.param({"name": "least-squares"}, id="least-squares"),
-    pytest.param({"name": "auto", "n_screen": 16}, id="auto"),
-]
+    ))  # fmt: skip
+    return cases
+
+
+PARAMS = _registered()
+
+
+def test_one_case_per_registered_optimizer():
+    assert set(SMALL_BUDGET) <= set(NAMES)
+    assert {optimizer_class(p.values[0]["name"]) for p in PARAMS} == {
+        optimizer_class(n) for n in REGISTRY
+    }
+
 
 CENTRE = np.array([0.3, 0.7, 0.55])
 X0 = np.array([0.8, 0.2, 0.5])

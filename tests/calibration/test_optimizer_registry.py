@@ -2,17 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 
 from tbmcal.calibration.optimizers import (
+    NAMES,
+    REGISTRY,
     GlobalRefine,
     HookeJeeves,
+    HookeJeevesOptions,
     LeastSquares,
+    LeastSquaresOptions,
+    OptimizerOptions,
     OptunaSearch,
     get_optimizer,
+    optimizer_class,
 )
 from tbmcal.calibration.result import OptimizeResult
 from tbmcal.exceptions import ConfigError
@@ -24,6 +31,43 @@ def test_names_build_the_right_class():
     assert isinstance(get_optimizer({"name": "least-squares"}), LeastSquares)
     assert isinstance(get_optimizer({"name": "auto"}), GlobalRefine)
     assert isinstance(get_optimizer("global+refine"), GlobalRefine)
+
+
+def test_each_optimizer_has_its_own_frozen_options():
+    assert optimizer_class("auto") is optimizer_class("global+refine") is GlobalRefine
+    assert set(NAMES) == set(REGISTRY) - {"global+refine"}
+    for name in REGISTRY:
+        options = optimizer_class(name).Options
+        assert issubclass(options, OptimizerOptions) and options is not OptimizerOptions
+        assert {"max_evals", "seed"} <= {f.name for f in dataclasses.fields(options)}
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            options().seed = 3  # type: ignore[misc]
+
+
+def test_built_from_options_or_keywords():
+    opts = HookeJeevesOptions(max_evals=30, step=0.2)
+    a, b = HookeJeeves(opts), HookeJeeves.from_options(opts)
+    assert a.settings() == b.settings() == HookeJeeves(max_evals=30, step=0.2).settings()
+    assert a.options is opts and (a.max_evals, a.step) == (30, 0.2)
+    assert HookeJeeves(opts, max_evals=5).max_evals == 5 and opts.max_evals == 30
+    assert OptunaSearch(n_trials=40).max_evals == 40 == OptunaSearch(max_evals=40).max_evals
+    with pytest.raises(TypeError):
+        HookeJeeves(stepp=0.1)
+    with pytest.raises(TypeError, match="HookeJeevesOptions"):
+        HookeJeeves(LeastSquaresOptions())
+    with pytest.raises(ValueError, match="n_trials.*disagree"):
+        OptunaSearch(n_trials=4, max_evals=5)
+    with pytest.raises(ValueError, match="fd_step"):
+        LeastSquares(fd_step=0.7)
+
+
+def test_cli_help_lists_the_registry(capsys, monkeypatch):
+    from tbmcal.cli import parser
+
+    monkeypatch.setenv("COLUMNS", "200")
+    with pytest.raises(SystemExit):
+        parser().parse_args(["fit", "--help"])
+    assert ", ".join(NAMES) in " ".join(capsys.readouterr().out.split())
 
 
 def test_keys_reach_the_optimizer():
@@ -51,6 +95,7 @@ def test_keys_reach_the_optimizer():
         ({"name": "optuna", "max_evals": 5, "n_trials": 6}, "calibrate.optimizer.n_trials",
          "disagree"),
         ({"name": "auto", "refine": "lsq"}, "calibrate.optimizer.refine", "expected one of"),
+        ({"name": "least-squares", "fd_step": 0.7}, "calibrate.optimizer.fd_step", "(0, 0.5)"),
         ({"step": 0.1}, "calibrate.optimizer", "missing required key 'name'"),
     ],
 )  # fmt: skip

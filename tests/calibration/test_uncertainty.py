@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tbmcal._spec import from_mapping
 from tbmcal.calibration import uncertainty as uq
 from tbmcal.calibration.space import Parameter, ParameterSpace
 from tbmcal.exceptions import ConfigError
-from tbmcal.fit_problem import uncertainty_spec
+from tbmcal.fit_problem import CalibrateSpec, UncertaintySpec
 
 
 def _ar1(n, rho, rng):
@@ -124,10 +125,19 @@ def test_widen_keeps_bounds():
 
 
 def test_config_section():
-    assert uncertainty_spec({}) == {"method": "auto", "n_walkers": None, "n_steps": 1000}
-    assert uncertainty_spec({"uncertainty": {"method": "laplace"}})["method"] == "laplace"
+    def read(section):
+        return from_mapping(CalibrateSpec, section, "calibrate").uncertainty
+
+    assert read({}) == UncertaintySpec(method="auto", n_walkers=None, n_steps=1000)
+    assert read({"uncertainty": {"method": "laplace"}}).method == "laplace"
+    assert read({"uncertainty": "mcmc"}).method == "mcmc"
     with pytest.raises(ConfigError, match="laplace") as exc:
-        uncertainty_spec({"uncertainty": {"method": "laplaec"}})
+        read({"uncertainty": {"method": "laplaec"}})
     assert "calibrate.uncertainty.method" in str(exc.value)
     with pytest.raises(ConfigError, match="n_steps"):
-        uncertainty_spec({"uncertainty": {"n_step": 10}})
+        read({"uncertainty": {"n_step": 10}})
+    with pytest.raises(ConfigError, match="even number, found 7"):
+        read({"uncertainty": {"n_walkers": 7}})
+    with pytest.raises(ConfigError, match="≥ 2 × 5 free parameters") as exc:
+        read({"uncertainty": {"n_walkers": 8}}).validate("calibrate.uncertainty", dim=5)
+    assert exc.value.key == "calibrate.uncertainty.n_walkers"

@@ -8,6 +8,7 @@ import pytest
 import yaml
 from _helpers import CONFIGS, run_cli
 
+from tbmcal.simulation.load_specs import cutterhead_spec
 from tbmcal.simulation.loads import generate_loads
 
 
@@ -50,7 +51,7 @@ def test_loads_csv_holds_every_loaded_dof_in_si(tmp_path):
     loads = pd.read_csv(out / "loads.csv")
     assert list(loads.columns) == ["time_s", "cutterhead.x", "cutterhead.z", "cutterhead.ry"]
     np.testing.assert_allclose(loads["time_s"], t, atol=1e-12)
-    expected = generate_loads(gen, t)
+    expected = generate_loads(cutterhead_spec(gen), t)
     # the generator's forces (N) and moment (N·m) at its load_scale, the file's force (kN -> N)
     # through its gauge coefficient added on the same DOF
     np.testing.assert_allclose(

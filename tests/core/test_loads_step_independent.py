@@ -8,9 +8,20 @@ import pytest
 from tbmcal.exceptions import ConfigError
 from tbmcal.model import build_model
 from tbmcal.simulation.excitation import Load, load_matrix
+from tbmcal.simulation.load_specs import cutterhead_spec, impacts_spec
 from tbmcal.simulation.loads import generate_impacts, generate_loads, own_grid
 
 DURATION = 20.0
+
+
+def _loads(entry: dict, t: np.ndarray) -> dict:
+    """The generator's loads for a config entry, read as a config's is."""
+    return generate_loads(cutterhead_spec(entry), t)
+
+
+def _impacts(entry: dict, t: np.ndarray) -> dict:
+    """The actuator impacts for a config entry, read as a config's is."""
+    return generate_impacts(impacts_spec(entry), t)
 
 
 def _grid(dt: float) -> np.ndarray:
@@ -42,15 +53,15 @@ def _compare(coarse: dict, fine: dict, dt: float, ratio: int, start_s: float) ->
 @pytest.mark.parametrize("dt", [0.005, 0.00125])
 def test_cutterhead_loads_same_at_dt_and_dt_over_4(mode, dt):
     spec = {"mode": mode, "seed": 3, "motors": 2}
-    coarse = generate_loads(spec, _grid(dt))
-    fine = generate_loads(spec, _grid(dt / 4))
+    coarse = _loads(spec, _grid(dt))
+    fine = _loads(spec, _grid(dt / 4))
     _compare(coarse, fine, dt, 4, start_s=1.0)  # after the 1 s ramp
 
 
 def test_statistical_rms_is_the_requested_one_at_any_step():
     spec = {"mode": "statistical", "seed": 8, "motors": 0, "rms": {"lateral_kn": 150.0}}
     for dt in (0.005, 0.0003125):
-        x = generate_loads(spec, _grid(dt))["cutterhead.x"]
+        x = _loads(spec, _grid(dt))["cutterhead.x"]
         steady = _grid(dt) >= 1.0
         assert np.sqrt(np.mean(x[steady] ** 2)) == pytest.approx(150e3, rel=0.01)
 
@@ -59,7 +70,7 @@ def test_a_step_that_does_not_divide_the_duration_draws_the_same_realisation():
     spec = {"mode": "statistical", "seed": 2, "motors": 0}
     t1 = np.arange(0.0, 10.0 + 1e-9, 0.004)  # ends at 10.0 s
     t2 = 0.003 * np.arange(int(10.0 / 0.003) + 1)  # ends at 9.999 s
-    a, b = generate_loads(spec, t1), generate_loads(spec, t2)
+    a, b = _loads(spec, t1), _loads(spec, t2)
     common = np.intersect1d(np.round(t1, 9), np.round(t2, 9))
     assert common.size > 500
     for dof in a:
@@ -75,7 +86,7 @@ def test_the_generators_own_grid_follows_the_band_not_the_step():
     assert g[-1] == pytest.approx(25.0)  # whole seconds
     assert 1.0 / (own_grid(3.0, 200.0)[1]) == pytest.approx(4096.0)
     with pytest.raises(ConfigError) as err:
-        generate_loads({"band_hz": [0.2, 900.0]}, _grid(0.001))
+        _loads({"band_hz": [0.2, 900.0]}, _grid(0.001))
     assert err.value.key == "excitation[0].band_hz"
 
 
@@ -83,8 +94,8 @@ def test_a_coarse_grid_drops_only_what_it_cannot_carry():
     """Above the model's Nyquist frequency the content is left out; below it, it is the same
     realisation as on a fine grid (the same series low-passed)."""
     spec = {"mode": "statistical", "seed": 5, "motors": 0, "periodic_share": 0.0}
-    coarse = generate_loads(spec, _grid(0.01))["cutterhead.x"]  # Nyquist 50 Hz < 80 Hz
-    fine = generate_loads(spec, _grid(0.00125))["cutterhead.x"]
+    coarse = _loads(spec, _grid(0.01))["cutterhead.x"]  # Nyquist 50 Hz < 80 Hz
+    fine = _loads(spec, _grid(0.00125))["cutterhead.x"]
     steady = _grid(0.01) >= 1.0
     r = np.corrcoef(coarse[steady], fine[::8][steady])[0, 1]
     assert 0.5 < r < 0.99  # shares the band below 50 Hz only (flat band: ~ sqrt(50/80))
@@ -94,8 +105,8 @@ def test_a_coarse_grid_drops_only_what_it_cannot_carry():
 @pytest.mark.parametrize(("dt", "dur"), [(0.001, 0.004), (0.0005, 0.001)])
 def test_actuator_impacts_same_at_dt_and_dt_over_4(dt, dur):
     spec = {"seed": 4, "axial_kn": 50.0, "horizontal_kn": 20.0, "duration_s": dur, "rate_hz": 5}
-    coarse = generate_impacts(spec, _grid(dt))
-    fine = generate_impacts(spec, _grid(dt / 4))
+    coarse = _impacts(spec, _grid(dt))
+    fine = _impacts(spec, _grid(dt / 4))
     assert set(coarse) == {"cutterhead.z", "cutterhead.x"}
     _compare(coarse, fine, dt, 4, start_s=0.0)
     assert coarse["cutterhead.z"].max() == 0.0  # the axial actuator pushes the head back (-z)
@@ -105,8 +116,8 @@ def test_actuator_impacts_same_at_dt_and_dt_over_4(dt, dur):
 
 def test_actuator_impacts_rate_levels_and_independent_streams():
     t = _grid(0.0005)
-    one = generate_impacts({"seed": 1, "axial_kn": 10.0, "spread": 0.0, "duration_s": 0.002}, t)
-    both = generate_impacts(
+    one = _impacts({"seed": 1, "axial_kn": 10.0, "spread": 0.0, "duration_s": 0.002}, t)
+    both = _impacts(
         {"seed": 1, "axial_kn": 10.0, "horizontal_kn": 7.0, "spread": 0.0, "duration_s": 0.002}, t
     )
     # adding the horizontal actuator leaves the axial one's impacts as they were
@@ -131,7 +142,7 @@ def test_actuator_impacts_rate_levels_and_independent_streams():
 )
 def test_bad_impact_spec_names_the_key(spec, key):
     with pytest.raises(ConfigError) as err:
-        generate_impacts(spec, _grid(0.001))
+        _impacts(spec, _grid(0.001))
     assert err.value.key == key
 
 

@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tbmcal.data import estimate_lag, load_measurement, quality_table, read_record
+from tbmcal.data import (
+    estimate_lag,
+    load_measurement,
+    parse_measurement_spec,
+    quality_table,
+    read_record,
+)
 
 ONE = "Stiff_1_story__El_Centro_Trial_1__{}_Floor.csv"
 THREE = "Stiff_3_story__Bonus_Event__{}_Floor.csv"
@@ -66,7 +72,7 @@ def test_merge_and_align_floor_against_table(berkeley):
         "align": {"reference": "table.Acc_X", "max_lag_s": 0.5},
         "segment": {"start_s": 1.0, "duration_s": 20.0},
     }
-    m = load_measurement(spec, base_dir=berkeley)
+    m = load_measurement(parse_measurement_spec(spec), base_dir=berkeley)
     assert m.fs == pytest.approx(120.0, rel=1e-3)
     assert m.n == 2687  # the shorter file; the longer is cut, and the cut is stated
     assert "floor2: last 21 samples cut to the common length 2687" in m.notes
@@ -88,14 +94,14 @@ def test_merge_and_align_floor_against_table(berkeley):
 
 
 def test_one_story_sign_and_units(berkeley):
-    m = load_measurement(
+    spec = parse_measurement_spec(
         {
             "file": {"g": ONE.format("Ground"), "top": ONE.format("Top")},
             "channels": {"top.Acc_X": {"sign": -1}},
             "detrend": "mean",
-        },
-        base_dir=berkeley,
+        }
     )
+    m = load_measurement(spec, base_dir=berkeley)
     top = m.channel("top.Acc_X")
     raw = m.raw("top.Acc_X")
     np.testing.assert_allclose(top, -(raw - raw.mean()))

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tbmcal.data import load_measurement, quality_table, read_record
+from tbmcal.data import load_measurement, parse_measurement_spec, quality_table, read_record
 from tbmcal.exceptions import DataError
 
 
@@ -51,7 +51,8 @@ def test_inf_is_named_infinite_not_nan(tmp_path):
     d.loc[100:101, "A1"] = [np.inf, -np.inf]
     d.loc[200, "A2"] = np.nan
     d.to_csv(p, index=False)
-    m = load_measurement({"file": str(p), "time_column": "time_s", "units": "m/s2"})
+    spec = parse_measurement_spec({"file": str(p), "time_column": "time_s", "units": "m/s2"})
+    m = load_measurement(spec)
     with pytest.raises(DataError) as info:
         m.channel("A1")
     assert "2 infinite values" in str(info.value) and "NaN" not in str(info.value)

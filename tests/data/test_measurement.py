@@ -11,6 +11,7 @@ from tbmcal.data import (
     check_unit,
     estimate_lag,
     load_measurement,
+    parse_measurement_spec,
     read_published,
     resample,
 )
@@ -25,7 +26,8 @@ def log(tmp_path, signals, write_csv):
 
 
 def load(path, **kw):
-    return load_measurement({"file": path.name, **kw}, base_dir=path.parent, config_file="run.yaml")
+    spec = parse_measurement_spec({"file": path.name, **kw}, config_file="run.yaml")
+    return load_measurement(spec, base_dir=path.parent, config_file="run.yaml")
 
 
 # ---------------------------------------------------------------- config validation
@@ -61,7 +63,7 @@ def test_config_value_errors(log):
     with pytest.raises(ConfigError, match="detrend: expected one of none, mean, linear"):
         load(log, detrend="quadratic")
     with pytest.raises(ConfigError, match="missing required key 'file'"):
-        load_measurement({}, base_dir=".")
+        parse_measurement_spec({})
 
 
 def test_check_unit():

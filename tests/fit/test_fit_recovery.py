@@ -27,7 +27,7 @@ def recovery(tmp_path_factory):
 def test_waveform_fit_recovers_four_stiffnesses_within_2_percent(recovery):
     """Measured excitation, waveform metric, 3 % noise, starting from the config's defaults."""
     for name, truth in TRUTH.items():
-        got = recovery.parameters[name]
+        got = recovery.values[name]
         assert abs(got / truth - 1) < 0.02, (name, got, truth)
     s = recovery.summary
     assert s["status"] == "ok"
@@ -56,12 +56,12 @@ def test_outputs_follow_the_contract(recovery):
     assert hist["index"].tolist() == list(range(len(hist)))
     assert hist["objective"].min() == pytest.approx(recovery.summary["objective_after"], rel=1e-9)
     summary = json.loads((run / "fit.json").read_text())
-    assert summary["parameters"]["k1"]["value"] == recovery.parameters["k1"]
+    assert summary["parameters"]["k1"]["value"] == recovery.parameters["k1"].value
     for key in ("identifiability", "errors", "nfev", "wall_time_s", "config_sha256"):
         assert key in summary
     cal = yaml.safe_load((run / "calibrated.yaml").read_text())
     springs = {s["name"]: s["k"] for s in cal["model"]["springs"]}
-    assert springs == pytest.approx(recovery.parameters)
+    assert springs == pytest.approx(recovery.values)
     block = cal["calibration"]
     for key in (
         "objective_before",
@@ -121,13 +121,13 @@ def test_template_fit_writes_parameters_in_place(tmp_path, variant):
     cal = yaml.safe_load((tmp_path / "run" / "calibrated.yaml").read_text())
     params = cal["model"]["parameters"]
     for name in ("k_adl1", "k_hdl1", "k_al1l2", "k_hl1l2"):
-        assert params[name] == pytest.approx(res.parameters[name])
+        assert params[name] == pytest.approx(res.values[name])
     entry = cal["excitation"][0]
     if variant == "levels":  # each actuator's level lands on its key of the entry
-        assert entry["axial_kn"] == pytest.approx(res.parameters["impact_axial_kn"])
-        assert entry["horizontal_kn"] == pytest.approx(res.parameters["impact_horizontal_kn"])
+        assert entry["axial_kn"] == pytest.approx(res.values["impact_axial_kn"])
+        assert entry["horizontal_kn"] == pytest.approx(res.values["impact_horizontal_kn"])
     else:  # load_scale is a load parameter: it lands on the generator entry
-        assert entry["load_scale"] == pytest.approx(res.parameters["load_scale"])
+        assert entry["load_scale"] == pytest.approx(res.values["load_scale"])
     # and the calibrated config reproduces the calibrated errors
     again = fit(
         load_config(tmp_path / "run" / "calibrated.yaml"),

@@ -27,7 +27,7 @@ def _fit_chain(tmp_path, truth, seed, **kw):
     log = write_chain_log(tmp_path / f"chain_{seed}.csv", truth, seed=seed)
     cfg = config_from_dict(chain_config(log, seed=seed, **kw), base_dir=tmp_path)
     r = fit(cfg, out=tmp_path / f"run_{seed}", progress=False)
-    return r, np.array([r.parameters[f"k{i + 1}"] / truth[i] - 1 for i in range(len(truth))])
+    return r, np.array([r.values[f"k{i + 1}"] / truth[i] - 1 for i in range(len(truth))])
 
 
 @pytest.mark.parametrize("truth", TRUTHS, ids=["truth0", "truth1", "truth2"])
@@ -82,7 +82,7 @@ def test_wrong_basin_is_suspect(tmp_path):
     cfg = chain_config(log, optimizer={"name": "hooke-jeeves", "max_evals": 400})
     with pytest.warns(UserWarning):
         r = fit(config_from_dict(cfg, base_dir=tmp_path), out=tmp_path / "run", progress=False)
-    err = np.array([r.parameters[f"k{i + 1}"] / truth[i] - 1 for i in range(4)])
+    err = np.array([r.values[f"k{i + 1}"] / truth[i] - 1 for i in range(4)])
     assert np.max(np.abs(err)) > 0.05  # the premise: this search does fail here
     assert r.summary["verdict"]["status"] == "suspect"
 
@@ -95,7 +95,7 @@ def test_output_only_modal_fit(tmp_path, truth):
     log = write_chain_log(tmp_path / "chain.csv", truth, seed=seed, force_dof=1)
     cfg = chain_config(log, seed=seed, measured_force=False, metric="modal")
     r = fit(config_from_dict(cfg, base_dir=tmp_path), out=tmp_path / "run", progress=False)
-    err = np.array([r.parameters[f"k{i + 1}"] / truth[i] - 1 for i in range(4)])
+    err = np.array([r.values[f"k{i + 1}"] / truth[i] - 1 for i in range(4)])
     assert np.max(np.abs(err)) < 0.03, err
     assert r.summary["verdict"]["status"] == "good"
     rows = r.errors

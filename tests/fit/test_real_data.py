@@ -75,14 +75,14 @@ def _nrmse(x, ref):
 def test_one_story_fit_recovers_the_transfer_function_peak(one_story):
     s = one_story.summary
     assert s["status"] == "ok"
-    f = _frequency_hz(one_story.parameters["k_story"])
+    f = _frequency_hz(one_story.values["k_story"])
     # measured: 22.05 Hz (+0.7 %); the README's 21.9 Hz is a peak read off a Welch transfer
     # function whose bins are 0.23 Hz (1 %) apart at 120 Hz / 512, so 3 % is what the two
     # estimates can be expected to agree to, not a margin tuned to the result
     assert f == pytest.approx(ONE_STORY_HZ, rel=0.03), f
     assert s["natural_frequencies_hz"][0] == pytest.approx(f, rel=1e-6)
     # the modal command on the calibrated parameters says the same
-    modes = tbmcal.modal(ONE, params=one_story.parameters, write=False)
+    modes = tbmcal.modal(ONE, params=one_story.values, write=False)
     assert modes.frequencies_hz[0] == pytest.approx(f, rel=1e-6)
     # waveform NRMSE: measured 1.16 (start at 18.8 Hz) -> 0.35; what stays is model form
     # (one linear mode with one damping ratio for a real bench model) and sensor noise
@@ -92,7 +92,7 @@ def test_one_story_fit_recovers_the_transfer_function_peak(one_story):
     assert set(ident["determined"]) == {"k_story", "modal_zeta"}
     assert not ident["at_bound"]
     # light damping, as a bolted steel bench model has (measured 0.7 %)
-    assert 0.002 < one_story.parameters["modal_zeta"] < 0.03
+    assert 0.002 < one_story.values["modal_zeta"] < 0.03
 
 
 def test_one_story_alignment_uses_the_estimated_lag(one_story):
@@ -116,7 +116,7 @@ def test_one_story_alignment_uses_the_estimated_lag(one_story):
     # at the calibrated parameters the aligned floor fits far better than the unaligned one
     # or one aligned in the fit band, where the resonant phase pulls the lag to ~24 ms
     # (measured NRMSE 0.35, 1.55 and 1.14)
-    values = one_story.parameters
+    values = one_story.values
     aligned = problem.objective.evaluate([values])[0].objective
     unaligned = build_problem(_variant(ONE, lambda d: d["measurement"].pop("align")))
     fit_band = build_problem(_variant(ONE, lambda d: d["measurement"]["align"].pop("filter")))
@@ -170,7 +170,7 @@ def test_base_excitation_rigid_and_soft_limits(tmp_path):
 def test_three_story_fit_recovers_the_first_two_modes(three_story):
     s = three_story.summary
     assert s["status"] == "ok"
-    f = tbmcal.modal(THREE, params=three_story.parameters, write=False).frequencies_hz
+    f = tbmcal.modal(THREE, params=three_story.values, write=False).frequencies_hz
     assert np.allclose(sorted(s["natural_frequencies_hz"]), f, rtol=1e-6)
     # measured 8.05, 25.19, 38.99 Hz (-0.6 %, -0.04 %, +0.2 %) with seed 1. The first two
     # modes carry most of the floors' response and are fixed by the waveform fit; 3 % is the
@@ -189,7 +189,7 @@ def test_three_story_fit_recovers_the_first_two_modes(three_story):
     # per-story identification found something real: the stories are not equal (the README:
     # an equal-story shear model matching mode 1 misses the others by 10-20 %), measured
     # k = 2.24e3, 3.38e3, 4.99e3 N/m
-    k = [three_story.parameters[n] for n in ("k1", "k2", "k3")]
+    k = [three_story.values[n] for n in ("k1", "k2", "k3")]
     assert max(k) / min(k) > 1.5
     # NRMSE: measured 1.59 -> 0.50 (per floor 57, 48, 44 %)
     assert s["objective_after"] < 0.6
@@ -230,7 +230,7 @@ def test_three_story_files_as_named_fit_worse(three_story, tmp_path):
 
 def test_align_filter_is_validated():
     """align.filter (the correlation band) has the keys and checks of measurement.filter."""
-    from tbmcal.data import load_measurement
+    from tbmcal.data import load_measurement, parse_measurement_spec
 
     files = {
         "table": "Stiff_1_story__El_Centro_Trial_1__Ground_Floor.csv",
@@ -243,4 +243,4 @@ def test_align_filter_is_validated():
     ]:
         spec = {"file": files, "align": {"reference": "table.Acc_X", "filter": band}}
         with pytest.raises(tbmcal.ConfigError, match=re.escape(message)):
-            load_measurement(spec, base_dir=REAL_DATA)
+            load_measurement(parse_measurement_spec(spec), base_dir=REAL_DATA)

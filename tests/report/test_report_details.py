@@ -12,7 +12,7 @@ import numpy as np
 from report_helpers import parse
 
 from tbmcal.report import plots, render_report
-from tbmcal.report.render import report_is_current
+from tbmcal.report.freshness import report_is_current
 
 
 def _text(out) -> str:
@@ -122,7 +122,7 @@ def test_batch_listing_calls_a_killed_log_interrupted(tmp_path):
     import json
 
     from tbmcal._lock import RunLock
-    from tbmcal.report.render import _fit_status
+    from tbmcal.report.batch_page import _fit_status
 
     rd = tmp_path / "log1"
     rd.mkdir()
@@ -133,3 +133,21 @@ def test_batch_listing_calls_a_killed_log_interrupted(tmp_path):
         assert _fit_status(rd) == "running"
     finally:
         lock.release()
+
+
+def test_rms_envelope_is_the_metrics_moving_rms_and_skips_gaps():
+    """The envelope of the time-series figure: calibration.metrics.moving_rms over windows of
+    window_s, a NaN sample left out of its window's mean, an all-NaN window not drawn."""
+    t = np.arange(1000) / 100.0  # 100 Hz: 1 s windows of 100 samples
+    x = np.sin(2 * np.pi * 3.0 * t) * (1.0 + t)
+    tc, r = plots.rms_envelope(t, x, 1.0)
+    np.testing.assert_allclose(tc, t.reshape(10, 100).mean(axis=1))
+    np.testing.assert_allclose(r, np.sqrt((x.reshape(10, 100) ** 2).mean(axis=1)), rtol=1e-12)
+    x[150:160] = np.nan
+    x[300:400] = np.nan
+    _, r = plots.rms_envelope(t, x, 1.0)
+    w = x.reshape(10, 100)
+    expected = [np.sqrt(np.mean(v[np.isfinite(v)] ** 2)) if np.isfinite(v).any() else np.nan
+                for v in w]  # fmt: skip
+    np.testing.assert_allclose(r, expected, rtol=1e-12)
+    assert np.isnan(r[3]) and np.isfinite(r[1])

@@ -217,24 +217,30 @@ def test_actuator_impact_keys_are_sweepable_when_left_at_their_default(tmp_path)
 
 
 def test_sweepable_generator_keys_are_generator_keys():
-    """The sweep's list of numeric generator keys names only keys the generator accepts."""
-    from tbmcal import sweep_names as sw
-    from tbmcal.simulation import loads as ld
+    """The sweep's numeric generator keys are read from the generators' specs: every numeric
+    key of each mode, nested ones dotted, integers where the spec declares them."""
+    from tbmcal.simulation.load_specs import INTEGER_KEYS, numeric_keys, spec_class
 
-    groups = {
-        "rock": ld.ROCK_KEYS,
-        "layout": ld.LAYOUT_KEYS,
-        "cutter": ld.CUTTER_GEOM_KEYS,
-        "impacts": ld.IMPACT_KEYS,
-        "composite": ld.COMPOSITE_KEYS,
-        "rms": tuple(ld.RMS_KEYS),
-        "torque_law": ("a_knm", "b_knm"),
-        "fluctuation": ("torque", "axial"),
+    common = "penetration_mm rpm seed motors ring_teeth pinion_teeth reducer_ratio "
+    common += "gear_efficiency motor_ripple load_scale ramp_s"
+    expected = {
+        ("cutterhead_loads", "cutters"): common + " fluctuation face_offset_m rock.ucs_mpa "
+        "rock.tensile_mpa cutter.radius_m cutter.tip_width_m cutter.spacing_m cutter.c "
+        "cutter.psi layout.count layout.face_radius_m layout.arms layout.twist_deg "
+        "impacts.rate_hz impacts.factor impacts.duration_s composite.interface_m "
+        "composite.soft_share composite.direction_deg composite.soft_ucs_mpa "
+        "composite.soft_tensile_mpa composite.hard_coefficient",
+        ("cutterhead_loads", "statistical"): common + " periodic_share fluctuation.torque "
+        "fluctuation.axial torque_law.a_knm torque_law.b_knm rms.torque_knm rms.axial_kn "
+        "rms.lateral_kn rms.vertical_kn rms.overturning_y_knm rms.overturning_x_knm",
+        ("cutterhead_loads", "unknown"): common,
+        ("actuator_impacts", None): "seed rate_hz duration_s spread axial_kn horizontal_kn "
+        "load_scale",
     }
-    assert set(sw.GENERATOR_COMMON) <= set(ld.COMMON_KEYS)
-    for mode, top in (("cutters", ld.CUTTER_KEYS), ("statistical", ld.STAT_KEYS)):
-        for key in sw.GENERATOR_MODE[mode]:
-            head, _, rest = key.partition(".")
-            assert head in top, (mode, key)
-            if rest:
-                assert rest in groups[head], (mode, key)
+    for (generator, mode), names in expected.items():
+        keys = numeric_keys(spec_class(generator, mode))
+        assert [k for k, _ in keys] == names.split(), (generator, mode)
+        ints = {k.rsplit(".", 1)[-1] for k, integer in keys if integer}
+        assert ints <= INTEGER_KEYS
+    assert INTEGER_KEYS == {"seed", "motors", "ring_teeth", "pinion_teeth", "count", "arms"}
+    assert spec_class("harmonic") is None

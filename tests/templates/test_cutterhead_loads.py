@@ -6,10 +6,16 @@ import numpy as np
 import pytest
 
 from tbmcal.exceptions import ConfigError
+from tbmcal.simulation.load_specs import cutterhead_spec
 from tbmcal.simulation.loads import TABLE4, csm_forces, generate_loads
 
 T = np.arange(0.0, 30.0 + 1e-9, 0.005)
 STEADY = T >= 1.0  # after the default 1 s ramp
+
+
+def _loads(entry: dict, t: np.ndarray) -> dict:
+    """The generator's loads for a config entry, read as a config's is."""
+    return generate_loads(cutterhead_spec(entry), t)
 
 
 def _rms(x):
@@ -18,9 +24,9 @@ def _rms(x):
 
 def test_same_seed_same_loads_other_seed_different():
     for mode in ("cutters", "statistical"):
-        a = generate_loads({"mode": mode, "seed": 4}, T)
-        b = generate_loads({"mode": mode, "seed": 4}, T)
-        c = generate_loads({"mode": mode, "seed": 5}, T)
+        a = _loads({"mode": mode, "seed": 4}, T)
+        b = _loads({"mode": mode, "seed": 4}, T)
+        c = _loads({"mode": mode, "seed": 5}, T)
         assert a.keys() == b.keys()
         for k in a:
             np.testing.assert_array_equal(a[k], b[k])
@@ -45,7 +51,7 @@ def test_csm_by_hand():
 
 
 def test_cutter_mode_means_and_signs():
-    loads = generate_loads(
+    loads = _loads(
         {"penetration_mm": 5, "fluctuation": 0.0, "impacts": {"rate_hz": 0}, "seed": 1}, T
     )
     _, fn, fr = csm_forces(100e6, 8e6, 0.005, 0.2413, 0.019, 4.265 / 55)
@@ -57,7 +63,7 @@ def test_cutter_mode_means_and_signs():
 
 @pytest.mark.parametrize("p", [3, 4, 5, 6, 7])
 def test_statistical_rms_matches_table4(p):
-    loads = generate_loads({"mode": "statistical", "penetration_mm": p, "seed": 2}, T)
+    loads = _loads({"mode": "statistical", "penetration_mm": p, "seed": 2}, T)
     row = TABLE4[TABLE4[:, 0] == p][0]
     targets = {
         "rz": row[1] * 1e3,
@@ -74,7 +80,7 @@ def test_statistical_rms_matches_table4(p):
 
 
 def test_statistical_spectrum_broadband_with_rotation_part():
-    loads = generate_loads(
+    loads = _loads(
         {"mode": "statistical", "penetration_mm": 5, "rpm": 5, "seed": 3, "periodic_share": 0.5}, T
     )
     x = loads["cutterhead.x"][STEADY]
@@ -88,9 +94,7 @@ def test_statistical_spectrum_broadband_with_rotation_part():
 
 
 def test_torque_law_option():
-    loads = generate_loads(
-        {"mode": "statistical", "penetration_mm": 4, "torque_law": True, "seed": 1}, T
-    )
+    loads = _loads({"mode": "statistical", "penetration_mm": 4, "torque_law": True, "seed": 1}, T)
     mean = -loads["cutterhead.rz"][STEADY].mean()
     assert mean == pytest.approx((212.9 * 4 + 1659) * 1e3, rel=0.01)
 
@@ -98,7 +102,7 @@ def test_torque_law_option():
 def test_cutter_mode_all_components_rise_with_penetration():
     levels = []
     for p in (3, 5, 7):
-        loads = generate_loads({"penetration_mm": p, "seed": 7}, T)
+        loads = _loads({"penetration_mm": p, "seed": 7}, T)
         levels.append([_rms(loads[f"cutterhead.{c}"]) for c in ("x", "y", "z", "rx", "ry", "rz")])
     levels = np.array(levels)
     assert np.all(np.diff(levels, axis=0) > 0), levels
@@ -106,22 +110,22 @@ def test_cutter_mode_all_components_rise_with_penetration():
 
 def test_composite_face_raises_overturning():
     base = {"penetration_mm": 5, "seed": 3}
-    uniform = generate_loads(base, T)
+    uniform = _loads(base, T)
     # soft rock above y = 1 m: hard cutters below push harder -> static pitch moment (+rx)
-    mixed = generate_loads({**base, "composite": {"interface_m": 1.0}}, T)
+    mixed = _loads({**base, "composite": {"interface_m": 1.0}}, T)
     assert _rms(mixed["cutterhead.rx"]) > 2.0 * _rms(uniform["cutterhead.rx"])
     assert mixed["cutterhead.rx"][STEADY].mean() > 0
     # soft rock on the +x side: yaw moment (ry) instead
-    side = generate_loads({**base, "composite": {"interface_m": 1.0, "direction_deg": 0}}, T)
+    side = _loads({**base, "composite": {"interface_m": 1.0, "direction_deg": 0}}, T)
     assert _rms(side["cutterhead.ry"]) > 2.0 * _rms(uniform["cutterhead.ry"])
-    share = generate_loads({**base, "composite": {"soft_share": 0.35}}, T)
+    share = _loads({**base, "composite": {"soft_share": 0.35}}, T)
     assert _rms(share["cutterhead.rx"]) == pytest.approx(_rms(mixed["cutterhead.rx"]), rel=0.1)
 
 
 @pytest.mark.parametrize("mode", ["cutters", "statistical"])
 def test_motor_torques_balance_the_load_torque(mode):
     spec = {"mode": mode, "seed": 1, "motor_ripple": 0.0}
-    loads = generate_loads(spec, T)
+    loads = _loads(spec, T)
     motors = [loads[f"motor_{i}.rz"] for i in range(1, 9)]
     ratio = 22 * 174 / 14
     total = sum(m[STEADY].mean() for m in motors) * ratio
@@ -129,18 +133,18 @@ def test_motor_torques_balance_the_load_torque(mode):
     # the balance is exact on the generator's own grid; the model grid's sample means of the
     # fluctuating load torque differ from it by sampling only
     assert total == pytest.approx(-loads["cutterhead.rz"][STEADY].mean(), rel=1e-4)
-    rippled = generate_loads({**spec, "motor_ripple": 0.05, "motors": 4}, T)
+    rippled = _loads({**spec, "motor_ripple": 0.05, "motors": 4}, T)
     assert "motor_5.rz" not in rippled
     m1 = rippled["motor_1.rz"][STEADY]
     assert m1.std() / m1.mean() == pytest.approx(0.05, rel=0.1)
-    inst = generate_loads({**spec, "motor_balance": "instantaneous"}, T)
+    inst = _loads({**spec, "motor_balance": "instantaneous"}, T)
     total = sum(inst[f"motor_{i}.rz"] for i in range(1, 9)) * ratio
     np.testing.assert_allclose(total, -inst["cutterhead.rz"], rtol=1e-12, atol=1e-6)
 
 
 def test_options_body_components_scale_ramp():
-    a = generate_loads({"mode": "statistical", "seed": 1}, T)
-    b = generate_loads(
+    a = _loads({"mode": "statistical", "seed": 1}, T)
+    b = _loads(
         {
             "mode": "statistical",
             "seed": 1,
@@ -154,7 +158,7 @@ def test_options_body_components_scale_ramp():
     assert set(b) == {"head.z", "head.rx"}
     np.testing.assert_allclose(b["head.z"], 2.0 * a["cutterhead.z"])
     assert a["cutterhead.z"][0] == 0.0  # the ramp starts from zero
-    c = generate_loads(
+    c = _loads(
         {"mode": "statistical", "seed": 1, "include_mean": False, "motor_dofs": ["m1.rz"]}, T
     )
     # zero mean on the generator's own grid; on the model grid, to sampling accuracy
@@ -180,6 +184,6 @@ def test_options_body_components_scale_ramp():
 )
 def test_bad_spec_names_the_key(spec, key):
     with pytest.raises(ConfigError) as err:
-        generate_loads(spec, T)
+        _loads(spec, T)
     assert err.value.key == key
     assert str(err.value).startswith(key + ": ")

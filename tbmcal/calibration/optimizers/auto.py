@@ -27,17 +27,20 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.stats import qmc
 
+from ..._spec import option
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
 from .base import (
     BudgetExhausted,
     IterationState,
     Optimizer,
+    OptimizerOptions,
     StopRequested,
     Tracker,
     has_residuals,
@@ -45,7 +48,7 @@ from .base import (
 from .hooke_jeeves import HookeJeeves
 from .least_squares import LeastSquares
 
-__all__ = ["GlobalRefine"]
+__all__ = ["GlobalRefine", "GlobalRefineOptions"]
 
 SCREENS = ("sobol", "lhs", "tpe")
 REFINES = ("auto", "least-squares", "nelder-mead", "none")
@@ -54,66 +57,41 @@ REFINES = ("auto", "least-squares", "nelder-mead", "none")
 SMOOTHS = ("auto", "none")
 
 
+@dataclass(frozen=True, kw_only=True)
+class GlobalRefineOptions(OptimizerOptions):
+    """The keys of ``auto``: screen (SCREENS), n_screen (None: the power of two >= max(16,
+    10·n)), n_starts, min_distance (unit cube, max-norm), step (None: half the screen's
+    spacing), shrink/tol/stall (Hooke-Jeeves'), refine (REFINES), fd_step and batch_size (the
+    refiner's finite-difference step, TPE's batch), smooth (SMOOTHS), smooth_evals (the staged
+    strategy's budget on each stand-in)."""
+
+    max_evals: int = option(2000, "int1")
+    screen: str = option("sobol", SCREENS)
+    n_screen: int | None = option(None, "int1")
+    n_starts: int = option(3, "int1")
+    min_distance: float = option(0.2, "float0")
+    step: float | None = option(None, "unit")
+    shrink: float = option(0.5, "fraction")
+    tol: float = option(1e-6, "float+")
+    stall: int = option(50, "int0")
+    refine: str = option("auto", REFINES)
+    fd_step: float = option(1e-6, "float+")
+    batch_size: int = option(8, "int1")
+    smooth: str = option("auto", SMOOTHS)
+    smooth_evals: int = option(3000, "int1")
+
+
 class GlobalRefine(Optimizer):
-    """Screening batch -> multi-start Hooke-Jeeves -> least-squares refinement (module doc)."""
+    """Screening batch -> multi-start Hooke-Jeeves -> least-squares refinement (module doc;
+    options: :class:`GlobalRefineOptions`)."""
 
     name = "auto"
-
-    def __init__(
-        self,
-        *,
-        max_evals: int = 2000,
-        screen: str = "sobol",
-        n_screen: int | None = None,
-        n_starts: int = 3,
-        min_distance: float = 0.2,
-        step: float | None = None,
-        shrink: float = 0.5,
-        tol: float = 1e-6,
-        stall: int = 50,
-        refine: str = "auto",
-        fd_step: float = 1e-6,
-        batch_size: int = 8,
-        smooth: str = "auto",
-        smooth_evals: int = 3000,
-        seed: int | None = None,
-    ):
-        super().__init__(max_evals=max_evals, seed=seed)
-        if smooth not in SMOOTHS:
-            raise ValueError(f"smooth must be one of {SMOOTHS}, found {smooth!r}")
-        self.smooth, self.smooth_evals = smooth, int(smooth_evals)
-        if screen not in SCREENS:
-            raise ValueError(f"screen must be one of {SCREENS}, found {screen!r}")
-        if refine not in REFINES:
-            raise ValueError(f"refine must be one of {REFINES}, found {refine!r}")
-        if n_starts < 1:
-            raise ValueError(f"n_starts must be >= 1, found {n_starts}")
-        self.screen, self.n_screen, self.n_starts = screen, n_screen, int(n_starts)
-        self.min_distance, self.step = float(min_distance), step
-        self.shrink, self.tol, self.stall = float(shrink), float(tol), int(stall)
-        self.refine, self.fd_step, self.batch_size = refine, float(fd_step), int(batch_size)
-
-    def settings(self) -> dict[str, Any]:
-        return {
-            **super().settings(),
-            "screen": self.screen,
-            "n_screen": self.n_screen,
-            "n_starts": self.n_starts,
-            "min_distance": self.min_distance,
-            "step": self.step,
-            "shrink": self.shrink,
-            "tol": self.tol,
-            "stall": self.stall,
-            "refine": self.refine,
-            "fd_step": self.fd_step,
-            "batch_size": self.batch_size,
-            "smooth": self.smooth,
-            "smooth_evals": self.smooth_evals,
-        }
+    Options = GlobalRefineOptions
+    options: GlobalRefineOptions
 
     def screen_size(self, n: int) -> int:
-        if self.n_screen is not None:
-            return int(self.n_screen)
+        if self.options.n_screen is not None:
+            return int(self.options.n_screen)
         return 2 ** math.ceil(math.log2(max(16, 10 * n)))
 
     def minimize(
@@ -127,17 +105,17 @@ class GlobalRefine(Optimizer):
         checkpoint: str | Path | None = None,
     ) -> OptimizeResult:
         x0, budget, seed = self._start(problem, x0, max_evals, seed)
-        n = int(problem.dim)
+        n, o = int(problem.dim), self.options
         tr = Tracker(problem, budget, callback=callback, phase="screen")
         phases: list[dict[str, Any]] = []
         status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
         try:
             m = min(self.screen_size(n), max(budget - 1, 0))
             pts, vals = self._screen(tr, x0, m, seed)
-            phases.append({"phase": self.screen, "nfev": tr.nfev, "fun": tr.best_f})
-            step = self.step if self.step is not None else 0.5 * max(m, 1) ** (-1.0 / n)
+            phases.append({"phase": o.screen, "nfev": tr.nfev, "fun": tr.best_f})
+            step = o.step if o.step is not None else 0.5 * max(m, 1) ** (-1.0 / n)
             hj = HookeJeeves(max_evals=budget, step=min(max(step, 1e-3), 1.0),
-                             shrink=self.shrink, tol=self.tol, stall=self.stall)  # fmt: skip
+                             shrink=o.shrink, tol=o.tol, stall=o.stall)  # fmt: skip
             starts = self._starts(pts, vals)
             refine = self._refiner(problem)
             reserve = tr.remaining // 5 if refine is not None else 0
@@ -160,7 +138,7 @@ class GlobalRefine(Optimizer):
                 # the best start ran out of its share: continue it with its current step
                 tr.phase = "hooke-jeeves[best]"
                 cont = HookeJeeves(max_evals=budget, step=min(best_run.info["step"], 1.0),
-                                   shrink=self.shrink, tol=self.tol, stall=self.stall)  # fmt: skip
+                                   shrink=o.shrink, tol=o.tol, stall=o.stall)  # fmt: skip
                 with _limit(tr, max(hj_end - tr.nfev, 0)):
                     run = cont.run(tr, best_run.x.copy(), checkpoint=checkpoint)
                 phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": run.fun,
@@ -192,9 +170,9 @@ class GlobalRefine(Optimizer):
         n = tr.dim
         if m <= 0:
             return x0[None], tr.evaluate(x0[None])
-        if self.screen == "tpe":
+        if self.options.screen == "tpe":
             return self._tpe(tr, x0, m, seed)
-        if self.screen == "sobol":
+        if self.options.screen == "sobol":
             # a prefix of the scrambled sequence (the same points as random(m)); Sobol's
             # power-of-2 balance matters for integration, not for spreading a screen
             eng = qmc.Sobol(n, scramble=True, seed=seed)
@@ -212,14 +190,14 @@ class GlobalRefine(Optimizer):
         names = [f"x{i}" for i in range(tr.dim)]
         dist = {nm: optuna.distributions.FloatDistribution(0.0, 1.0) for nm in names}
         sampler = optuna.samplers.TPESampler(
-            seed=seed, multivariate=True, constant_liar=self.batch_size > 1
+            seed=seed, multivariate=True, constant_liar=self.options.batch_size > 1
         )
         study = optuna.create_study(sampler=sampler, direction="minimize")
         study.enqueue_trial(dict(zip(names, (float(v) for v in x0), strict=True)))
         pts: list[np.ndarray] = []
         vals: list[float] = []
         while len(pts) < m + 1:
-            k = min(self.batch_size, m + 1 - len(pts))
+            k = min(self.options.batch_size, m + 1 - len(pts))
             asked = [study.ask(dist) for _ in range(k)]
             X = np.array([[t.params[nm] for nm in names] for t in asked])
             F = tr.evaluate(X)
@@ -240,18 +218,18 @@ class GlobalRefine(Optimizer):
             if not np.isfinite(vals[i]) and starts:
                 break
             p = pts[i]
-            if all(np.max(np.abs(p - s)) >= self.min_distance for s in starts):
+            if all(np.max(np.abs(p - s)) >= self.options.min_distance for s in starts):
                 starts.append(p.copy())
-            if len(starts) == self.n_starts:
+            if len(starts) == self.options.n_starts:
                 break
         return starts
 
     def _refiner(self, problem: Any) -> LeastSquares | None:
-        if self.refine == "none":
+        if self.options.refine == "none":
             return None
-        if self.refine == "auto" and not has_residuals(problem):
+        if self.options.refine == "auto" and not has_residuals(problem):
             return None
-        return LeastSquares(fd_step=self.fd_step, fallback="nelder-mead")
+        return LeastSquares(fd_step=self.options.fd_step, fallback="nelder-mead")
 
 
 @contextmanager

@@ -16,13 +16,15 @@ computed free (the evaluation log caches both), because optimizers ask for the o
 from __future__ import annotations
 
 import abc
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
+from ..._spec import option, parse
 from ..evaluations import point_key
 from ..result import STATUS_ALL_FAILED, STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
 
@@ -31,6 +33,7 @@ __all__ = [
     "FunctionProblem",
     "IterationState",
     "Optimizer",
+    "OptimizerOptions",
     "Problem",
     "Tracker",
     "point_key",
@@ -264,14 +267,73 @@ def _clean(F: Any, k: int) -> np.ndarray:
     return np.where(np.isnan(F), np.inf, F)
 
 
+@dataclass(frozen=True, kw_only=True)
+class OptimizerOptions:
+    """The keys every optimizer takes; each optimizer's options class adds its own.
+
+    max_evals: the evaluation budget (distinct points); seed: the random seed (``minimize``'s
+    seed argument overrides it; None: unseeded). Values are checked by their kinds
+    (``tbmcal._spec``) when the options are made, in Python as from a config; ``validate``
+    holds the rules between keys.
+    """
+
+    max_evals: int = option(1000, "int1")
+    seed: int | None = option(None, "seed")
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if value is None and f.default is None:  # an optional key left out
+                continue
+            object.__setattr__(self, f.name, parse(value, f.metadata["kind"], f.name))
+
+    def validate(self, key: str) -> None:
+        """ConfigError naming ``key.<option>`` for a rule between values (none here)."""
+
+    def settings(self) -> dict[str, Any]:
+        """The options as config keys (seed only when set)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        if d["seed"] is None:
+            del d["seed"]
+        return d
+
+
+def at(key: str, name: str) -> str:
+    """The key path of option ``name`` under ``key`` (just ``name`` at the top)."""
+    return f"{key}.{name}" if key else name
+
+
 class Optimizer(abc.ABC):
-    """One small interface for every optimizer (see ``get_optimizer`` for the config)."""
+    """One small interface for every optimizer (see ``get_optimizer`` for the config).
 
-    name: str = ""
+    Built from its options (``HookeJeeves(opts)``, ``HookeJeeves.from_options(opts)``) or from
+    keywords (``HookeJeeves(max_evals=30)``); the options read as attributes (``hj.step``).
+    """
 
-    def __init__(self, *, max_evals: int = 1000, seed: int | None = None):
-        self.max_evals = int(max_evals)
-        self.seed = seed
+    name: ClassVar[str] = ""
+    Options: ClassVar[type[OptimizerOptions]] = OptimizerOptions
+
+    def __init__(self, options: OptimizerOptions | None = None, /, **kw: Any):
+        if options is None:
+            options = self.Options(**kw)
+        elif not isinstance(options, self.Options):
+            raise TypeError(f"{type(self).__name__} takes {self.Options.__name__}, found "
+                            f"{type(options).__name__}")  # fmt: skip
+        elif kw:
+            options = dataclasses.replace(options, **kw)
+        options.validate("")
+        self.options = options
+
+    @classmethod
+    def from_options(cls, options: OptimizerOptions) -> Optimizer:
+        """The optimizer of these options."""
+        return cls(options)
+
+    def __getattr__(self, attr: str) -> Any:
+        options = self.__dict__.get("options")
+        if options is not None and attr in {f.name for f in dataclasses.fields(options)}:
+            return getattr(options, attr)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {attr!r}")
 
     @abc.abstractmethod
     def minimize(
@@ -293,10 +355,7 @@ class Optimizer(abc.ABC):
 
     def settings(self) -> dict[str, Any]:
         """The config section that rebuilds this optimizer (``get_optimizer(o.settings())``)."""
-        d: dict[str, Any] = {"name": self.name, "max_evals": self.max_evals}
-        if self.seed is not None:
-            d["seed"] = self.seed
-        return d
+        return {"name": self.name, **self.options.settings()}
 
     def _start(self, problem: Any, x0: Any, max_evals: int | None, seed: int | None):
         n = int(problem.dim)

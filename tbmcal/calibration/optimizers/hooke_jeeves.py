@@ -27,11 +27,13 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..._spec import option
 from ..evaluations import KEY_DECIMALS, atomic_write_text
 from ..result import (
     STATUS_CALLBACK,
@@ -40,13 +42,21 @@ from ..result import (
     STATUS_STALLED,
     OptimizeResult,
 )
-from .base import BudgetExhausted, IterationState, Optimizer, StopRequested, Tracker
+from .base import (
+    BudgetExhausted,
+    IterationState,
+    Optimizer,
+    OptimizerOptions,
+    StopRequested,
+    Tracker,
+)
 
-__all__ = ["HookeJeeves"]
+__all__ = ["HookeJeeves", "HookeJeevesOptions"]
 
 
-class HookeJeeves(Optimizer):
-    """Hooke-Jeeves pattern search (deterministic; ``seed`` is accepted and ignored).
+@dataclass(frozen=True, kw_only=True)
+class HookeJeevesOptions(OptimizerOptions):
+    """Hooke-Jeeves' keys (``seed`` is accepted and ignored: the search is deterministic).
 
     step: initial step in unit-cube coordinates (0.1 = a tenth of each parameter's range, in its
     scale); shrink: step factor after a failed exploration (0 < shrink < 1); tol: stop when the
@@ -54,38 +64,20 @@ class HookeJeeves(Optimizer):
     ftol: relative improvement that counts for ``stall``.
     """
 
+    max_evals: int = option(2000, "int1")
+    step: float = option(0.1, "unit")
+    shrink: float = option(0.5, "fraction")
+    tol: float = option(1e-6, "float+")
+    stall: int = option(50, "int0")
+    ftol: float = option(0.0, "float0")
+
+
+class HookeJeeves(Optimizer):
+    """Hooke-Jeeves pattern search (options: :class:`HookeJeevesOptions`)."""
+
     name = "hooke-jeeves"
-
-    def __init__(
-        self,
-        *,
-        max_evals: int = 2000,
-        step: float = 0.1,
-        shrink: float = 0.5,
-        tol: float = 1e-6,
-        stall: int = 50,
-        ftol: float = 0.0,
-        seed: int | None = None,
-    ):
-        super().__init__(max_evals=max_evals, seed=seed)
-        if not 0 < step <= 1:
-            raise ValueError(f"step must be in (0, 1], found {step}")
-        if not 0 < shrink < 1:
-            raise ValueError(f"shrink must be in (0, 1), found {shrink}")
-        if not 0 < tol:
-            raise ValueError(f"tol must be > 0, found {tol}")
-        self.step, self.shrink, self.tol = float(step), float(shrink), float(tol)
-        self.stall, self.ftol = int(stall), float(ftol)
-
-    def settings(self) -> dict[str, Any]:
-        return {
-            **super().settings(),
-            "step": self.step,
-            "shrink": self.shrink,
-            "tol": self.tol,
-            "stall": self.stall,
-            "ftol": self.ftol,
-        }
+    Options = HookeJeevesOptions
+    options: HookeJeevesOptions
 
     def minimize(
         self,
@@ -103,7 +95,7 @@ class HookeJeeves(Optimizer):
 
     def run(self, tr: Tracker, x0: np.ndarray, *, checkpoint: str | Path | None = None):
         """Run on an existing Tracker (shared cache and budget, as in the ``auto`` strategy)."""
-        state: dict[str, Any] = {"h": self.step}
+        state: dict[str, Any] = {"h": self.options.step}
         try:
             status, message = self._search(tr, np.asarray(x0, dtype=float), state, checkpoint)
         except BudgetExhausted:
@@ -116,11 +108,11 @@ class HookeJeeves(Optimizer):
         b = x0.copy()
         fb = float(tr.evaluate(b[None])[0])
         p: np.ndarray | None = None  # pattern point to explore around, None: explore around b
-        h = self.step
+        h = self.options.step
         stall_count, ref = 0, fb
         while True:
-            if h < self.tol:
-                return STATUS_CONVERGED, f"step {h:.3g} < tol {self.tol:.3g}"
+            if h < self.options.tol:
+                return STATUS_CONVERGED, f"step {h:.3g} < tol {self.options.tol:.3g}"
             if p is None:
                 x, fx = self._explore(tr, b, fb, h)
             else:
@@ -133,16 +125,16 @@ class HookeJeeves(Optimizer):
             elif p is not None:
                 p = None
             else:
-                h *= self.shrink
+                h *= self.options.shrink
             state["h"] = h
-            if _improved(fb, ref, self.ftol):  # fb: this run's best (auto shares tr)
+            if _improved(fb, ref, self.options.ftol):  # fb: this run's best (auto shares tr)
                 stall_count, ref = 0, fb
             else:
                 stall_count += 1
             if checkpoint is not None:
                 self._checkpoint(checkpoint, tr, b, fb, p, h, stall_count)
             tr.iteration()
-            if self.stall and stall_count >= self.stall:
+            if self.options.stall and stall_count >= self.options.stall:
                 return STATUS_STALLED, f"no improvement in {stall_count} iterations"
 
     @staticmethod

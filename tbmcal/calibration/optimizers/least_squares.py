@@ -12,72 +12,62 @@ evaluations alike.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import scipy.optimize
 
+from ..._spec import option
+from ...exceptions import ConfigError
 from ..result import STATUS_CALLBACK, STATUS_CONVERGED, STATUS_MAX_EVALS, OptimizeResult
 from .base import (
     BudgetExhausted,
     IterationState,
     Optimizer,
+    OptimizerOptions,
     StopRequested,
     Tracker,
+    at,
     has_residuals,
 )
 
-__all__ = ["LeastSquares"]
+__all__ = ["FALLBACKS", "LeastSquares", "LeastSquaresOptions"]
 
 FALLBACKS = ("nelder-mead", "powell")
+METHODS = ("trf", "dogbox")
+
+
+@dataclass(frozen=True, kw_only=True)
+class LeastSquaresOptions(OptimizerOptions):
+    """The keys of least squares: fd_step (finite-difference step in unit coordinates, < 0.5);
+    method ('trf' or 'dogbox'); xtol/ftol/gtol (scipy's tolerances); fallback (FALLBACKS,
+    without residuals); initial_simplex (size of the fallback's start simplex / Powell's start
+    step, unit space)."""
+
+    max_evals: int = option(500, "int1")
+    fd_step: float = option(1e-6, "float+")
+    method: str = option("trf", METHODS)
+    xtol: float = option(1e-10, "float+")
+    ftol: float = option(1e-10, "float+")
+    gtol: float = option(1e-10, "float+")
+    fallback: str = option("nelder-mead", FALLBACKS)
+    initial_simplex: float = option(0.05, "unit")
+
+    def validate(self, key: str) -> None:
+        if self.fd_step >= 0.5:
+            raise ConfigError(f"must be in (0, 0.5), found {self.fd_step}",
+                              key=at(key, "fd_step"))  # fmt: skip
 
 
 class LeastSquares(Optimizer):
-    """Bounded least squares from x0 (or a Nelder-Mead/Powell fallback without residuals).
-
-    fd_step: finite-difference step in unit coordinates; method: 'trf' or 'dogbox';
-    xtol/ftol/gtol: scipy's tolerances; fallback: 'nelder-mead' or 'powell';
-    initial_simplex: size of the fallback's start simplex / Powell's start step (unit space).
-    """
+    """Bounded least squares from x0 (or a Nelder-Mead/Powell fallback without residuals;
+    options: :class:`LeastSquaresOptions`)."""
 
     name = "least-squares"
-
-    def __init__(
-        self,
-        *,
-        max_evals: int = 500,
-        fd_step: float = 1e-6,
-        method: str = "trf",
-        xtol: float = 1e-10,
-        ftol: float = 1e-10,
-        gtol: float = 1e-10,
-        fallback: str = "nelder-mead",
-        initial_simplex: float = 0.05,
-        seed: int | None = None,
-    ):
-        super().__init__(max_evals=max_evals, seed=seed)
-        if method not in ("trf", "dogbox"):
-            raise ValueError(f"method must be 'trf' or 'dogbox', found {method!r}")
-        if fallback not in FALLBACKS:
-            raise ValueError(f"fallback must be one of {FALLBACKS}, found {fallback!r}")
-        if not 0 < fd_step < 0.5:
-            raise ValueError(f"fd_step must be in (0, 0.5), found {fd_step}")
-        self.fd_step, self.method, self.fallback = float(fd_step), method, fallback
-        self.xtol, self.ftol, self.gtol = float(xtol), float(ftol), float(gtol)
-        self.initial_simplex = float(initial_simplex)
-
-    def settings(self) -> dict[str, Any]:
-        return {
-            **super().settings(),
-            "fd_step": self.fd_step,
-            "method": self.method,
-            "xtol": self.xtol,
-            "ftol": self.ftol,
-            "gtol": self.gtol,
-            "fallback": self.fallback,
-            "initial_simplex": self.initial_simplex,
-        }
+    Options = LeastSquaresOptions
+    options: LeastSquaresOptions
 
     def minimize(
         self,
@@ -96,7 +86,7 @@ class LeastSquares(Optimizer):
     def run(self, tr: Tracker, x0: np.ndarray) -> OptimizeResult:
         """Run on an existing Tracker (shared cache and budget)."""
         use_lsq = has_residuals(tr.problem)
-        name = self.name if use_lsq else f"{self.name}/{self.fallback}"
+        name = self.name if use_lsq else f"{self.name}/{self.options.fallback}"
         try:
             if use_lsq:
                 status, message = self._lsq(tr, np.asarray(x0, dtype=float))
@@ -123,7 +113,8 @@ class LeastSquares(Optimizer):
             tr.iteration()
             return r
 
-        h = self.fd_step
+        o = self.options
+        h = o.fd_step
 
         def jac(x: np.ndarray) -> np.ndarray:
             r = clean(tr.residuals(x[None])[0])  # cached: fun was just called at x
@@ -136,47 +127,44 @@ class LeastSquares(Optimizer):
             return J
 
         sol = scipy.optimize.least_squares(
-            fun, x0, jac=jac, bounds=(0.0, 1.0), method=self.method,
-            xtol=self.xtol, ftol=self.ftol, gtol=self.gtol, max_nfev=10 * tr.max_evals + 10,
+            fun, x0, jac=jac, bounds=(0.0, 1.0), method=o.method,
+            xtol=o.xtol, ftol=o.ftol, gtol=o.gtol, max_nfev=10 * tr.max_evals + 10,
         )  # fmt: skip
         return STATUS_CONVERGED if sol.status > 0 else STATUS_MAX_EVALS, self._words(sol)
 
     def _words(self, sol: Any) -> str:
         """scipy's termination message in an engineer's words (the tolerance it met)."""
+        o = self.options
         words = {
-            1: f"converged: the gradient is flat (below gtol = {self.gtol:g})",
+            1: f"converged: the gradient is flat (below gtol = {o.gtol:g})",
             2: "converged: the last step improved the objective by less than "
-            f"{self.ftol:g} of its value (ftol)",
+            f"{o.ftol:g} of its value (ftol)",
             3: "converged: the parameters changed by less than "
-            f"{self.xtol:g} of the search range in the last step (xtol)",
+            f"{o.xtol:g} of the search range in the last step (xtol)",
             4: "converged: the last step changed neither the objective (ftol = "
-            f"{self.ftol:g}) nor the parameters (xtol = {self.xtol:g}) noticeably",
+            f"{o.ftol:g}) nor the parameters (xtol = {o.xtol:g}) noticeably",
             0: "stopped: the evaluation budget was used up before convergence",
         }
         return words.get(int(sol.status), str(sol.message))
 
     def _direct(self, tr: Tracker, x0: np.ndarray) -> tuple[int, str]:
-        n = len(x0)
+        n, size = len(x0), self.options.initial_simplex
 
         def f(x: np.ndarray) -> float:
             v = float(tr.evaluate(x[None])[0])
             return v if np.isfinite(v) else 1e300
 
         opts: dict[str, Any] = {"maxfev": 10 * tr.max_evals + 10}
-        if self.fallback == "nelder-mead":
+        if self.options.fallback == "nelder-mead":
             simplex = [x0]
             for i in range(n):
                 e = np.zeros(n)
-                e[i] = (
-                    self.initial_simplex
-                    if x0[i] + self.initial_simplex <= 1
-                    else -self.initial_simplex
-                )
+                e[i] = size if x0[i] + size <= 1 else -size
                 simplex.append(x0 + e)
             opts.update(initial_simplex=np.array(simplex), xatol=1e-8, fatol=1e-12)
             method = "Nelder-Mead"
         else:
-            opts.update(direc=np.eye(n) * self.initial_simplex, xtol=1e-8, ftol=1e-12)
+            opts.update(direc=np.eye(n) * size, xtol=1e-8, ftol=1e-12)
             method = "Powell"
         sol = scipy.optimize.minimize(
             f, x0, method=method, bounds=[(0.0, 1.0)] * n, options=opts,

@@ -24,8 +24,9 @@ import importlib.util
 import signal
 import threading
 import warnings
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,10 +34,13 @@ import numpy as np
 
 from tbmcal.exceptions import ConfigError
 
+from ..._spec import option
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
-from .base import IterationState, Optimizer, StopRequested, Tracker
+from .base import IterationState, Optimizer, OptimizerOptions, StopRequested, Tracker, at
 
-__all__ = ["SAMPLERS", "OptunaSearch", "drop_study", "make_storage"]
+__all__ = ["SAMPLERS", "OptunaSearch", "OptunaSearchOptions", "drop_study", "make_storage"]
+
+DEFAULT_TRIALS = 500
 
 #: sampler name -> (optuna class name, package it needs beyond optuna or None)
 SAMPLERS: dict[str, tuple[str, str | None]] = {
@@ -97,60 +101,66 @@ def drop_study(url: str | None, study_name: str) -> int:
     return n
 
 
-class OptunaSearch(Optimizer):
-    """optuna study minimising over [0, 1]^n.
+@dataclass(frozen=True, kw_only=True)
+class OptunaSearchOptions(OptimizerOptions):
+    """The keys of optuna: max_evals or n_trials (the same budget, trials; default 500);
+    sampler (a SAMPLERS name); storage (see the module docstring); study_name (the study in the
+    storage); batch_size (trials asked and evaluated together); sampler_options (extra keyword
+    arguments of the sampler class)."""
 
-    sampler: a SAMPLERS name; sampler_options: extra keyword arguments for the sampler class;
-    storage: see the module docstring; study_name: the study in the storage; batch_size: trials
-    asked and evaluated together.
-    """
+    # None here, so that a max_evals and an n_trials that disagree are seen: ``budget`` is it
+    max_evals: int | None = option(None, "int1")  # type: ignore[assignment]
+    n_trials: int | None = option(None, "int1")
+    sampler: str = option("tpe", tuple(SAMPLERS))
+    storage: str | None = option(None, "str")
+    study_name: str = option("tbmcal", "str")
+    batch_size: int = option(8, "int1")
+    sampler_options: dict[str, Any] = option(kind="map", factory=dict)
 
-    name = "optuna"
+    @property
+    def budget(self) -> int:
+        """The number of trials: n_trials, else max_evals, else 500."""
+        return self.n_trials or self.max_evals or DEFAULT_TRIALS
 
-    def __init__(
-        self,
-        *,
-        max_evals: int = 500,
-        sampler: str = "tpe",
-        sampler_options: Mapping[str, Any] | None = None,
-        storage: str | None = None,
-        study_name: str = "tbmcal",
-        batch_size: int = 8,
-        seed: int | None = None,
-    ):
-        super().__init__(max_evals=max_evals, seed=seed)
-        check_sampler(sampler)
-        if batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, found {batch_size}")
-        self.sampler = sampler
-        self.sampler_options = dict(sampler_options or {})
-        self.storage = storage
-        self.study_name = study_name
-        self.batch_size = int(batch_size)
+    def validate(self, key: str) -> None:
+        n, m = self.n_trials, self.max_evals
+        if n is not None and m is not None and n != m:
+            raise ConfigError(f"n_trials {n} and max_evals {m} disagree (they are the same "
+                              "budget; give one)", key=at(key, "n_trials"))  # fmt: skip
+        check_sampler(self.sampler, at(key, "sampler"))
 
     def settings(self) -> dict[str, Any]:
-        d = {
-            **super().settings(),
-            "sampler": self.sampler,
-            "storage": self.storage,
-            "study_name": self.study_name,
-            "batch_size": self.batch_size,
-        }
-        if self.sampler_options:
-            d["sampler_options"] = dict(self.sampler_options)
+        d = super().settings()
+        d["max_evals"] = self.budget
+        del d["n_trials"]
+        if not d["sampler_options"]:
+            del d["sampler_options"]
         return d
+
+
+class OptunaSearch(Optimizer):
+    """optuna study minimising over [0, 1]^n (options: :class:`OptunaSearchOptions`)."""
+
+    name = "optuna"
+    Options = OptunaSearchOptions
+    options: OptunaSearchOptions
+
+    @property
+    def max_evals(self) -> int:
+        """The number of trials."""
+        return self.options.budget
 
     def make_sampler(self, seed: int | None):
         """The optuna sampler, seeded."""
         import optuna
 
-        cls = getattr(optuna.samplers, SAMPLERS[self.sampler][0])
-        opts = dict(self.sampler_options)
-        if self.sampler == "tpe":
+        cls = getattr(optuna.samplers, SAMPLERS[self.options.sampler][0])
+        opts = dict(self.options.sampler_options)
+        if self.options.sampler == "tpe":
             opts.setdefault("multivariate", True)
-            if self.batch_size > 1:
+            if self.options.batch_size > 1:
                 opts.setdefault("constant_liar", True)
-        if self.sampler == "qmc":
+        if self.options.sampler == "qmc":
             opts.setdefault("scramble", True)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
@@ -175,11 +185,11 @@ class OptunaSearch(Optimizer):
         n = int(problem.dim)
         names = _param_names(problem, n)
         dist = {nm: optuna.distributions.FloatDistribution(0.0, 1.0) for nm in names}
-        storage = make_storage(self.storage)
+        storage = make_storage(self.options.storage)
 
         def create():
             return optuna.create_study(
-                study_name=self.study_name,
+                study_name=self.options.study_name,
                 storage=storage,
                 sampler=self.make_sampler(seed),
                 direction="minimize",
@@ -196,14 +206,14 @@ class OptunaSearch(Optimizer):
         _seed_tracker(tr, study, names, finished)
         if replay:  # the seeded search again from its first trial, through the cache
             with _storage_section():
-                optuna.delete_study(study_name=self.study_name, storage=storage)
+                optuna.delete_study(study_name=self.options.study_name, storage=storage)
                 study, trials = create(), []
         if not trials:
             study.enqueue_trial(dict(zip(names, (float(v) for v in x), strict=True)))
         status, message = STATUS_MAX_EVALS, f"max_evals={budget} trials finished"
         try:
             while tr.nfev < budget:
-                k = min(self.batch_size, budget - tr.nfev)
+                k = min(self.options.batch_size, budget - tr.nfev)
                 with _storage_section():
                     asked = [study.ask(dist) for _ in range(k)]
                 X = np.array([[t.params[nm] for nm in names] for t in asked])
@@ -224,8 +234,8 @@ class OptunaSearch(Optimizer):
             message,
             self.name,
             success=status != STATUS_CALLBACK,
-            sampler=self.sampler,
-            study_name=self.study_name,
+            sampler=self.options.sampler,
+            study_name=self.options.study_name,
             resumed_trials=done,
         )
 

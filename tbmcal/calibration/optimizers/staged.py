@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
-from .auto import GlobalRefine, _limit
+from .auto import GlobalRefine, GlobalRefineOptions, _limit
 from .base import BudgetExhausted, IterationState, Optimizer, StopRequested, Tracker
 from .least_squares import LeastSquares
 
@@ -51,11 +51,9 @@ CONTINUE = 1.05
 def dense(base: GlobalRefine, n: int, max_evals: int) -> GlobalRefine:
     """``base`` for an objective whose evaluations cost no simulation: a dense screen (the power
     of two >= 100·n points) and at least 6 starts, within max_evals."""
-    opts = base.settings()
-    opts.pop("name")
     screen = 2 ** int(np.ceil(np.log2(max(64, 100 * n))))
-    return GlobalRefine(**{**opts, "smooth": "none", "n_screen": screen, "max_evals": max_evals,
-                           "n_starts": max(base.n_starts, 6)})  # fmt: skip
+    return GlobalRefine(base.options, smooth="none", n_screen=screen, max_evals=max_evals,
+                        n_starts=max(base.options.n_starts, 6))  # fmt: skip
 
 
 class _Recorded:
@@ -80,6 +78,7 @@ class Staged(Optimizer):
     """Global search on a smooth stand-in, local refinement on the target (module doc)."""
 
     name = "auto"
+    options: GlobalRefineOptions
 
     def __init__(
         self,
@@ -89,15 +88,11 @@ class Staged(Optimizer):
         n_candidates: int = 3,
         min_distance: float = 0.1,
     ):
-        super().__init__(max_evals=base.max_evals, seed=base.seed)
+        super().__init__(base.options)  # its settings are the base's
         if not smooth:
             raise ValueError("give at least one smooth stand-in problem")
         self.base, self.smooth = base, dict(smooth)
-        self.smooth_evals, self.n_candidates = base.smooth_evals, int(n_candidates)
-        self.min_distance = float(min_distance)
-
-    def settings(self) -> dict[str, Any]:
-        return self.base.settings()
+        self.n_candidates, self.min_distance = int(n_candidates), float(min_distance)
 
     def minimize(
         self,
@@ -114,7 +109,7 @@ class Staged(Optimizer):
         pool_x, pool_f, smooth_nfev = [], [], 0
         for name, smooth in self.smooth.items():
             rec = _Recorded(smooth)
-            glob = dense(self.base, int(problem.dim), self.smooth_evals)
+            glob = dense(self.base, int(problem.dim), self.options.smooth_evals)
             r1 = glob.minimize(rec, x0=x0, seed=seed)
             phases += [
                 {"phase": f"{name}:{p['phase']}", "nfev": p["nfev"], "fun": p["fun"],
@@ -138,7 +133,7 @@ class Staged(Optimizer):
                            "candidates": [{"x": c.tolist(), "fun": float(f)}
                                           for c, f in zip(cands, F[1:], strict=True)]})  # fmt: skip
             order = np.argsort(F[1:], kind="stable")
-            local = LeastSquares(fd_step=self.base.fd_step, fallback="nelder-mead")
+            local = LeastSquares(fd_step=self.options.fd_step, fallback="nelder-mead")
             probe = PROBE_ITERATIONS * (int(problem.dim) + 1)  # LS: n + 1 evaluations a step
             runs: list[OptimizeResult] = []
 

@@ -1,0 +1,41 @@
+"""The metrics of ``targets.metric``, one module each, registered here; and the reading of
+``targets:``.
+
+A metric module defines ``METRIC``, a :class:`~.base.Metric`: its ``targets:`` keys (a
+subclass of :class:`~.base.Targets` when it has options of its own), its features, its report
+caption and how fitting, intervals, outputs and the verdict treat it. Adding a metric is one
+module here (and its test) plus its line in ``METRICS``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from ..._spec import from_mapping, keys_of
+from ...exceptions import ConfigError
+from . import frf, modal, psd_bands, rainflow, rms, waveform
+from .base import ERRORS, MeasuredIO, Metric, Targets, metric_name
+
+__all__ = ["ERRORS", "METRICS", "MeasuredIO", "Metric", "Targets", "parse_targets"]
+
+_ALL = (rms, waveform, psd_bands, rainflow, frf, modal)
+#: every metric by name, in the order of the docs
+METRICS: dict[str, Metric] = {mod.METRIC.name: mod.METRIC for mod in _ALL}
+
+
+def parse_targets(data: Mapping[str, Any] | None, key: str = "targets") -> Targets:
+    """``targets:`` read into its metric's Targets class; a key of another metric's options is
+    an error naming that metric."""
+    data = {} if data is None else data
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"expected a mapping, found {data!r}", key=key)
+    name = "rms" if data.get("metric") is None else data["metric"]
+    cls = METRICS[metric_name(name, f"{key}.metric")].targets
+    own = keys_of(cls)
+    for k in data:
+        owner = next((m.name for m in METRICS.values() if k in keys_of(m.targets)), None)
+        if k not in own and owner is not None:
+            raise ConfigError(f"{k} applies to metric {owner} only, not {name}",
+                              key=f"{key}.{k}")  # fmt: skip
+    return from_mapping(cls, data, key)

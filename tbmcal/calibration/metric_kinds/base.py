@@ -1,0 +1,203 @@
+"""What a metric is (:class:`Metric`) and the ``targets:`` keys every metric shares
+(:class:`Targets`); a metric with options of its own subclasses :class:`Targets`.
+
+Nothing heavy is imported here (no numba, no scipy): the report reads the captions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..._spec import option
+from ..._validate import as_float, as_int, suggestion
+from ...exceptions import ConfigError
+
+if TYPE_CHECKING:
+    from ...simulation import Load, Sensor
+    from ..objective import Condition
+
+ERRORS = ("relative_abs_sum", "relative_rms", "max_relative")
+UNITS = ("g", "m/s2")
+Band = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class MeasuredIO:
+    """One condition's logs seen as a linear system: sensor signals y (n_sensors, n) and the
+    measured excitation u (n_inputs, n) at fs Hz, and the compared band (Hz)."""
+
+    sensors: tuple[Sensor, ...]
+    y: np.ndarray
+    inputs: tuple[Load, ...]
+    u: np.ndarray
+    fs: float
+    band_hz: Band
+
+
+def _rms_features(targets: Targets, x: np.ndarray, fs: float) -> np.ndarray:
+    from ..metrics import rms
+
+    return rms(x)[:, None]
+
+
+def _one_feature(targets: Targets) -> list[str]:
+    return [""]
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One ``targets.metric``: its config keys and how the rest of tbmcal treats it.
+
+    ``features(targets, x, fs)`` maps compared signals x (n_sensors, n) at fs Hz to
+    (n_sensors, n_features) features named by ``labels(targets)`` (``""`` for a single one);
+    ``build(conditions, ios, targets)`` makes the objective of a model metric, scored on the
+    linear model alone (no time integration) from each condition's :class:`MeasuredIO`.
+    """
+
+    name: str
+    targets: type[Targets]  # its targets: section (the shared keys and its own)
+    caption: str = ""  # the report's note on the errors table
+    features: Callable[[Targets, np.ndarray, float], np.ndarray] = _rms_features
+    labels: Callable[[Targets], list[str]] = _one_feature
+    feature_column: str = "feature"  # errors.csv column of a feature label
+    signal_units: bool = True  # errors.csv values are in the acceleration unit of the config
+    waveform: bool = False  # compares signals sample by sample: a residual block per sensor
+    published: bool = False  # can compare published values (targets.rms) instead of a log
+    smooth_first: bool = False  # auto first searches the logs' FRF and modes
+    needs_excitation: bool = True  # False: compares the logs alone (nothing to simulate)
+    build: Callable[[Sequence[Condition], Sequence[MeasuredIO], Targets], Any] | None = None
+
+    @property
+    def model(self) -> bool:
+        """Scored on the linear model alone: smooth in the parameters, cheap."""
+        return self.build is not None
+
+
+def metric_name(value: Any, key: str) -> str:
+    """A registered metric's name (an option kind)."""
+    from . import METRICS
+
+    if value not in METRICS:
+        raise ConfigError(f"unknown metric '{value}'; {suggestion(str(value), METRICS)}", key=key)
+    return value
+
+
+def _error(value: Any, key: str) -> str:
+    if value not in ERRORS:
+        raise ConfigError(f"unknown error '{value}'; {suggestion(str(value), ERRORS)}", key=key)
+    return value
+
+
+def _unit(value: Any, key: str) -> str:
+    if value not in UNITS:
+        raise ConfigError(f"unknown unit '{value}'; valid: g, m/s2", key=key)
+    return value
+
+
+def _sensor_values(value: Any, key: str, *, positive: bool) -> dict[str, float]:
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"expected {{sensor: value}}, found {value!r}", key=key)
+    return {str(k): as_float(v, f"{key}.{k}", positive=positive, nonnegative=not positive)
+            for k, v in value.items()}  # fmt: skip
+
+
+def _weights(value: Any, key: str) -> dict[str, float]:
+    return _sensor_values(value, key, positive=False)
+
+
+def _published(value: Any, key: str) -> dict[str, float]:
+    out = _sensor_values(value, key, positive=True)
+    if not out:
+        raise ConfigError("expected {sensor: rms}", key=key)
+    return out
+
+
+def band(value: Any, key: str) -> Band:
+    """``[lo, hi]`` in Hz with 0 <= lo < hi (an option kind)."""
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise ConfigError(f"expected [lo, hi] in Hz, found {value!r}", key=key)
+    lo = as_float(value[0], key, nonnegative=True)
+    hi = as_float(value[1], key, positive=True)
+    if hi <= lo:
+        raise ConfigError(f"upper edge {hi:g} Hz must exceed lower edge {lo:g} Hz", key=key)
+    return lo, hi
+
+
+def segment_length(value: Any, key: str) -> int:
+    """A Welch segment length: an integer >= 16 samples (an option kind)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 16:
+        raise ConfigError(f"expected an integer >= 16, found {value!r}", key=key)
+    return as_int(value, key)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Segment:
+    """``targets.segment``: the compared window (s) of a simulation without a log."""
+
+    start_s: float = option(0.0, "float0")
+    duration_s: float | None = option(None, "float+")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Targets:
+    """``targets:``: what is compared (``metric``) and how the per-item errors combine.
+
+    ``rms`` holds published RMS values (sensor -> value in the config's unit, ``units``) instead
+    of a log; ``file`` names a file of them (read into ``rms`` by the fit).
+    """
+
+    metric: str = option("rms", metric_name)
+    error: str = option("relative_abs_sum", _error)
+    weights: Mapping[str, float] = option(kind=_weights, factory=dict)
+    units: str | None = option(None, _unit)
+    rms: Mapping[str, float] | None = option(None, _published)
+    file: str | None = option(None, "str")
+    segment: Segment = option(kind=Segment, factory=Segment)
+
+    def validate(self, key: str) -> None:
+        if self.rms is not None and self.file is not None:
+            raise ConfigError("give the published values once: targets.rms or targets.file",
+                              key=f"{key}.file")  # fmt: skip
+        if (self.rms is not None or self.file is not None) and not self.kind.published:
+            raise ConfigError(f"published rms values need metric rms, not {self.metric}",
+                              key=f"{key}.{'rms' if self.rms is not None else 'file'}")  # fmt: skip
+
+    @property
+    def kind(self) -> Metric:
+        """The metric's description in the registry."""
+        from . import METRICS
+
+        return METRICS[self.metric]
+
+    @property
+    def band_hz(self) -> Band | None:
+        """The compared band (Hz) of a model metric; None: the measurement filter's."""
+        return None
+
+    @property
+    def output_only(self) -> bool:
+        """Identify the modes without the measured excitation."""
+        return False
+
+    def feature_labels(self) -> list[str]:
+        return self.kind.labels(self)
+
+    def features(self, x: np.ndarray, fs: float) -> np.ndarray:
+        """The compared features of signals x (n_sensors, n) → (n_sensors, n_features)."""
+        return self.kind.features(self, x, fs)
+
+    def check_sensors(self, sensors: Sequence[str], key: str = "targets") -> None:
+        """ConfigError naming the key of a weight or published value of an unknown sensor."""
+        for section, values in (("weights", self.weights), ("rms", self.rms or {})):
+            for name in values:
+                if name not in sensors:
+                    raise ConfigError(f"unknown sensor '{name}'; {suggestion(name, sensors)}",
+                                      key=f"{key}.{section}.{name}")  # fmt: skip
+
+    def published(self, factor: float) -> dict[str, float] | None:
+        """The published values in SI (``factor``: the config's unit in SI, 9.80665 for g)."""
+        return None if self.rms is None else {k: v * factor for k, v in self.rms.items()}

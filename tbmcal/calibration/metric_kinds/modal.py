@@ -1,0 +1,73 @@
+"""Metric ``modal``: the modes identified in the logs against the model's (see
+:mod:`tbmcal.calibration.modal_objective`); needs no excitation.
+
+``targets.modal``: ``band_hz`` [lo, hi] (default: the filter's band, else 0 .. 0.8 × Nyquist)
+and ``output_only`` (identify without the measured excitation; default false).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from ..._spec import option
+from .base import Band, MeasuredIO, Metric, Targets, band
+
+if TYPE_CHECKING:
+    from ...data.modes import MeasuredModes
+    from ..modal_objective import ModalObjective
+    from ..objective import Condition
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModalOptions:
+    """``targets.modal``: the identification band (Hz) and whether to ignore the excitation."""
+
+    band_hz: Band | None = option(None, band)
+    output_only: bool = option(False, "bool")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModalTargets(Targets):
+    """``targets:`` of metric modal."""
+
+    modal: ModalOptions = option(kind=ModalOptions, factory=ModalOptions)
+
+    @property
+    def band_hz(self) -> Band | None:
+        return self.modal.band_hz
+
+    @property
+    def output_only(self) -> bool:
+        return self.modal.output_only
+
+
+def condition_modes(io: MeasuredIO, *, output_only: bool = False) -> MeasuredModes:
+    """The modes identified in a condition's logs within its band (input-output when the
+    excitation is measured, unless output_only)."""
+    from ...data.modes import identify_modes
+
+    use_inputs = io.u.shape[0] > 0 and not output_only
+    return identify_modes(
+        io.y,
+        io.fs,
+        sensors=[s.name for s in io.sensors],
+        inputs=io.u if use_inputs else None,
+        fmin=io.band_hz[0],
+        fmax=io.band_hz[1],
+    )
+
+
+def build(
+    conditions: Sequence[Condition], ios: Sequence[MeasuredIO], targets: Targets
+) -> ModalObjective:
+    """The modal objective on the modes identified in each condition's logs."""
+    from ..modal_objective import ModalObjective
+
+    modes = [condition_modes(io, output_only=targets.output_only) for io in ios]
+    return ModalObjective(conditions, modes, [io.sensors for io in ios], targets)
+
+
+METRIC = Metric(name="modal", targets=ModalTargets, signal_units=False, needs_excitation=False,
+                build=build)  # fmt: skip

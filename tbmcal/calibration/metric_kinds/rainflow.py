@@ -1,0 +1,48 @@
+"""Metric ``rainflow``: rainflow-interval statistics (after [C], docs/references.md).
+
+The signal is cut into intervals of ``rainflow.interval_s``; the features are the mean over
+the intervals of the interval peak and of the interval mean amplitude, each compared by its
+relative error. Suited to logs with impacts that dominate the peaks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..._spec import option
+from .base import Metric, Targets
+
+FEATURES = ("interval_peak", "interval_mean_amplitude")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RainflowOptions:
+    """``targets.rainflow``: the interval length (s)."""
+
+    interval_s: float = option(1.0, "float+")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RainflowTargets(Targets):
+    """``targets:`` of metric rainflow."""
+
+    rainflow: RainflowOptions = option(kind=RainflowOptions, factory=RainflowOptions)
+
+
+def _features(targets: Targets, x: np.ndarray, fs: float) -> np.ndarray:
+    from ..metrics import rainflow_interval_stats
+
+    assert isinstance(targets, RainflowTargets)
+    st = rainflow_interval_stats(x, fs, interval_s=targets.rainflow.interval_s)
+    return np.stack([st.peak_mean, st.amplitude_mean], axis=-1)
+
+
+METRIC = Metric(
+    name="rainflow",
+    targets=RainflowTargets,
+    caption="rainflow features; error = relative error in %",
+    features=_features,
+    labels=lambda targets: list(FEATURES),
+)

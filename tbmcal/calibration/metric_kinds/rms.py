@@ -1,0 +1,16 @@
+"""Metric ``rms``: the RMS of each sensor over the compared window; error (sim − meas)/meas.
+
+The only metric that can compare published values (``targets.rms`` or ``targets.file``)
+instead of a log.
+"""
+
+from __future__ import annotations
+
+from .base import Metric, Targets
+
+METRIC = Metric(
+    name="rms",
+    targets=Targets,
+    caption="RMS values; error = (simulated − target) / target in %",
+    published=True,
+)

@@ -1,0 +1,150 @@
+"""The files of a run directory, described once: their names, fit.json's keys, the columns of
+history.csv and errors.csv.
+
+The writers (``fitting``, ``fit_outputs``, ``calibration.evaluations``) and the readers
+(``report``, ``batch``) take the names from here. No tbmcal imports: any layer may import it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any, NotRequired, TypedDict
+
+FIT_JSON = "fit.json"
+ERRORS_CSV = "errors.csv"
+ERRORS_MD = "errors.md"
+HISTORY_CSV = "history.csv"
+HISTORY_RESIDUALS = "history_residuals.bin"
+SIGNALS_CSV = "signals.csv"
+CALIBRATED_YAML = "calibrated.yaml"
+OPTIMIZER_STATE = "optimizer_state.json"
+STUDY_DB = "study.db"
+MCMC_STATE = "mcmc_state.npz"
+
+#: the files a finished fit writes (fit.json first: it says what the run is)
+RUN_FILES = (FIT_JSON, ERRORS_CSV, HISTORY_CSV, SIGNALS_CSV, CALIBRATED_YAML)
+#: what a fresh (not resumed) fit removes first, fit.json before history.csv: a kill in
+#: between never leaves one run's fit.json with another run's history
+RESET_FILES = (FIT_JSON, HISTORY_CSV, HISTORY_RESIDUALS)
+#: the tables of a batch directory
+SUMMARY_CSV = "summary.csv"
+DRIFT_CSV = "drift.csv"
+BATCH_FILES = (SUMMARY_CSV, DRIFT_CSV)
+
+# -- history.csv: one row per evaluation ----------------------------------------------------
+#: index, batch, <each calibrated parameter (physical value)>, objective, status, best,
+#: elapsed_s (s since the run started), unit.<each free parameter>, residuals
+HISTORY_FIXED = ("index", "batch", "objective", "status", "best", "elapsed_s", "residuals")
+#: prefix of the unit-cube coordinate columns (what resume reads back)
+UNIT_PREFIX = "unit."
+
+
+def history_columns(names: Sequence[str], free_names: Sequence[str]) -> list[str]:
+    """history.csv's header for calibrated parameters ``names`` (of which ``free_names`` are
+    free)."""
+    return [
+        "index", "batch", *names, "objective", "status", "best", "elapsed_s",
+        *(UNIT_PREFIX + n for n in free_names), "residuals",
+    ]  # fmt: skip
+
+
+def history_parameters(columns: Iterable[str]) -> list[str]:
+    """The calibrated parameter columns of a history.csv header, in file order."""
+    return [c for c in columns if c not in HISTORY_FIXED and not c.startswith(UNIT_PREFIX)]
+
+
+# -- errors.csv: one row per compared quantity -------------------------------------------------
+#: always there, in this order; ``band`` (psd_bands) or ``feature`` (rainflow) follows
+#: ``sensor``, and metric modal appends ``mac_before``, ``mac_after``
+ERRORS_COLUMNS = (
+    "sensor", "measured", "simulated_before", "simulated_after", "error_before_pct",
+    "error_after_pct", "units",
+)  # fmt: skip
+
+
+# -- fit.json ----------------------------------------------------------------------------------
+class ParameterRecord(TypedDict):
+    """fit.json ``parameters.NAME`` (SI values)."""
+
+    value: float
+    initial: float
+    bounds: list[float]  # [lo, hi]
+    scale: str  # linear | log
+    fixed: bool
+    drives: list[str]
+    #: from the identifiability analysis (absent when it did not run: a failed fit)
+    at_bound: NotRequired[bool]
+    determined: NotRequired[bool]
+    #: from the uncertainty analysis: 95 % interval [lo, hi] (None: not finite), std
+    interval_95: NotRequired[list[float | None]]
+    std: NotRequired[float | None]
+    one_sided: NotRequired[str]  # lower | upper: the interval reaches that bound
+    undetermined: NotRequired[bool]  # the data do not determine it: interval = bounds
+
+
+class MeasurementRecord(TypedDict):
+    """fit.json ``measurement[i]``: one log the fit compared against."""
+
+    file: str
+    sha256: str
+    sample_rate_hz: float
+    segment_s: list[float]  # [start, end]
+
+
+class ModelRecord(TypedDict):
+    """fit.json ``model``."""
+
+    template: str | None
+    dofs: int
+    dt: float  # s
+    integrator: dict[str, Any]
+
+
+class FitState(TypedDict):
+    """fit.json while a fit runs (written before the first evaluation)."""
+
+    config_sha256: str
+    seed: int
+    measurement_sha256: list[str]
+    started_utc: str
+    status: str  # running
+    tbmcal_version: str
+    resumed_utc: NotRequired[str]
+
+
+class FitRecord(TypedDict):
+    """fit.json of a finished (or interrupted) fit, key by key in file order."""
+
+    status: str  # ok | failed | interrupted
+    message: str
+    success: bool
+    objective_before: float
+    objective_after: float
+    metric: str
+    error: str
+    units: str
+    parameters: dict[str, ParameterRecord]
+    errors: list[dict[str, Any]]  # errors.csv's rows
+    optimizer: dict[str, Any]  # the settings that rebuild the optimizer
+    seed: int
+    nfev: int
+    nit: int
+    evaluations_this_run: int
+    wall_time_s: float
+    started_utc: str
+    finished_utc: str
+    tbmcal_version: str
+    config: str | None
+    config_sha256: str
+    measurement: list[MeasurementRecord]
+    model: ModelRecord
+    identifiability: dict[str, Any] | None
+    uncertainty: dict[str, Any] | None
+    phases: list[dict[str, Any]]
+    verdict: dict[str, Any]
+    natural_frequencies_hz: list[float]
+    ok: bool
+
+
+#: fit.json's keys, in file order
+FIT_KEYS = tuple(FitRecord.__annotations__)
