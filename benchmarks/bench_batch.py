@@ -1,4 +1,4 @@
-"""Benchmark of ``tbmcal.batch.run_batch``: logs per minute in-process, in a process pool and on
+"""Benchmark of ``tbmcal.app.batch.run_batch``: logs per minute in-process, in a process pool and on
 a Dask LocalCluster.
 
 ``python benchmarks/bench_batch.py --json`` prints one JSON object on stdout (progress goes to
@@ -48,7 +48,7 @@ WARM_START = "none"
 FIRST_CALL = r"""
 import json, sys, time
 t0 = time.perf_counter()
-from tbmcal.fitting import fit
+from tbmcal.app.fitting import fit
 t1 = time.perf_counter()
 times = []
 for i in range(2):
@@ -89,7 +89,7 @@ def timed_batch(
 ) -> dict:
     """One run_batch, timed; logs/min, the per-log fit times and the time beyond the fits
     (wall - sum of fit times / parallel, per log)."""
-    from tbmcal.batch import run_batch
+    from tbmcal.app.batch import run_batch
 
     log(f"batch: {label}")
     t0 = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Benchmark of a whole fit: ``tbmcal.fitting.fit`` against the fit a user writes without tbmcal.
+"""Benchmark of a whole fit: ``tbmcal.fit`` against the fit a user writes without tbmcal.
 
 ``python benchmarks/bench_fit.py --json`` prints one JSON object on stdout (progress goes to
 stderr). For each config (configs/scaled_testbed.yaml, configs/synthetic_recovery.yaml):
@@ -181,8 +181,8 @@ class Baseline:
 
 def build_baseline(config: Path) -> tuple[Baseline, Any]:
     """The baseline's arrays, taken once from tbmcal's assembled problem (and the problem)."""
+    from tbmcal.app.fit_problem import build_problem
     from tbmcal.config import load_config
-    from tbmcal.fit_problem import build_problem
     from tbmcal.simulation.excitation import load_matrix
     from tbmcal.simulation.sensors import output_matrices
 
@@ -350,7 +350,7 @@ def run_baseline(base: Baseline, x0: np.ndarray, max_evals: int, cap_s: float) -
 # -- tbmcal ----------------------------------------------------------------------------------------
 def run_tbmcal(config: Path, max_evals: int | None, workers: int | None) -> dict[str, Any]:
     """One tbmcal fit into a temporary run directory; its summary and history."""
-    from tbmcal.fitting import fit
+    from tbmcal.app.fitting import fit
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -547,8 +547,8 @@ def _clock_variant(dt: float, rate_hz: float | None) -> Any:
 def bench_clock_drift(quick: bool, batch: int = 8) -> dict[str, Any]:
     """ms per objective evaluation: a log on a drifting clock vs. the same log on an exact one,
     with the precomputed comparison (after) and the per-evaluation resampling (before)."""
+    from tbmcal.app.fit_problem import build_problem
     from tbmcal.exceptions import TbmcalError
-    from tbmcal.fit_problem import build_problem
 
     variants: dict[str, dict[str, Any]] = {}
     for name, rate in (("drifting", None), ("exact", 120.0)):
@@ -624,9 +624,9 @@ def bench_identification() -> dict[str, Any]:
     sys.path.insert(0, str(ROOT / "tests"))
     from chain_logs import TRUTHS, chain_config, write_chain_log
 
+    from tbmcal.app.fitting import fit
     from tbmcal.config import load_config
     from tbmcal.config.schema import config_from_dict
-    from tbmcal.fitting import fit
 
     out: dict[str, Any] = {"chain": []}
     with tempfile.TemporaryDirectory() as tmp:

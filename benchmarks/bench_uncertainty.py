@@ -3,7 +3,7 @@
 ``python benchmarks/bench_uncertainty.py --json`` prints one JSON object on stdout (progress
 goes to stderr). On configs/synthetic_recovery.yaml (four stiffnesses, waveform metric):
 
-- fit: wall time of ``tbmcal.fitting.fit(config, out=tmpdir, progress=False)`` (after a
+- fit: wall time of ``tbmcal.app.fitting.fit(config, out=tmpdir, progress=False)`` (after a
   warm-up evaluation that compiles the kernels; its time is reported separately). The fit
   itself runs the config's ``calibrate.uncertainty`` (fit.json's method is reported).
 - laplace: at the fit's optimum, ``tbmcal.calibration.identifiability.jacobian`` (2n residual
@@ -49,12 +49,12 @@ def _num(v: float) -> float | None:
 
 
 def run(walkers: int | None, steps: int, budget_s: float) -> dict:
+    from tbmcal.app.fit_problem import build_problem
+    from tbmcal.app.fitting import fit
     from tbmcal.calibration import mcmc
     from tbmcal.calibration import uncertainty as uq
     from tbmcal.calibration.identifiability import analyse, jacobian
     from tbmcal.config.schema import load_config
-    from tbmcal.fit_problem import build_problem
-    from tbmcal.fitting import fit
 
     cfg = load_config(CONFIG)
     problem = build_problem(cfg)

@@ -10,14 +10,12 @@ The functions behind the commands, for scripts and notebooks::
     tbmcal.render_report(r.run_dir)
 
 They are imported on first use, so ``import tbmcal`` stays light (no numba, no matplotlib).
-``tbmcal.sweep`` is the function; its module is imported as ``from tbmcal.sweep import ...``.
+The commands' implementations live in :mod:`tbmcal.app`.
 """
 
 from __future__ import annotations
 
-import sys
 from importlib import import_module
-from types import ModuleType
 from typing import Any
 
 from .exceptions import ConfigError, DataError, TbmcalError, TbmcalWarning
@@ -28,18 +26,18 @@ __version__ = "0.1.0"
 _LAZY = {
     "Config": "config",
     "load_config": "config",
-    "fit": "fitting",
-    "FitResult": "fit_result",
-    "Estimate": "fit_result",
-    "FitInterrupted": "fitting",
-    "simulate": "api",
-    "modal": "api",
-    "check": "api",
-    "read_params": "api",
-    "SimulationFailed": "api",
-    "sweep": "sweep",
+    "fit": "app.fitting",
+    "FitResult": "app.fit_result",
+    "Estimate": "app.fit_result",
+    "FitInterrupted": "app.fitting",
+    "simulate": "app.commands",
+    "modal": "app.commands",
+    "check": "app.commands",
+    "read_params": "app.commands",
+    "SimulationFailed": "app.commands",
+    "sweep": "app.sweep",
     "render_report": "report",
-    "run_batch": "batch",
+    "run_batch": "app.batch",
 }
 #: public name -> the module it is
 _MODULES = {"optimizers": "calibration.optimizers"}
@@ -68,16 +66,3 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY) | set(_MODULES))
-
-
-class _Package(ModuleType):
-    """The package, whose attribute ``sweep`` stays the function when the module
-    ``tbmcal.sweep`` is imported (the import system would set the attribute to the module)."""
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name in _LAZY and isinstance(value, ModuleType):
-            return  # the submodule is in sys.modules; the attribute is the function
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

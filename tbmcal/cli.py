@@ -156,7 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
     except Exception as exc:  # noqa: BLE001 - one place turns errors into exit codes
-        from .api import SimulationFailed
+        from .app.commands import SimulationFailed
         from .exceptions import TbmcalError
 
         if args.debug:
@@ -278,7 +278,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 
 
 def _params(args) -> dict | None:
-    from .api import read_params
+    from .app.commands import read_params
 
     return read_params(args.params) if getattr(args, "params", None) else None
 
@@ -291,7 +291,7 @@ def _emit(args, payload: dict, text: str) -> None:
 
 
 def cmd_simulate(args) -> int:
-    from .api import simulate
+    from .app.commands import simulate
 
     out = simulate(args.config, params=_params(args), out=args.out, condition_number=args.condition)
     lines = [f"{'sensor':<24} {'rms':>12}  units"]
@@ -309,7 +309,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_modal(args) -> int:
-    from .api import modal
+    from .app.commands import modal
 
     modes = modal(args.config, params=_params(args), out=args.out)
     table = modes.table()
@@ -324,7 +324,7 @@ def cmd_modal(args) -> int:
 
 
 def cmd_identify(args) -> int:
-    from .identify import identify
+    from .app.identify import identify
 
     modes = identify(
         args.config,
@@ -349,7 +349,7 @@ def cmd_identify(args) -> int:
 
 
 def cmd_fit(args) -> int:
-    from .fitting import FitInterrupted, fit
+    from .app.fitting import FitInterrupted, fit
 
     try:
         res = fit(
@@ -402,7 +402,7 @@ def cmd_fit(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from .api import check
+    from .app.commands import check
 
     if args.expand:
         return _expand(args)
@@ -467,7 +467,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_batch(args) -> int:
-    from .batch import BatchInterrupted, run_batch
+    from .app.batch import BatchInterrupted, run_batch
 
     try:
         res = run_batch(
@@ -511,7 +511,7 @@ def cmd_batch(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import sweep
+    from .app.sweep import sweep
 
     res = sweep(
         args.config,

@@ -9,7 +9,7 @@ import numpy as np
 from .plot_style import figure, png
 
 if TYPE_CHECKING:
-    from tbmcal.sweep import SweepResult
+    from tbmcal.app.sweep import SweepResult
 
 PLOT_UNITS = {"m/s2": "m/s²", "rad/s2": "rad/s²"}
 

@@ -16,9 +16,9 @@ import pandas as pd
 import pytest
 from batch_logs import K_TRUE, TRUTH_LOGS, make_log, write_config
 
-from tbmcal.batch import run_batch
-from tbmcal.batch_log import log_time
-from tbmcal.batch_tables import physical_band
+from tbmcal.app.batch import run_batch
+from tbmcal.app.batch_tables import physical_band
+from tbmcal.app.batch_worker import log_time
 from tbmcal.config import Config, load_config
 from tbmcal.exceptions import ConfigError
 
@@ -39,7 +39,7 @@ def test_kill_mid_batch_then_resume_loses_nothing(tmp_path):
     cfg = write_config(tmp_path, data / TRUTH_LOGS[0], max_evals=1500)
     out = tmp_path / "out"
     code = (
-        "from tbmcal.batch import run_batch\n"
+        "from tbmcal.app.batch import run_batch\n"
         f"run_batch({str(cfg)!r}, {str(data)!r}, out={str(out)!r}, warm_start='none', "
         "progress=False)\n"
     )

@@ -7,7 +7,7 @@ from __future__ import annotations
 import time
 
 from tbmcal._progress import Progress
-from tbmcal.batch_exec import _LiveProgress
+from tbmcal.app.batch_executors import _LiveProgress
 
 
 def test_progress_counts_unchanged_and_finished_logs_and_real_time(capsys):

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from batch_logs import CORRUPT_LOG, DRIFT_LOG, K_TRUE, TRUTH_LOGS, make_log, write_config
 
-from tbmcal.batch import BatchInterrupted, run_batch
+from tbmcal.app.batch import BatchInterrupted, run_batch
 
 pytestmark = pytest.mark.slow
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tbmcal.batch_tables import Z_95, drift_frame, parameter_sigma, plot_drift
+from tbmcal.app.batch_tables import Z_95, drift_frame, parameter_sigma, plot_drift
 from tbmcal.config import Config
 from tbmcal.exceptions import ConfigError
 
@@ -28,7 +28,7 @@ def _param(value, *, std=None, interval=None, scale="log", one_sided=None, fixed
 
 
 def _log(day: int, params: dict, unit_std: dict | None = None, result: str = "ok"):
-    from tbmcal.batch_log import LogOutcome
+    from tbmcal.app.batch_worker import LogOutcome
 
     name = f"2026-12-{day:02d}T0800_log.csv"
     summary = {"parameters": params}
@@ -176,7 +176,7 @@ def _cfg(batch: dict) -> Config:
 
 
 def test_threshold_pct_is_a_deprecated_alias():
-    from tbmcal.batch_log import _options
+    from tbmcal.app.batch_worker import _options
 
     assert _options(_cfg({}), {}).drift_min_pct == 0.0
     assert _options(_cfg({}), {}).drift_z == 3.0

@@ -16,7 +16,7 @@ import pytest
 import yaml
 from chain_logs import TRUTHS, chain_config, write_chain_log
 
-from tbmcal.batch import run_batch
+from tbmcal.app.batch import run_batch
 
 pytestmark = pytest.mark.slow
 

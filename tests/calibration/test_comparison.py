@@ -18,6 +18,7 @@ import scipy.sparse as sp
 from _helpers import CONFIGS
 from scipy import signal as sps
 
+from tbmcal.app.fit_problem import build_problem
 from tbmcal.calibration.comparison import (
     Comparison,
     FiltFilt,
@@ -32,7 +33,6 @@ from tbmcal.config import load_config
 from tbmcal.config.schema import Config
 from tbmcal.data.signal import FilterSpec, resample_length
 from tbmcal.exceptions import DataError
-from tbmcal.fit_problem import build_problem
 
 THREE = CONFIGS / "berkeley_three_story.yaml"
 BERKELEY_FS = 120.00480019200718  # the three-story log's rate from its time column

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from tbmcal._spec import from_mapping
+from tbmcal.app.fit_problem import CalibrateSpec, UncertaintySpec
 from tbmcal.calibration import uncertainty as uq
 from tbmcal.calibration.space import Parameter, ParameterSpace
 from tbmcal.exceptions import ConfigError
-from tbmcal.fit_problem import CalibrateSpec, UncertaintySpec
 
 
 def _ar1(n, rho, rng):

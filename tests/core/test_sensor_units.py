@@ -7,7 +7,7 @@ import pandas as pd
 import yaml
 from _helpers import CONFIGS
 
-from tbmcal.api import simulate
+from tbmcal.app.commands import simulate
 from tbmcal.simulation.sensors import Sensor
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-from tbmcal.api import simulate
+from tbmcal.app.commands import simulate
 from tbmcal.config.schema import config_from_dict
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "measurements"))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tbmcal.api import simulate
+from tbmcal.app.commands import simulate
 from tbmcal.config import build_scenario
 from tbmcal.config.schema import config_from_dict
 from tbmcal.exceptions import ConfigError

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from chain_logs import TRUTHS, chain_config, write_chain_log
 
+from tbmcal.app.fitting import fit
 from tbmcal.config.schema import config_from_dict
-from tbmcal.fitting import fit
 
 pytestmark = pytest.mark.slow
 

@@ -7,7 +7,7 @@ import pandas as pd
 import yaml
 from _helpers import CONFIGS, ROOT
 
-from tbmcal.fitting import fit
+from tbmcal.app.fitting import fit
 
 
 def test_workers_do_not_leak_into_later_fits(tmp_path):

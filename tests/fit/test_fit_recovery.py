@@ -11,8 +11,8 @@ import pytest
 import yaml
 from _helpers import CONFIGS
 
+from tbmcal.app.fitting import fit
 from tbmcal.config import load_config
-from tbmcal.fitting import fit
 
 TRUTH = {"k1": 4.0e6, "k2": 3.0e6, "k3": 2.5e6, "k4": 2.0e6}  # measurements/make_synthetic.py
 
@@ -82,7 +82,7 @@ def test_outputs_follow_the_contract(recovery):
 @pytest.mark.slow
 def test_calibrated_yaml_runs_as_it_is(recovery, tmp_path):
     """calibrated.yaml is a complete config: simulate it from another directory."""
-    from tbmcal.api import simulate
+    from tbmcal.app.commands import simulate
 
     moved = tmp_path / "elsewhere"
     shutil.copytree(recovery.run_dir, moved / "run")

@@ -16,9 +16,9 @@ import pytest
 from _helpers import CONFIGS
 from chain_logs import TRUTHS, chain_config, write_chain_log
 
+from tbmcal.app.fitting import fit
 from tbmcal.config import load_config
 from tbmcal.config.schema import config_from_dict
-from tbmcal.fitting import fit
 
 pytestmark = pytest.mark.slow
 

@@ -18,12 +18,12 @@ import yaml
 from _helpers import CONFIGS, REAL_DATA
 
 import tbmcal
+from tbmcal.app.fit_problem import build_problem
+from tbmcal.app.fitting import fit
 from tbmcal.calibration.objective import Objective
 from tbmcal.config import load_config
 from tbmcal.config.schema import config_from_dict
 from tbmcal.data import shift_signal
-from tbmcal.fit_problem import build_problem
-from tbmcal.fitting import fit
 
 ONE = CONFIGS / "berkeley_one_story.yaml"
 THREE = CONFIGS / "berkeley_three_story.yaml"

@@ -92,8 +92,8 @@ def test_killed_fit_resumes_to_the_uninterrupted_result(tmp_path, uninterrupted,
 def test_resume_refuses_a_changed_config(tmp_path):
     import yaml
 
+    from tbmcal.app.fitting import fit
     from tbmcal.exceptions import ConfigError
-    from tbmcal.fitting import fit
 
     cfg = tmp_path / "c.yaml"
     data = yaml.safe_load((CONFIGS / "scaled_testbed.yaml").read_text())

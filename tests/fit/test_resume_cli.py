@@ -126,8 +126,8 @@ def test_a_garbage_row_in_history_is_an_error_naming_the_line(tmp_path, own_data
 def test_a_fresh_optuna_fit_starts_a_new_study_and_resume_replays_it(tmp_path, own_data):
     import optuna
 
+    from tbmcal.app.fitting import fit
     from tbmcal.exceptions import TbmcalWarning
-    from tbmcal.fitting import fit
 
     cfg, _ = own_data
     url = f"journal:{tmp_path / 'journal.log'}"

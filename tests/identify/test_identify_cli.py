@@ -11,8 +11,8 @@ from _helpers import CONFIGS, run_cli
 from chain_logs import chain_config, write_chain_log
 from identify_cases import FREQ_TOL, ZETA_TOL, match
 
+from tbmcal.app.identify import identify
 from tbmcal.config.schema import config_from_dict
-from tbmcal.identify import identify
 
 THREE_STORY_HZ = (8.1, 25.2, 38.9)
 

@@ -15,7 +15,7 @@ CONFIG = ROOT / "configs" / "synthetic_recovery.yaml"
 @pytest.fixture(scope="session")
 def fit_run(tmp_path_factory) -> Path:
     """A finished run directory of a real 60-evaluation fit (about 10 s)."""
-    from tbmcal.fitting import fit
+    from tbmcal.app.fitting import fit
 
     out = tmp_path_factory.mktemp("fit") / "run"
     fit(CONFIG, out=out, max_evals=60, progress=False)

@@ -219,7 +219,7 @@ calibrate:
 
 
 def _published_run(tmp_path: Path, targets: str) -> Path:
-    from tbmcal.fitting import fit
+    from tbmcal.app.fitting import fit
 
     cfg = tmp_path / "published.yaml"
     cfg.write_text(PUBLISHED.replace("TARGETS", targets))

@@ -10,12 +10,12 @@ import pytest
 import yaml
 from _helpers import CONFIGS, run_cli
 
-from tbmcal.api import simulate
+from tbmcal.app.commands import simulate
+from tbmcal.app.sweep import sweep
+from tbmcal.app.sweep_names import parse_values, resolve_param
 from tbmcal.cli import main
 from tbmcal.config import load_config
 from tbmcal.exceptions import ConfigError, TbmcalWarning
-from tbmcal.sweep import sweep
-from tbmcal.sweep_names import parse_values, resolve_param
 
 pytestmark = [
     pytest.mark.filterwarnings("ignore::tbmcal.exceptions.TimeStepWarning"),

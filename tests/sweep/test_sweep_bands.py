@@ -10,11 +10,11 @@ import pandas as pd
 import pytest
 from _helpers import CONFIGS
 
-from tbmcal.api import read_params, simulate
+from tbmcal.app.commands import read_params, simulate
+from tbmcal.app.sweep import sweep
+from tbmcal.app.sweep_draws import draw_parameters
 from tbmcal.cli import main
 from tbmcal.exceptions import ConfigError
-from tbmcal.sweep import sweep
-from tbmcal.sweep_draws import draw_parameters
 
 pytestmark = pytest.mark.filterwarnings("ignore::tbmcal.exceptions.TimeStepWarning")
 
@@ -169,7 +169,7 @@ def test_mcmc_samples_are_used_when_the_run_has_them(tmp_path):
     np.savez(run / "mcmc_state.npz", chain=chain, step=np.int64(70))
     res = sweep(TWO_MASS, "k_link", VALUES, params=run, draws=25, write=False)
     assert res.draws == 25 and res.params_source.endswith("(mcmc samples)")
-    from tbmcal.sweep_draws import mcmc_parameters
+    from tbmcal.app.sweep_draws import mcmc_parameters
 
     sets = mcmc_parameters(run, fit, 500)
     assert len(sets) == 20 * 8  # steps 20..59, every second, 8 walkers

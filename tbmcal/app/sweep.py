@@ -28,10 +28,11 @@ calibrated run directory (its fit.json) sets the model before the swept value is
 swept value wins when it is one of them). With a run directory, every swept RMS also gets a
 95 % prediction band: ``draws`` (default 50) parameter sets are drawn from the fit's Gaussian —
 per parameter the std of fit.json ``parameters.NAME`` (``interval_95`` / ``std``, else the
-identifiability ``unit_std``, as drift uses them: :func:`tbmcal.batch_tables.parameter_sigma`), in
-log space for a log-scale parameter, correlated by ``identifiability.correlation`` when
-fit.json has it, clipped into the bounds; a parameter without a std stays at its value — and
-run with every value through the same batch evaluation. When the run directory holds the
+identifiability ``unit_std``, as drift uses them:
+:func:`tbmcal.app.batch_tables.parameter_sigma`), in log space for a log-scale parameter,
+correlated by ``identifiability.correlation`` when fit.json has it, clipped into the bounds;
+a parameter without a std stays at its value — and run with every value through the same
+batch evaluation. When the run directory holds the
 fit's MCMC samples (``mcmc_state.npz`` and fit.json ``uncertainty.mcmc``), the sets are picked
 from the posterior samples after burn-in instead (:func:`mcmc_parameters`). The band is the
 2.5 and 97.5 percentiles of the draws' RMS (``<sensor>_lo``, ``<sensor>_hi`` in sweep.csv,
@@ -53,13 +54,13 @@ from typing import Any
 
 import numpy as np
 
-from ._io import atomic_write_bytes, atomic_write_text
-from ._progress import Progress
-from .api import band_upper_hz, check_param_names
-from .config import Config, Scenario, build_scenario, load_config
-from .exceptions import ConfigError, DataError
-from .model import Model, modal_analysis
-from .simulation import SimulationResult, check_time_step
+from .._io import atomic_write_bytes, atomic_write_text
+from .._progress import Progress
+from ..config import Config, Scenario, build_scenario, load_config
+from ..exceptions import ConfigError, DataError
+from ..model import Model, modal_analysis
+from ..simulation import SimulationResult, check_time_step
+from .commands import band_upper_hz, check_param_names
 from .sweep_draws import DRAWS, parameter_sets
 from .sweep_names import SweepParam, parse_values, resolve_param
 
@@ -185,7 +186,7 @@ def _as_number(p: SweepParam, v: float, cfg: Config) -> float | int:
 def _check_model_value(p: SweepParam, sc: Scenario, v: float, cfg: Config) -> None:
     """Range checks for values set directly on the model (Model.with_values does none; a
     template parameter that is not also a model value is checked by the template)."""
-    from .model.values import names
+    from ..model.values import names
 
     name = p.name
     kind = getattr(names(sc.model).get(name), "kind", None)
@@ -307,7 +308,7 @@ def sweep(
     if write:
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(run_dir / "sweep.csv", sweep_csv(result))
-        from .report.plot_sweep import sweep_rms  # imported late: it loads matplotlib
+        from ..report.plot_sweep import sweep_rms  # imported late: it loads matplotlib
 
         atomic_write_bytes(run_dir / "sweep.png", sweep_rms(result))
         result = _with_files(result, [run_dir / "sweep.csv", run_dir / "sweep.png"])

@@ -1,7 +1,7 @@
 """``tbmcal batch CONFIG DATA_DIR``: recalibrate on every log in a folder and watch the drift.
 
 Every file in DATA_DIR matching ``pattern`` (default ``*.csv``) replaces CONFIG's
-``measurement.file`` and is calibrated with CONFIG's settings by :func:`tbmcal.fitting.fit`
+``measurement.file`` and is calibrated with CONFIG's settings by :func:`tbmcal.app.fitting.fit`
 into ``<out>/<log stem>/`` (default ``out``: ``<output.dir or reports/<name>>/batch``).
 ``<out>/summary.csv`` has one row per log, ``<out>/drift.csv`` and ``<out>/drift.png`` the
 calibrated values over time.
@@ -99,11 +99,20 @@ from typing import Any
 
 import pandas as pd
 
-from ._io import atomic_write_text
-from ._progress import Progress
-from ._validate import as_int
-from .batch_exec import _executor, _LiveProgress
-from .batch_log import (
+from .._io import atomic_write_text
+from .._progress import Progress
+from .._validate import as_int
+from ..config import Config, load_config
+from ..data.files import file_sha256
+from ..exceptions import ConfigError, TbmcalError
+from ..rundir_schema import DRIFT_CSV, FIT_JSON, SUMMARY_CSV
+from .batch_executors import _executor, _LiveProgress
+from .batch_tables import (
+    drift_frame,
+    plot_drift,
+    summary_frame,
+)
+from .batch_worker import (
     LogOutcome,
     _check_optimizer_specs,
     _config_key,
@@ -113,15 +122,6 @@ from .batch_log import (
     _read_state,
     log_time,
 )
-from .batch_tables import (
-    drift_frame,
-    plot_drift,
-    summary_frame,
-)
-from .config import Config, load_config
-from .data.files import file_sha256
-from .exceptions import ConfigError, TbmcalError
-from .rundir_schema import DRIFT_CSV, FIT_JSON, SUMMARY_CSV
 
 __all__ = ["BatchInterrupted", "BatchResult", "run_batch"]
 
@@ -367,7 +367,7 @@ class _Context:
         """One pass, holding ``<out>/.lock``: a second batch on the same folder is refused
         (RunLocked names the holder's pid) while this one runs; each log's fit holds its run
         directory's lock (see tbmcal._lock)."""
-        from ._lock import RunLock
+        from .._lock import RunLock
 
         with RunLock(self.out, "tbmcal batch"):
             return self._run_pass(*args, **kwargs)

@@ -16,13 +16,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ._io import atomic_write_text
-from .config import Config, Scenario, build_scenario, conditions_of, load_config
-from .config.yaml_io import load_yaml
-from .exceptions import ConfigError, DataError, TbmcalError
-from .model import Modes, modal_analysis
-from .rundir_schema import CALIBRATED_YAML, FIT_JSON
-from .simulation import SimulationResult, check_time_step
+from .._io import atomic_write_text
+from ..config import Config, Scenario, build_scenario, conditions_of, load_config
+from ..config.yaml_io import load_yaml
+from ..exceptions import ConfigError, DataError, TbmcalError
+from ..model import Modes, modal_analysis
+from ..rundir_schema import CALIBRATED_YAML, FIT_JSON
+from ..simulation import SimulationResult, check_time_step
 
 
 def _config(config: str | Path | Config) -> Config:
@@ -93,7 +93,7 @@ def condition(config: str | Path | Config, number: int | None = None) -> Config:
 
 def check_param_names(sc: Scenario, values: Mapping[str, float], cfg: Config) -> None:
     """ConfigError naming ``--params`` for a name the scenario cannot set."""
-    from .model.values import check_names
+    from ..model.values import check_names
 
     check_names(values, sc.value_names(), key="--params", file=cfg.file)
 
@@ -177,7 +177,7 @@ def loads_frame(sc: Scenario, load_scale: float | Mapping[str, float] = 1.0) -> 
     DOF (named by the DOF; N, or N·m on a rotation), every force entry (generated, file, log
     channel, sine) summed through its gauge and scaled as the solver scales it. Base
     accelerations are not forces on a DOF and are left out."""
-    from .simulation.excitation import load_matrix, load_series
+    from ..simulation.excitation import load_matrix, load_series
 
     forces = [ld for ld in sc.loads if not ld.is_base]
     cols: dict[str, np.ndarray] = {"time_s": sc.t}
@@ -207,7 +207,7 @@ def modal(
         warnings.simplefilter("ignore")  # no time grid or data needed for modes
         sc = scenario_for(cfg, params) if params else None  # conditions share the model
     if sc is None:
-        from .model import build_model
+        from ..model import build_model
 
         spec = dict(cfg.data["model"])
         spec.pop("solver", None)
@@ -286,7 +286,7 @@ def check(config: str | Path | Config) -> CheckSummary:
 
             preflight(cfg)
         if cfg.data.get("batch") is not None:
-            from .batch_log import batch_options
+            from .batch_worker import batch_options
 
             batch_options(cfg)
         sc = scenarios[0]
@@ -297,7 +297,7 @@ def check(config: str | Path | Config) -> CheckSummary:
         tables = {}
         for i, s in enumerate(scenarios, 1):
             if s.measurement is not None:
-                from .data import quality_table
+                from ..data import quality_table
 
                 tables[i] = quality_table(s.measurement.record)
         quality = None

@@ -13,16 +13,16 @@ from typing import Any
 
 import numpy as np
 
-from ._spec import from_mapping, option
-from ._validate import suggestion
-from .calibration.evaluations import Evaluations
-from .calibration.metric_kinds import Targets, parse_targets
-from .calibration.objective import PENALTY, Condition, Objective
-from .calibration.optimizers import get_optimizer, optimizer_section
-from .calibration.space import ParameterSpace
-from .config import Config, Scenario, build_scenario, conditions_of
-from .data.units import G0
-from .exceptions import ConfigError, DataError
+from .._spec import from_mapping, option
+from .._validate import suggestion
+from ..calibration.evaluations import Evaluations
+from ..calibration.metric_kinds import Targets, parse_targets
+from ..calibration.objective import PENALTY, Condition, Objective
+from ..calibration.optimizers import get_optimizer, optimizer_section
+from ..calibration.space import ParameterSpace
+from ..config import Config, Scenario, build_scenario, conditions_of
+from ..data.units import G0
+from ..exceptions import ConfigError, DataError
 
 UNCERTAINTY_METHODS = ("auto", "laplace", "mcmc")
 
@@ -124,7 +124,7 @@ def _condition(sc: Scenario, targets: Targets, label: str, factor: float) -> Con
     n_sim = sim_sl.stop - sim_sl.start
     seg = slice(seg_sl.start - sim_sl.start, seg_sl.stop - sim_sl.start)
     measured = m.bandpass(measured, fs)[:, seg]
-    from .calibration.comparison import Comparison
+    from ..calibration.comparison import Comparison
 
     solver = sc.solver()
     # resampling to the log's rate, the window, the filter and the segment: built once, applied
@@ -192,8 +192,8 @@ def _targets_spec(cfg: Config, targets: Targets, sensors: list[str], factor: flo
     else the config's) read into ``rms:`` in the config's units (``factor``: that unit in SI),
     every named sensor checked against ``sensors``."""
     if targets.file is not None:
-        from .data import read_published
-        from .data.units import si_factor
+        from ..data import read_published
+        from ..data.units import si_factor
 
         pub = read_published(cfg.resolve(targets.file, "targets.file"), metric="rms")
         f = si_factor(pub.units) / factor if pub.units else 1.0
@@ -235,8 +235,8 @@ def _objective(scenarios: list[Scenario], conds: list[Condition], targets: Targe
 def staged(problem: Problem, opt: Any) -> Any:
     """``auto`` on a waveform/PSD target: the staged strategy on the logs' FRF or modes; on an
     frf/modal target (no simulation per evaluation): a dense screen."""
-    from .calibration.optimizers import GlobalRefine
-    from .calibration.optimizers.staged import Staged, dense
+    from ..calibration.optimizers import GlobalRefine
+    from ..calibration.optimizers.staged import Staged, dense
     from .model_metrics import smooth_objectives
 
     if not isinstance(opt, GlobalRefine) or opt.smooth != "auto":
@@ -258,7 +258,7 @@ def staged(problem: Problem, opt: Any) -> Any:
 
 
 def _check_template_names(sc: Scenario, params: Mapping[str, Any]) -> None:
-    from .model.values import storable
+    from ..model.values import storable
 
     allowed = set(storable(sc.model, sc.level_names()))  # with the actuators' peak forces
     for name, spec in params.items():

@@ -8,9 +8,9 @@ import multiprocessing
 import os
 from typing import Any
 
-from ._progress import Progress
-from .batch_log import _calibrate_log
-from .exceptions import ConfigError
+from .._progress import Progress
+from ..exceptions import ConfigError
+from .batch_worker import _calibrate_log
 
 
 # -- executors ---------------------------------------------------------------------------------

@@ -12,8 +12,8 @@ from typing import Any
 
 import pandas as pd
 
-from .calibration.result import OptimizeResult
-from .rundir_schema import FitRecord, ParameterRecord
+from ..calibration.result import OptimizeResult
+from ..rundir_schema import FitRecord, ParameterRecord
 
 __all__ = ["Estimate", "FitResult"]
 

@@ -24,32 +24,27 @@ from typing import Any, cast
 import numpy as np
 import pandas as pd
 
-from . import __version__
-from ._io import atomic_write_text
-from ._lock import RunLock
-from ._progress import Progress
-from .calibration.evaluations import Evaluations
-from .calibration.identifiability import Identifiability, analyse, jacobian
-from .calibration.objective import (
+from .. import __version__
+from .._io import atomic_write_text
+from .._lock import RunLock
+from .._progress import Progress
+from ..calibration.evaluations import Evaluations
+from ..calibration.identifiability import Identifiability, analyse, jacobian
+from ..calibration.objective import (
     PENALTY,
     Objective,
 )
-from .calibration.optimizers import Optimizer, get_optimizer
-from .calibration.optimizers.least_squares import LeastSquares
-from .calibration.optimizers.optuna_search import OptunaSearch, drop_study
-from .calibration.optimizers.staged import Staged
-from .calibration.result import OptimizeResult
-from .calibration.space import ParameterSpace
-from .calibration.uncertainty import Uncertainty
-from .config import Config, load_config
-from .exceptions import ConfigError, DataError, FitWarning, TbmcalError, TbmcalWarning
-from .fit_intervals import intervals
-from .fit_outputs import error_table, write_outputs
-from .fit_problem import Problem, config_seed, preflight, staged
-from .fit_result import FitResult
-from .model import modal_analysis
-from .model_metrics import judge_fit
-from .rundir_schema import (
+from ..calibration.optimizers import Optimizer, get_optimizer
+from ..calibration.optimizers.least_squares import LeastSquares
+from ..calibration.optimizers.optuna_search import OptunaSearch, drop_study
+from ..calibration.optimizers.staged import Staged
+from ..calibration.result import OptimizeResult
+from ..calibration.space import ParameterSpace
+from ..calibration.uncertainty import Uncertainty
+from ..config import Config, load_config
+from ..exceptions import ConfigError, DataError, FitWarning, TbmcalError, TbmcalWarning
+from ..model import modal_analysis
+from ..rundir_schema import (
     ERRORS_CSV,
     FIT_JSON,
     HISTORY_CSV,
@@ -60,6 +55,11 @@ from .rundir_schema import (
     FitState,
     ParameterRecord,
 )
+from .fit_intervals import intervals
+from .fit_outputs import error_table, write_outputs
+from .fit_problem import Problem, config_seed, preflight, staged
+from .fit_result import FitResult
+from .model_metrics import judge_fit
 
 
 class FitInterrupted(TbmcalError):

@@ -18,13 +18,13 @@ from typing import Any
 
 import numpy as np
 
-from .calibration import mcmc
-from .calibration import uncertainty as uq
-from .calibration.identifiability import Identifiability
-from .calibration.uncertainty import Uncertainty
-from .exceptions import TbmcalError
+from ..calibration import mcmc
+from ..calibration import uncertainty as uq
+from ..calibration.identifiability import Identifiability
+from ..calibration.uncertainty import Uncertainty
+from ..exceptions import TbmcalError
+from ..model import modal_analysis
 from .fit_problem import Problem, build_problem
-from .model import modal_analysis
 
 #: auto samples with mcmc when walkers × steps × (model time steps × DOFs per evaluation) is at
 #: most this: about 10 s at the 1.8e7–3.3e7 DOF-steps/s measured on the chain and shake-table

@@ -11,12 +11,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ._validate import nearest
-from .config import Config, Scenario, build_scenario
-from .exceptions import ConfigError, TbmcalWarning
-from .model import values as model_values
-from .model.model import ROTATIONS
-from .simulation.load_specs import INTEGER_KEYS, numeric_keys, spec_class
+from .._validate import nearest
+from ..config import Config, Scenario, build_scenario
+from ..exceptions import ConfigError, TbmcalWarning
+from ..model import values as model_values
+from ..model.model import ROTATIONS
+from ..simulation.load_specs import INTEGER_KEYS, numeric_keys, spec_class
 
 _EXPLICIT = re.compile(r"^excitation\[(\d+)\]\.(.+)$")
 

@@ -16,12 +16,12 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from ._io import atomic_write_text
-from ._spec import from_mapping, option
-from ._validate import as_int
-from .config import Config
-from .exceptions import ConfigError, DataError
-from .rundir_schema import FIT_JSON
+from .._io import atomic_write_text
+from .._spec import from_mapping, option
+from .._validate import as_int
+from ..config import Config
+from ..exceptions import ConfigError, DataError
+from ..rundir_schema import FIT_JSON
 
 WARM_MODES = ("reference", "previous", "none")
 STATE_FILE = "batch.json"
@@ -164,7 +164,7 @@ def _optimizer_specs(
     cfg: Config, max_evals: int | None, warm: Any
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """(full, warm) optimizer specs (checked by :func:`_check_optimizer_specs`)."""
-    from .calibration.optimizers import optimizer_section
+    from ..calibration.optimizers import optimizer_section
 
     cal = cfg.data.get("calibrate") or {}
     try:
@@ -192,7 +192,7 @@ def _check_optimizer_specs(cfg: Config, full: Mapping[str, Any], warm: Mapping[s
     """ConfigError naming the key for a wrong optimizer spec. Checked when a pass has a log to
     calibrate: an unchanged log's key holds these specs, so they were checked when it ran (and
     a rerun with nothing new does not import the optimizers)."""
-    from .calibration.optimizers import get_optimizer
+    from ..calibration.optimizers import get_optimizer
 
     try:
         get_optimizer(full)
@@ -240,7 +240,7 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
 
     Never raises for a bad log or an interruption: the outcome says what happened.
     """
-    from ._lock import RunLocked
+    from .._lock import RunLocked
     from .fitting import FitInterrupted, fit
 
     cfg: Config = job["config"]

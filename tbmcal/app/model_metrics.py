@@ -12,15 +12,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .calibration.metric_kinds import METRICS, MeasuredIO, Targets
-from .calibration.metric_kinds.modal import condition_modes
-from .calibration.objective import Condition
-from .config import Scenario
-from .exceptions import ConfigError
+from ..calibration.metric_kinds import METRICS, MeasuredIO, Targets
+from ..calibration.metric_kinds.modal import condition_modes
+from ..calibration.objective import Condition
+from ..config import Scenario
+from ..exceptions import ConfigError
 
 if TYPE_CHECKING:
-    from .calibration.verdict import Verdict
-    from .model import Model
+    from ..calibration.verdict import Verdict
+    from ..model import Model
 
 
 def measured_io(sc: Scenario, band_hz: tuple[float, float] | None = None) -> MeasuredIO:
@@ -83,9 +83,9 @@ def noise_floor(
     measured excitation does not explain linearly (1 − γ² of residual vs excitation, Ljung's
     residual-input test in the frequency domain) is noise; the rest is model error. None when
     some condition's excitation is not measured."""
-    from .calibration.frf import estimate_frf
-    from .calibration.frf_objective import default_nperseg
-    from .calibration.objective import combine_errors
+    from ..calibration.frf import estimate_frf
+    from ..calibration.frf_objective import default_nperseg
+    from ..calibration.objective import combine_errors
 
     floors, weights = [], []
     for sc, r in zip(scenarios, residuals, strict=True):
@@ -111,8 +111,8 @@ def judge_fit(
 ) -> Verdict:
     """The verdict of a fit whose best model is ``model`` (modes: the first condition's);
     ``residuals``: measured − simulated per condition, for the waveform noise floor."""
-    from .calibration.modal_objective import model_modes_at
-    from .calibration.verdict import judge
+    from ..calibration.modal_objective import model_modes_at
+    from ..calibration.verdict import judge
 
     measured = freqs = shapes = None
     floor = None

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ConfigError
+from ..exceptions import ConfigError
 
 #: parameter sets drawn from a fit for the prediction bands
 DRAWS = 50
@@ -26,7 +26,7 @@ def parameter_sets(
         return {}, [], ""
     if isinstance(params, Mapping):
         return {str(k): float(v) for k, v in params.items()}, [], "mapping"
-    from .api import read_params
+    from .commands import read_params
 
     path = Path(params)
     values = read_params(path)
@@ -96,7 +96,7 @@ def draw_parameters(
     values: Mapping[str, float] | None = None,
 ) -> list[dict[str, float]]:
     """``n`` parameter sets from a fit summary's Gaussian: every free parameter with a std
-    (:func:`tbmcal.batch_tables.parameter_sigma`) drawn around its value (in log space for a
+    (:func:`tbmcal.app.batch_tables.parameter_sigma`) drawn around its value (in log space for a
     log-scale one) with ``identifiability.correlation`` when present, clipped into its
     bounds; every other name of ``values`` (default: the summary's values) as it is."""
     from .batch_tables import parameter_sigma

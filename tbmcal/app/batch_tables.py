@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .batch_log import LogOutcome, _finite
+from .batch_worker import LogOutcome, _finite
 
 
 # -- tables and the plot -----------------------------------------------------------------------
@@ -207,7 +207,7 @@ def drift_frame(
 
 def plot_drift(drift: pd.DataFrame, path: str | Path) -> None:
     """Write drift.png to ``path``: :func:`tbmcal.report.plot_batch.drift_intervals`."""
-    from ._io import atomic_write_bytes
-    from .report.plot_batch import drift_intervals  # imported late: it loads matplotlib
+    from .._io import atomic_write_bytes
+    from ..report.plot_batch import drift_intervals  # imported late: it loads matplotlib
 
     atomic_write_bytes(path, drift_intervals(drift))

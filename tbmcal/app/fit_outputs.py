@@ -14,13 +14,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ._io import atomic_write_text, json_default
-from .calibration.objective import Objective
-from .config import Config, dump_yaml
-from .config.problem import set_load_levels
+from .._io import atomic_write_text, json_default
+from ..calibration.objective import Objective
+from ..config import Config, dump_yaml
+from ..config.problem import set_load_levels
+from ..model import values as model_values
+from ..rundir_schema import CALIBRATED_YAML, ERRORS_CSV, ERRORS_MD, FIT_JSON, SIGNALS_CSV, FitRecord
 from .fit_problem import Problem
-from .model import values as model_values
-from .rundir_schema import CALIBRATED_YAML, ERRORS_CSV, ERRORS_MD, FIT_JSON, SIGNALS_CSV, FitRecord
 
 
 def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:

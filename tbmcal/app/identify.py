@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ._io import atomic_write_text
-from .config import Config, build_scenario, conditions_of, load_config
-from .data.modes import MeasuredModes, identify_modes
-from .exceptions import ConfigError, DataError
+from .._io import atomic_write_text
+from ..config import Config, build_scenario, conditions_of, load_config
+from ..data.modes import MeasuredModes, identify_modes
+from ..exceptions import ConfigError, DataError
 
 
 def identify(
