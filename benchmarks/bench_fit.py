@@ -526,7 +526,8 @@ def old_objective(problem: Any) -> Any:
                 raise RuntimeError(f"simulated {y.shape[1]} samples for a window of {n_sim}")
             return m.spec.filter.apply(y[:, :n_sim], fs)[:, seg]
 
-        conds.append(dataclasses.replace(c, to_signals=to_signals))
+        old = type("OldComparison", (), {"apply": staticmethod(to_signals)})()
+        conds.append(dataclasses.replace(c, comparison=old))
     return Objective(conds, problem.objective.targets)
 
 
@@ -559,7 +560,7 @@ def bench_clock_drift(quick: bool, batch: int = 8) -> dict[str, Any]:
         except TbmcalError as exc:  # the logs live outside the repository
             return {"skipped": f"{CLOCK_CONFIG.name}: {exc}"}
         build_s = time.perf_counter() - t
-        cmp = problem.objective.conditions[0].to_signals.__self__
+        cmp = problem.objective.conditions[0].comparison
         rng = np.random.default_rng(0)
         space = problem.space
         values = [space.targets(space.x0())] + [

@@ -15,6 +15,7 @@ import numpy as np
 
 from .._spec import from_mapping, option
 from .._validate import suggestion
+from ..calibration.comparison import Comparison, Window
 from ..calibration.evaluations import Evaluations
 from ..calibration.metric_kinds import Targets, parse_targets
 from ..calibration.objective import PENALTY, Condition, Objective
@@ -108,9 +109,9 @@ def _condition(sc: Scenario, targets: Targets, label: str, factor: float) -> Con
         return Condition(
             label,
             sc.solver(),
-            sc.model_for,
+            sc.family,
             names,
-            lambda y: y[:, i0:i1],
+            Window(i0, i1),
             1.0 / dt,
             None,
             meas,
@@ -124,8 +125,6 @@ def _condition(sc: Scenario, targets: Targets, label: str, factor: float) -> Con
     n_sim = sim_sl.stop - sim_sl.start
     seg = slice(seg_sl.start - sim_sl.start, seg_sl.stop - sim_sl.start)
     measured = m.bandpass(measured, fs)[:, seg]
-    from ..calibration.comparison import Comparison
-
     solver = sc.solver()
     # resampling to the log's rate, the window, the filter and the segment: built once, applied
     # per evaluation (DataError, key model.dt, when the simulation is shorter than the window)
@@ -133,9 +132,9 @@ def _condition(sc: Scenario, targets: Targets, label: str, factor: float) -> Con
     return Condition(
         label,
         solver,
-        sc.model_for,
+        sc.family,
         names,
-        comparison.apply,
+        comparison,
         fs,
         measured,
         targets.features(measured, fs),

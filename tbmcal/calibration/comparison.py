@@ -32,6 +32,7 @@ The result equals the direct path to rounding (~1e-15 relative; bit for bit wher
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -172,6 +173,18 @@ class FiltFilt:
 
 
 # -- the comparison --------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Window:
+    """``apply(y)``: the compared samples ``start:stop`` of simulated signals on the model
+    grid (published values: nothing to resample or filter)."""
+
+    start: int
+    stop: int
+
+    def apply(self, y: np.ndarray) -> np.ndarray:
+        return y[:, self.start : self.stop]
+
+
 class Comparison:
     """``apply(y)``: simulated signals (n_sensors, n_model) on the model grid -> the compared
     signals (n_sensors, n_seg) at the log's rate.

@@ -14,14 +14,16 @@ Several conditions (measurements) add up. A failed simulation scores ``PENALTY``
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..exceptions import ConfigError
 from ..model import Model
+from ..model.values import ModelFamily
 from ..simulation import Solver
+from .comparison import Comparison, Window
 from .metric_kinds import Targets
 
 PENALTY = 1.0e6
@@ -39,23 +41,33 @@ def combine_errors(errors: np.ndarray, weights: np.ndarray, kind: str) -> float:
 
 @dataclass
 class Condition:
-    """One operating condition (one measurement and its excitation).
+    """One operating condition (one measurement and its excitation), as data.
 
-    ``to_signals`` turns the solver's outputs (n_out, n_steps) into the compared signals
-    (n_sensors, n) at ``fs`` Hz (resampled to the log's rate, filtered, cut to the segment);
-    ``measured`` holds the measured signals (or None for published values) and
-    ``measured_features`` (n_sensors, n_features); ``time`` the compared window (s).
+    ``family`` gives the model for calibrated values (:meth:`make_model`); ``comparison``
+    turns the solver's outputs (n_out, n_steps) into the compared signals (n_sensors, n) at
+    ``fs`` Hz (:meth:`to_signals`: resampled to the log's rate, filtered, cut to the segment;
+    a :class:`~.comparison.Window` for published values); ``measured`` holds the measured
+    signals (or None for published values) and ``measured_features`` (n_sensors,
+    n_features); ``time`` the compared window (s).
     """
 
     label: str
     solver: Solver
-    make_model: Callable[[Mapping[str, float]], tuple[Model, float]]
+    family: ModelFamily
     sensors: list[str]
-    to_signals: Callable[[np.ndarray], np.ndarray]
+    comparison: Comparison | Window
     fs: float
     measured: np.ndarray | None
     measured_features: np.ndarray
     time: np.ndarray | None = None  # (n,) s, the compared window
+
+    def make_model(self, values: Mapping[str, float]) -> tuple[Model, float | dict[str, float]]:
+        """The model for calibrated ``values`` and what the solver scales the loads by."""
+        return self.family.model_for(values)
+
+    def to_signals(self, y: np.ndarray) -> np.ndarray:
+        """The compared signals of the simulated sensor outputs ``y`` (n_sensors, n_steps)."""
+        return self.comparison.apply(y)
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,6 +23,7 @@ from ..model import Model, build_model
 from ..model import values as model_values
 from ..model.build import _dof
 from ..model.model import TRANSLATIONS
+from ..model.values import ModelFamily
 from ..simulation import Load, Sensor, Solver, time_grid
 from .schema import Config
 from .sections import SensorSpec, SolverSpec, read_sensors, sensors_for
@@ -63,10 +65,6 @@ class Scenario:
     sensor_specs: tuple[SensorSpec, ...] = ()
     measurement: Measurement | None = None
     solver_spec: SolverSpec = field(default_factory=SolverSpec)
-    # the last template model model_for built: (its template parameter values, the model)
-    _template_model: tuple[Any, Model] | None = field(
-        default=None, init=False, repr=False, compare=False
-    )
 
     @property
     def channels(self) -> dict[str, str | None]:
@@ -78,35 +76,15 @@ class Scenario:
         return Solver(self.model, self.loads, self.sensors, self.t, path=sp.path,
                       max_mode_hz=sp.max_mode_hz)  # fmt: skip
 
+    @cached_property
+    def family(self) -> ModelFamily:
+        """The model and how calibrated values change it (what a calibration evaluates)."""
+        return ModelFamily(self.model, self.spec, tuple(self.level_names()))
+
     def model_for(self, values: Mapping[str, float]) -> tuple[Model, float | dict[str, float]]:
         """The model with calibrated ``values`` in place, and the load scale (default 1) or,
         when ``values`` sets excitation levels, :meth:`load_scales`."""
-        load_scale = self.load_scales(values)
-        own = model_values.model_names(self.model)
-        loads = {model_values.LOAD_SCALE, *self.level_names()}
-        direct, template = {}, {}
-        for name, value in values.items():
-            if name in loads:
-                continue
-            v = own.get(name)
-            if v is not None and v.kind in model_values.DIRECT:
-                direct[name] = value
-            else:  # a template parameter, or an unknown name the template build will name
-                template[name] = value
-        model = self._template_for(template) if template else self.model
-        return model_values.apply(model, direct) if direct else model, load_scale
-
-    def _template_for(self, parameters: Mapping[str, Any]) -> Model:
-        """The template model with ``parameters`` over the config's; rebuilt only when they
-        differ from the last call's."""
-        key = tuple(sorted((k, type(v), v) for k, v in parameters.items()))
-        cached = self._template_model
-        if cached is None or cached[0] != key:
-            spec = dict(self.spec)
-            spec["parameters"] = {**(spec.get("parameters") or {}), **parameters}
-            spec.pop("solver", None)
-            cached = self._template_model = (key, build_model(spec, check=False))
-        return cached[1]
+        return self.family.model_for(values)
 
     def level_names(self) -> list[str]:
         """The calibratable excitation levels of the config's generators (actuator peaks)."""
@@ -124,9 +102,7 @@ class Scenario:
     def load_scales(self, values: Mapping[str, float]) -> float | dict[str, float]:
         """What the solver scales the loads by for ``values``: the load scale (default 1), or
         with excitation levels among them a mapping of ``load_scale`` and each level."""
-        scale = float(values.get("load_scale", 1.0))
-        levels = {n: float(values[n]) for n in self.level_names() if n in values}
-        return {"load_scale": scale, **levels} if levels else scale
+        return self.family.load_scales(values)
 
     def measured_sensors(self) -> tuple[list[str], np.ndarray]:
         """The sensors with a log channel and their measured signals (n_sensors, n) in SI on

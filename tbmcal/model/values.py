@@ -12,17 +12,20 @@ A calibration, ``--params`` and ``tbmcal sweep`` set values by name (SI units):
 
 Spring, body and damping values are set on the model directly (:func:`apply`); a template
 parameter that is also one of those (``k_adl1_1``, ``cutterhead.mass``) is set directly too.
+:class:`ModelFamily` is a model with the means to take any of these values (what a
+calibration evaluates).
 """
 
 from __future__ import annotations
 
 from collections.abc import Collection, Iterable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from ..exceptions import ConfigError
+from .build import build_model
 from .model import ROTATIONS, Model
 
 #: a name's kind is one of these, set on the model directly (apply), or "template" (set by
@@ -286,3 +289,47 @@ def suffix_unit(key: str) -> str:
         if last.endswith(suffix):
             return unit
     return {"rpm": "rev/min", "amplitude": "N or m/s²"}.get(last, "-")
+
+
+@dataclass
+class ModelFamily:
+    """A model and how calibrated values change it: ``model`` as built, ``spec`` its ``model:``
+    section as given (a template's parameters rebuild it, only when they change), ``levels``
+    the excitation levels' names (what the solver scales the loads by, with ``load_scale``)."""
+
+    model: Model
+    spec: Mapping[str, Any]
+    levels: tuple[str, ...] = ()
+    # the last template model built: (its template parameter values, the model)
+    _built: tuple[Any, Model] | None = field(default=None, init=False, repr=False, compare=False)
+
+    def load_scales(self, values: Mapping[str, float]) -> float | dict[str, float]:
+        """The load scale of ``values`` (default 1), or with excitation levels among them a
+        mapping of ``load_scale`` and each level."""
+        scale = float(values.get(LOAD_SCALE, 1.0))
+        levels = {n: float(values[n]) for n in self.levels if n in values}
+        return {LOAD_SCALE: scale, **levels} if levels else scale
+
+    def model_for(self, values: Mapping[str, float]) -> tuple[Model, float | dict[str, float]]:
+        """The model with ``values`` (name → SI value) in place, and :meth:`load_scales`."""
+        own = model_names(self.model)
+        direct, template = {}, {}
+        for name, value in values.items():
+            if name == LOAD_SCALE or name in self.levels:
+                continue
+            v = own.get(name)
+            if v is not None and v.kind in DIRECT:
+                direct[name] = value
+            else:  # a template parameter, or an unknown name the template build will name
+                template[name] = value
+        model = self._template_for(template) if template else self.model
+        return apply(model, direct) if direct else model, self.load_scales(values)
+
+    def _template_for(self, parameters: Mapping[str, Any]) -> Model:
+        key = tuple(sorted((k, type(v), v) for k, v in parameters.items()))
+        if self._built is None or self._built[0] != key:
+            spec = dict(self.spec)
+            spec["parameters"] = {**(spec.get("parameters") or {}), **parameters}
+            spec.pop("solver", None)
+            self._built = (key, build_model(spec, check=False))
+        return self._built[1]

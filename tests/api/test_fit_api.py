@@ -119,7 +119,7 @@ def test_import_tbmcal_is_light_and_exports_the_api():
         "import tbmcal.calibration.optimizers as o\n"
         "assert tbmcal.optimizers is o\n"
         "from tbmcal.app.sweep import sweep_csv\n"
-        "assert callable(tbmcal.app.sweep) and tbmcal.app.sweep.__module__ == 'tbmcal.app.sweep'\n"
+        "assert callable(tbmcal.sweep) and tbmcal.sweep.__module__ == 'tbmcal.app.sweep'\n"
         "assert tbmcal.Config is tbmcal.config.Config\n"
         "assert {'fit', 'FitResult', 'Estimate', 'sweep', 'optimizers'} <= set(tbmcal.__all__)\n"
     )

@@ -250,10 +250,11 @@ def _old_condition(problem, c):
     seg = slice(m.segment.start - m.simulation.start, m.segment.stop - m.simulation.start)
     fs_model = 1.0 / sc.model.dt
 
-    def to_signals(y):
-        return _old_to_signals(y, fs_model, m.fs, n_sim, seg, m.spec.filter)
+    class OldComparison:
+        def apply(self, y):
+            return _old_to_signals(y, fs_model, m.fs, n_sim, seg, m.spec.filter)
 
-    return dataclasses.replace(c, to_signals=to_signals)
+    return dataclasses.replace(c, comparison=OldComparison())
 
 
 @pytest.mark.parametrize("dt", [None, 1 / 1200], ids=["as_configured", "drifting_clock"])
@@ -264,7 +265,7 @@ def test_berkeley_objective_unchanged(dt):
     problem = build_problem(_berkeley(dt))
     obj = problem.objective
     c = obj.conditions[0]
-    assert c.to_signals.__self__.method == ("poly" if dt is None else "spline")
+    assert c.comparison.method == ("poly" if dt is None else "spline")
     old = Objective([_old_condition(problem, c)], obj.targets)
     values = [problem.space.targets(problem.space.x0())]
     new_ev, old_ev = obj.evaluate(values)[0], old.evaluate(values)[0]

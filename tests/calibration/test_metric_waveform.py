@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from tbmcal.calibration.comparison import Window
 from tbmcal.calibration.metric_kinds import parse_targets
 from tbmcal.calibration.objective import Condition, Objective
 from tbmcal.exceptions import ConfigError
@@ -29,7 +30,8 @@ def test_waveform_error_is_the_nrmse_and_the_residuals_add_up_to_it():
     rng = np.random.default_rng(1)
     meas = rng.standard_normal((2, 500))
     sim = meas + 0.1 * rng.standard_normal((2, 500))
-    cond = Condition("run1", _Solver({0: sim}), lambda v: (0, 1.0), ["a", "b"], lambda y: y, 100.0,
+    family = SimpleNamespace(model_for=lambda v: (0, 1.0))  # model 0: the signals above
+    cond = Condition("run1", _Solver({0: sim}), family, ["a", "b"], Window(0, 500), 100.0,
                      meas, t.features(meas, 100.0))  # fmt: skip
     obj = Objective([cond], t)
     ev = obj.evaluate([{}])[0]

@@ -10,7 +10,6 @@ import pytest
 import yaml
 
 from tbmcal.config import build_scenario, load_config
-from tbmcal.config import problem as problem_module
 from tbmcal.exceptions import ConfigError
 from tbmcal.model import build_model
 from tbmcal.model import values as mv
@@ -192,10 +191,8 @@ def test_model_for_rebuilds_a_template_only_when_its_parameters_change(tmp_path,
         _config(tmp_path, {"template": "tbm_reduced", "dt": 0.005, "duration_s": 0.2})
     )
     built = []
-    real = problem_module.build_model
-    monkeypatch.setattr(
-        problem_module, "build_model", lambda *a, **k: built.append(1) or real(*a, **k)
-    )
+    real = mv.build_model
+    monkeypatch.setattr(mv, "build_model", lambda *a, **k: built.append(1) or real(*a, **k))
     m1, scale = sc.model_for({"k_adl1": 2e9, "k_adl1_1.c": 10.0, "load_scale": 2.0})
     m2, _ = sc.model_for({"k_adl1": 2e9, "k_adl1_1.c": 20.0})
     assert len(built) == 1 and scale == 2.0
