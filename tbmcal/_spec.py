@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from ._validate import as_float, as_int, as_str, check_keys, suggestion
@@ -73,6 +74,16 @@ def from_mapping(cls: type[T], data: Any, key: str) -> T:
     if check is not None:
         check(key)
     return obj
+
+
+@dataclass(frozen=True, kw_only=True)
+class Segment:
+    """A compared window: from ``start_s`` (s) for ``duration_s`` (s; None: to the end) —
+    ``measurement.segment`` counts from the log's first sample, ``targets.segment`` (no log)
+    from the simulation's start."""
+
+    start_s: float = option(0.0, "float0")
+    duration_s: float | None = option(None, "float+")
 
 
 def parse(value: Any, kind: Any, key: str) -> Any:

@@ -17,9 +17,10 @@ import numpy as np
 import pandas as pd
 
 from .._io import atomic_write_text
-from ..config import Config, build_scenario, conditions_of, load_config
+from ..config import Config, build_scenario, load_config
 from ..data.modes import MeasuredModes, identify_modes
 from ..exceptions import ConfigError, DataError
+from . import commands
 
 
 def identify(
@@ -38,15 +39,7 @@ def identify(
     (``measurement.filter``) where set, else 0 .. 0.8 × Nyquist.
     """
     cfg = config if isinstance(config, Config) else load_config(config)
-    conds = conditions_of(cfg)
-    k = 1 if condition is None else int(condition)
-    if not 1 <= k <= len(conds):
-        raise ConfigError(
-            f"condition {k} does not exist: the config has {len(conds)}",
-            key="--condition",
-            file=cfg.file,
-        )
-    c = conds[k - 1]
+    c = commands.condition(cfg, condition)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the model's time step does not matter here
         sc = build_scenario(c)

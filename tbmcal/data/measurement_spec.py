@@ -45,7 +45,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .._spec import from_mapping, option, parse
+from .._spec import Segment, from_mapping, option, parse
 from .._validate import as_str
 from ..exceptions import ConfigError
 from .signal import FilterSpec
@@ -142,14 +142,6 @@ def _filter(value: Any, key: str) -> FilterSpec:
     """A ``{highpass_hz, lowpass_hz, order}`` mapping as the FilterSpec that names ``key``."""
     f = from_mapping(_FilterKeys, value, key)
     return FilterSpec(f.highpass_hz, f.lowpass_hz, f.order, key=key)
-
-
-@dataclass(frozen=True, kw_only=True)
-class Segment:
-    """The compared window (s from the log's first sample; no duration: to the log's end)."""
-
-    start_s: float = option(0.0, "float0")
-    duration_s: float | None = option(None, "float+")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..._spec import option
+from ..._spec import Segment, option
 from ..._validate import as_float, as_int, suggestion
 from ...exceptions import ConfigError
 
@@ -132,14 +132,6 @@ def segment_length(value: Any, key: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 16:
         raise ConfigError(f"expected an integer >= 16, found {value!r}", key=key)
     return as_int(value, key)
-
-
-@dataclass(frozen=True, kw_only=True)
-class Segment:
-    """``targets.segment``: the compared window (s) of a simulation without a log."""
-
-    start_s: float = option(0.0, "float0")
-    duration_s: float | None = option(None, "float+")
 
 
 @dataclass(frozen=True, kw_only=True)
