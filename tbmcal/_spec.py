@@ -24,6 +24,7 @@ are read.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -46,6 +47,7 @@ def option(default: Any = dataclasses.MISSING, kind: Any = "str", *, key: str | 
     return dataclasses.field(default=default, metadata=meta)
 
 
+@functools.cache
 def keys_of(cls: type) -> dict[str, dataclasses.Field]:
     """The config keys of a spec class -> their fields."""
     return {f.metadata.get("key") or f.name: f for f in dataclasses.fields(cls)}
@@ -55,12 +57,16 @@ def _required(f: dataclasses.Field) -> bool:
     return f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
 
 
+@functools.cache
+def _required_keys(cls: type) -> tuple[str, ...]:
+    return tuple(k for k, f in keys_of(cls).items() if _required(f))
+
+
 def from_mapping(cls: type[T], data: Any, key: str) -> T:
     """Build spec ``cls`` from ``data`` (a mapping, or None for all defaults) at ``key``."""
     data = {} if data is None else data
     fields = keys_of(cls)
-    required = [k for k, f in fields.items() if _required(f)]
-    check_keys(data, key, fields, required=required)
+    check_keys(data, key, fields, required=_required_keys(cls))
     kw = {}
     for k, f in fields.items():
         path = f"{key}.{k}" if key else k

@@ -60,6 +60,16 @@ ERRORS_COLUMNS = (
     "sensor", "measured", "simulated_before", "simulated_after", "error_before_pct",
     "error_after_pct", "units",
 )  # fmt: skip
+ERRORS_MODAL = ("mac_before", "mac_after")
+
+
+def errors_columns(feature_column: str | None = None, modal: bool = False) -> list[str]:
+    """errors.csv's columns: ERRORS_COLUMNS with a metric's feature column after ``sensor``
+    and the modal metric's MAC columns last."""
+    cols = list(ERRORS_COLUMNS)
+    if feature_column:
+        cols.insert(1, feature_column)
+    return cols + list(ERRORS_MODAL) if modal else cols
 
 
 # -- fit.json ----------------------------------------------------------------------------------

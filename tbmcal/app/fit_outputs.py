@@ -19,7 +19,15 @@ from ..calibration.objective import Objective
 from ..config import Config, dump_yaml
 from ..config.problem import set_load_levels
 from ..model import values as model_values
-from ..rundir_schema import CALIBRATED_YAML, ERRORS_CSV, ERRORS_MD, FIT_JSON, SIGNALS_CSV, FitRecord
+from ..rundir_schema import (
+    CALIBRATED_YAML,
+    ERRORS_CSV,
+    ERRORS_MD,
+    FIT_JSON,
+    SIGNALS_CSV,
+    FitRecord,
+    errors_columns,
+)
 from .fit_problem import Problem
 
 
@@ -51,7 +59,8 @@ def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
             row["mac_after"] = float(after.mac[i])
             row["units"] = "Hz"
         rows.append(row)
-    return pd.DataFrame(rows)
+    feature = kind.feature_column if any("[" in label for label in obj.labels) else None
+    return pd.DataFrame(rows, columns=errors_columns(feature, after.mac is not None))
 
 
 def signals_frame(problem: Problem, x_best: np.ndarray) -> pd.DataFrame:

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
+from ..rundir_schema import FIT_JSON
 
 #: parameter sets drawn from a fit for the prediction bands
 DRAWS = 50
@@ -30,7 +31,7 @@ def parameter_sets(
 
     path = Path(params)
     values = read_params(path)
-    fit_json = path / "fit.json"
+    fit_json = path / FIT_JSON
     if not path.is_dir() or not fit_json.is_file():
         return values, [], str(path)
     try:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..rundir_schema import FIT_JSON
 from . import format as fm
 from .builder import Builder, short_sha
 from .freshness import cached_png, report_is_current
@@ -38,7 +39,8 @@ def add_batch(b: Builder, run: RunData, render_run: Callable[[Path], str] | None
         b.section("Parameter drift", "drift")
         b.figure(
             "drift",
-            "Calibrated value of each parameter per log (shaded: lower–upper; red: flagged).",
+            "Calibrated value of each parameter per log with its 95 % interval, the reference "
+            "(dashed; shaded: its interval) and the flagged logs (×).",
             lambda: cached_png(run.path, "drift", "drift.csv") or _drift_png(d),
         )
         if "flagged" in d:
@@ -100,7 +102,7 @@ def _fit_status(rd: Path) -> str:
     from tbmcal._lock import holder
 
     try:
-        fit = json.loads((rd / "fit.json").read_text(encoding="utf-8"))
+        fit = json.loads((rd / FIT_JSON).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return "unknown"
     status = str(fit.get("status") or "unknown") if isinstance(fit, dict) else "unknown"
@@ -108,6 +110,6 @@ def _fit_status(rd: Path) -> str:
 
 
 def _drift_png(d: pd.DataFrame) -> bytes:
-    from .plot_batch import drift  # imported late: matplotlib is loaded only when a plot is drawn
+    from .plot_batch import drift_intervals  # imported late: it loads matplotlib
 
-    return drift(d)
+    return drift_intervals(d)

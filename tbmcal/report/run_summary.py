@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..rundir_schema import FIT_JSON
 from . import format as fm
 from .builder import Builder, best_so_far, short_sha, utc
 from .rundir import RUN_FILES, RunData, finite
@@ -32,7 +33,7 @@ def add_status_notices(b: Builder, run: RunData) -> None:
         text += f" stopped without finishing (killed?) after {n} evaluations"
         text += f", best objective {fm.fmt_num(best)}." if best is not None else "."
         text += " Nothing finished is lost: rerun tbmcal fit with --resume to continue."
-        items = tuple(f"missing: {f}" for f in missing if f != "fit.json")
+        items = tuple(f"missing: {f}" for f in missing if f != FIT_JSON)
         b.add(fm.Notice("warning", "The fit was interrupted (its process is gone).", text, items))
     elif status == "interrupted":
         msg = fit.get("message") or "interrupted"
