@@ -115,3 +115,21 @@ def test_newmark_constants_with_the_exact_integrator_are_an_error():
     assert err.key == "model.newmark" and "integrator: newmark" in str(err)
     assert "(the default)" in str(err)
     assert build_model({**GOOD, "integrator": "newmark", "newmark": {"beta": 0.3}}).beta == 0.3
+
+
+@pytest.mark.parametrize(
+    "spec, key, message",
+    [
+        ({"template": "tbm_reduced", "parameters": [1]}, "model.parameters", "expected a mapping"),
+        ({**GOOD, "parameters": "k=1"}, "model.parameters", "expected a mapping"),
+        (
+            {**GOOD, "springs": [{**GOOD["springs"][0], "mesh": {"errors": "abc"}}]},
+            "model.springs[0].mesh.errors",
+            "expected a list of mesh errors",
+        ),
+    ],
+)
+def test_malformed_sections_are_config_errors_not_crashes(spec, key, message):
+    with pytest.raises(ConfigError) as info:
+        build_model(spec)
+    assert info.value.key == key and message in str(info.value)
