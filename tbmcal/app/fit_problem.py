@@ -19,7 +19,7 @@ from ..calibration.evaluations import Evaluations
 from ..calibration.metric_kinds import Targets, parse_targets
 from ..calibration.objective import PENALTY, Condition, Objective
 from ..calibration.optimizers import get_optimizer, optimizer_section
-from ..calibration.space import ParameterSpace
+from ..calibration.space import ParameterSpace, ParameterSpec, read_parameters
 from ..config import Config, Scenario, build_scenario, conditions_of
 from ..data.units import G0
 from ..exceptions import ConfigError, DataError
@@ -52,12 +52,13 @@ def _uncertainty(value: Any, key: str) -> UncertaintySpec:
 
 @dataclass(frozen=True, kw_only=True)
 class CalibrateSpec:
-    """The ``calibrate`` section. parameters: read by ``ParameterSpace.from_config``;
+    """The ``calibrate`` section. parameters: name -> :class:`ParameterSpec` (the space is
+    built from them with the model's names, :meth:`ParameterSpace.from_specs`);
     optimizer: the section as written, a bare name made ``{name: NAME}`` (``get_optimizer``
     builds it; fit and batch override its keys); seed: the fit's seed (calibrate.optimizer.seed
     may give it instead, see :func:`config_seed`); uncertainty: :class:`UncertaintySpec`."""
 
-    parameters: dict[str, Any] = option(kind="map", factory=dict)
+    parameters: dict[str, ParameterSpec] = option(kind=read_parameters, factory=dict)
     optimizer: dict[str, Any] = option(kind=optimizer_section, factory=lambda: {"name": "auto"})
     seed: int | None = option(None, "seed")
     uncertainty: UncertaintySpec = option(kind=_uncertainty, factory=UncertaintySpec)
@@ -176,7 +177,7 @@ def build_problem(cfg: Config) -> Problem:
         names = scenarios[0].value_names()
         if scenarios[0].model.template:
             _check_template_names(scenarios[0], params)
-        space = ParameterSpace.from_config(params, known_names=names)
+        space = ParameterSpace.from_specs(params, known_names=names)
         cal.uncertainty.validate("calibrate.uncertainty", dim=space.dim)
         labels = [f"run{i + 1}" for i in range(len(scenarios))]
         conds = [_condition(sc, targets, lab, factor)
@@ -257,12 +258,12 @@ def staged(problem: Problem, opt: Any) -> Any:
     return Staged(opt, stand_ins)
 
 
-def _check_template_names(sc: Scenario, params: Mapping[str, Any]) -> None:
+def _check_template_names(sc: Scenario, params: Mapping[str, ParameterSpec]) -> None:
     from ..model.values import storable
 
     allowed = set(storable(sc.model, sc.level_names()))  # with the actuators' peak forces
     for name, spec in params.items():
-        for target in (spec or {}).get("drives", [name]) if isinstance(spec, Mapping) else [name]:
+        for target in spec.drives or (name,):
             if target not in allowed:
                 raise ConfigError(
                     f"'{target}' is not a parameter of template '{sc.model.template}' (a "

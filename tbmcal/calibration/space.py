@@ -27,14 +27,14 @@ from typing import Any
 
 import numpy as np
 
-from tbmcal._validate import as_float, as_str, check_keys, suggestion
+from tbmcal._spec import from_mapping, option
+from tbmcal._validate import as_float, as_str, suggestion
 from tbmcal.exceptions import ConfigError
 
-__all__ = ["Parameter", "ParameterSpace"]
+__all__ = ["Parameter", "ParameterSpace", "ParameterSpec", "read_parameters"]
 
 _SCALES = ("linear", "log")
 _SPLITS = ("equal", "same")
-_KEYS = ("bounds", "scale", "initial", "value", "fixed", "drives", "split")
 
 
 @dataclass(frozen=True)
@@ -103,31 +103,37 @@ class ParameterSpace:
     @classmethod
     def from_config(
         cls,
-        parameters: Mapping[str, Any],
+        parameters: Any,
         *,
         key: str = "calibrate.parameters",
         known_names: Collection[str] | None = None,
     ) -> ParameterSpace:
-        """Validate a ``calibrate.parameters`` mapping; ConfigError names the key path.
+        """The space of a ``calibrate.parameters`` mapping (:func:`read_parameters`, then
+        :meth:`from_specs`); ConfigError names the key path."""
+        return cls.from_specs(read_parameters(parameters, key), key=key, known_names=known_names)
+
+    @classmethod
+    def from_specs(
+        cls,
+        specs: Mapping[str, ParameterSpec],
+        *,
+        key: str = "calibrate.parameters",
+        known_names: Collection[str] | None = None,
+    ) -> ParameterSpace:
+        """The space of parameter specs read by :func:`read_parameters`.
 
         ``known_names``: the model names a parameter may drive (springs, body properties,
-        template parameters); an unknown one is an error suggesting the nearest.
+        template parameters); an unknown one is an error suggesting the nearest. Bounds that
+        let a positive quantity reach zero, and a name driven twice, are errors too.
         """
-        if not isinstance(parameters, Mapping):
-            raise ConfigError(
-                f"expected a mapping of parameter name -> spec, found "
-                f"{type(parameters).__name__} {parameters!r}",
-                key=key,
-            )
-        if not parameters:
+        if not specs:
             raise ConfigError("no parameters to calibrate", key=key)
         known = set(known_names) if known_names is not None else None
         out: list[Parameter] = []
         driven_by: dict[str, str] = {}
-        for name, spec in parameters.items():
+        for name, spec in specs.items():
             pkey = f"{key}.{name}"
-            name = as_str(name, pkey)
-            p = _parse_parameter(name, spec, pkey)
+            p = spec.parameter(name)
             for i, t in enumerate(p.targets_names):
                 tkey = f"{pkey}.drives[{i}]" if p.drives else pkey
                 if known is not None and t not in known:
@@ -135,7 +141,7 @@ class ParameterSpace:
                         f"'{t}' is not a parameter of the model; {suggestion(t, known)}",
                         key=tkey,
                     )
-                _check_sign(p, t, spec, pkey, known)
+                _check_sign(p, t, spec.bounds is not None, pkey, known)
                 if t in driven_by:
                     other = driven_by[t]
                     where = "twice in this list" if other == name else f"also by '{other}'"
@@ -279,9 +285,10 @@ def value_kind(target: str, known: Collection[str] | None) -> tuple[str, str] | 
     return None
 
 
-def _check_sign(p: Parameter, target: str, spec: Any, key: str, known) -> None:
-    """Bounds (or a fixed value) that let a positive quantity go negative (or zero): an error
-    now, not a failed fit later."""
+def _check_sign(p: Parameter, target: str, bounded: bool, key: str,
+                known: Collection[str] | None) -> None:  # fmt: skip
+    """Bounds (or, not ``bounded``, a fixed value) that let a positive quantity go negative
+    (or zero): an error now, not a failed fit later."""
     kind = value_kind(target, known)
     if kind is None:
         return
@@ -290,98 +297,112 @@ def _check_sign(p: Parameter, target: str, spec: Any, key: str, known) -> None:
     if lo > 0 or (rule == "nonnegative" and lo == 0):
         return
     about = "" if target == p.name else f" ('{target}' it drives)"
-    k = f"{key}.bounds" if "bounds" in spec else f"{key}.value"
-    found = f"[{p.lo:g}, {p.hi:g}]" if "bounds" in spec else f"{p.lo:g}"
+    k = f"{key}.bounds" if bounded else f"{key}.value"
+    found = f"[{p.lo:g}, {p.hi:g}]" if bounded else f"{p.lo:g}"
     raise ConfigError(
         f"{what}{about} must be {_WHAT[rule]}, but the "
-        f"{'bounds reach' if 'bounds' in spec else 'value is'} {found}; "
+        f"{'bounds reach' if bounded else 'value is'} {found}; "
         "give a range above zero",
         key=k,
     )
 
 
-def _parse_parameter(name: str, spec: Any, key: str) -> Parameter:
-    check_keys(spec, key, _KEYS)
-    fixed = spec.get("fixed", False)
-    if not isinstance(fixed, bool):
-        raise ConfigError(f"expected true or false, found {fixed!r}", key=f"{key}.fixed")
-    scale = spec.get("scale", "linear")
-    if scale not in _SCALES:
-        raise ConfigError(
-            f"expected one of {', '.join(_SCALES)}, found {scale!r}; "
-            f"{suggestion(str(scale), _SCALES)}",
-            key=f"{key}.scale",
-        )
-    if "initial" in spec and "value" in spec:
-        raise ConfigError("give 'initial' or 'value', not both", key=f"{key}.value")
-    start_key = "value" if "value" in spec else "initial"
-    initial = as_float(spec[start_key], f"{key}.{start_key}") if start_key in spec else None
-
-    if "bounds" in spec:
-        lo, hi = _parse_bounds(spec["bounds"], f"{key}.bounds", scale, fixed)
-    elif fixed and initial is not None:
-        lo = hi = initial
-    else:
-        need = "'bounds: [lo, hi]'" + (" or 'value'" if fixed else "")
-        raise ConfigError(f"missing required key {need}", key=key)
-    if scale == "log" and initial is not None and initial <= 0:
-        raise ConfigError(
-            f"must be > 0 with scale: log, found {initial!r}", key=f"{key}.{start_key}"
-        )
-
-    if initial is None:
-        initial = math.sqrt(lo * hi) if scale == "log" else 0.5 * (lo + hi)
-        initial = min(max(initial, lo), hi)
-    elif not lo <= initial <= hi:
-        raise ConfigError(
-            f"{initial!r} is outside the bounds [{lo!r}, {hi!r}]", key=f"{key}.{start_key}"
-        )
-
-    drives: tuple[str, ...] = ()
-    if "drives" in spec:
-        raw = spec["drives"]
-        if isinstance(raw, str) or not isinstance(raw, Sequence) or not raw:
-            raise ConfigError(
-                f"expected a non-empty list of model names, found {raw!r}", key=f"{key}.drives"
-            )
-        drives = tuple(as_str(t, f"{key}.drives[{i}]") for i, t in enumerate(raw))
-    split = spec.get("split")
-    if split is not None:
-        if split not in _SPLITS:
-            raise ConfigError(
-                f"expected one of {', '.join(_SPLITS)}, found {split!r}; "
-                f"{suggestion(str(split), _SPLITS)}",
-                key=f"{key}.split",
-            )
-        if not drives:
-            raise ConfigError("'split' needs 'drives'", key=f"{key}.split")
-    elif len(drives) > 1:
-        raise ConfigError(
-            "a parameter that drives several names needs 'split: equal' (each gets an equal "
-            "share of the total) or 'split: same' (each gets the value)",
-            key=f"{key}.split",
-        )
-    return Parameter(
-        name=name,
-        lo=lo,
-        hi=hi,
-        scale=scale,
-        initial=float(initial),
-        fixed=fixed,
-        drives=drives,
-        split=split or "same",
-    )
-
-
-def _parse_bounds(raw: Any, key: str, scale: str, fixed: bool) -> tuple[float, float]:
+def _bounds(raw: Any, key: str) -> tuple[float, float]:
+    """``[lo, hi]``, two numbers (their order and sign: :meth:`ParameterSpec.validate`)."""
     if isinstance(raw, str) or not isinstance(raw, Sequence) or len(raw) != 2:
         raise ConfigError(f"expected [lo, hi], found {raw!r}", key=key)
-    lo = as_float(raw[0], f"{key}[0]")
-    hi = as_float(raw[1], f"{key}[1]")
-    if lo > hi:
-        raise ConfigError(f"inverted bounds: lo {lo!r} > hi {hi!r}", key=key)
-    if lo == hi and not fixed:
-        raise ConfigError(f"empty bounds [{lo!r}, {hi!r}]: give lo < hi, or 'fixed: true'", key=key)
-    if scale == "log" and lo <= 0:
-        raise ConfigError(f"scale: log needs bounds > 0, found [{lo!r}, {hi!r}]", key=key)
-    return lo, hi
+    return as_float(raw[0], f"{key}[0]"), as_float(raw[1], f"{key}[1]")
+
+
+def _drives(raw: Any, key: str) -> tuple[str, ...]:
+    if isinstance(raw, str) or not isinstance(raw, Sequence) or not raw:
+        raise ConfigError(f"expected a non-empty list of model names, found {raw!r}", key=key)
+    return tuple(as_str(t, f"{key}[{i}]") for i, t in enumerate(raw))
+
+
+@dataclass(frozen=True, kw_only=True)
+class ParameterSpec:
+    """One ``calibrate.parameters.NAME`` entry as read: ``bounds`` [lo, hi] (the quantity's
+    unit), ``scale``, the start (``initial``, or ``value`` held when ``fixed``), ``drives`` (the
+    model names it sets) and ``split`` (equal or same). :meth:`parameter` makes the
+    :class:`Parameter`."""
+
+    bounds: tuple[float, float] | None = option(None, _bounds)
+    scale: str = option("linear", _SCALES)
+    initial: float | None = option(None, "float")
+    value: float | None = option(None, "float")
+    fixed: bool = option(False, "bool")
+    drives: tuple[str, ...] = option((), _drives)
+    split: str | None = option(None, _SPLITS)
+
+    @property
+    def start(self) -> float | None:
+        """The given start value (``value`` or ``initial``), None for the default."""
+        return self.value if self.value is not None else self.initial
+
+    def validate(self, key: str) -> None:
+        """The rules between the keys: one start value, inside bounds that are ordered and not
+        empty (unless fixed), > 0 with scale: log; a split needs drives, several drives one."""
+        if self.initial is not None and self.value is not None:
+            raise ConfigError("give 'initial' or 'value', not both", key=f"{key}.value")
+        start = self.start
+        start_key = f"{key}.{'value' if self.value is not None else 'initial'}"
+        log = self.scale == "log"
+        if self.bounds is not None:
+            lo, hi = self.bounds
+            bkey = f"{key}.bounds"
+            if lo > hi:
+                raise ConfigError(f"inverted bounds: lo {lo!r} > hi {hi!r}", key=bkey)
+            if lo == hi and not self.fixed:
+                raise ConfigError(
+                    f"empty bounds [{lo!r}, {hi!r}]: give lo < hi, or 'fixed: true'", key=bkey
+                )
+            if log and lo <= 0:
+                raise ConfigError(f"scale: log needs bounds > 0, found [{lo!r}, {hi!r}]", key=bkey)
+        elif self.fixed and start is not None:
+            lo = hi = start
+        else:
+            need = "'bounds: [lo, hi]'" + (" or 'value'" if self.fixed else "")
+            raise ConfigError(f"missing required key {need}", key=key)
+        if start is not None:
+            if log and start <= 0:
+                raise ConfigError(f"must be > 0 with scale: log, found {start!r}", key=start_key)
+            if not lo <= start <= hi:
+                raise ConfigError(
+                    f"{start!r} is outside the bounds [{lo!r}, {hi!r}]", key=start_key
+                )
+        if self.split is not None and not self.drives:
+            raise ConfigError("'split' needs 'drives'", key=f"{key}.split")
+        if self.split is None and len(self.drives) > 1:
+            raise ConfigError(
+                "a parameter that drives several names needs 'split: equal' (each gets an equal "
+                "share of the total) or 'split: same' (each gets the value)",
+                key=f"{key}.split",
+            )
+
+    def parameter(self, name: str) -> Parameter:
+        """The Parameter ``name``: without a start value, the middle of the bounds (geometric
+        for scale: log)."""
+        start = self.start
+        lo, hi = self.bounds if self.bounds is not None else (start, start)
+        if start is None:
+            start = math.sqrt(lo * hi) if self.scale == "log" else 0.5 * (lo + hi)
+            start = min(max(start, lo), hi)
+        return Parameter(name=name, lo=lo, hi=hi, scale=self.scale, initial=float(start),
+                         fixed=self.fixed, drives=self.drives,
+                         split=self.split or "same")  # fmt: skip
+
+
+def read_parameters(parameters: Any, key: str = "calibrate.parameters") -> dict[str, ParameterSpec]:
+    """A ``calibrate.parameters`` mapping ``name -> spec`` read into :class:`ParameterSpec`
+    (empty when it is empty); ConfigError naming ``key.NAME...`` otherwise."""
+    if not isinstance(parameters, Mapping):
+        raise ConfigError(
+            f"expected a mapping of parameter name -> spec, found "
+            f"{type(parameters).__name__} {parameters!r}",
+            key=key,
+        )
+    return {
+        as_str(name, f"{key}.{name}"): from_mapping(ParameterSpec, spec, f"{key}.{name}")
+        for name, spec in parameters.items()
+    }

@@ -14,40 +14,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._spec import from_mapping
-from .._validate import as_float, as_str, check_keys, suggestion
+from .._validate import suggestion
 from ..calibration.metric_kinds import METRICS
-from ..data.units import normalize_unit, si_factor, unit_quantity, units_for
 from ..exceptions import ConfigError, DataError
 from ..model import Model, build_model
 from ..model import values as model_values
-from ..model.build import _dof
-from ..model.model import TRANSLATIONS
 from ..simulation import Load, Sensor, Solver, time_grid
+from .excitation_spec import ChannelLoad, ExcitationSpec, FileLoad, SineLoad, read_excitation
 from .schema import Config
 from .sections import SensorSpec, SolverSpec, read_sensors, sensors_for
 
 if TYPE_CHECKING:
     from ..data.measurement import Measurement
-
-EXCITATION_SOURCES = ("file", "channel", "generator", "sine")
-EXCITATION_KEYS = (
-    "dof",
-    "gauge",
-    "base",
-    "file",
-    "column",
-    "time_column",
-    "channel",
-    "units",
-    "scale",
-    "sine",
-    "generator",
-    "interpolate",
-)
-#: how a logged channel is put onto a finer model grid: ``linear`` (the log taken as piecewise
-#: linear between samples) or ``bandlimited`` (the anti-aliased polyphase resampler: right for a
-#: log filtered before sampling; linear keeps only sinc²(f/fs) of a component at f)
-INTERPOLATIONS = ("linear", "bandlimited")
 
 
 @dataclass
@@ -63,6 +41,8 @@ class Scenario:
     sensor_specs: tuple[SensorSpec, ...] = ()
     measurement: Measurement | None = None
     solver_spec: SolverSpec = field(default_factory=SolverSpec)
+    #: the excitation entries read (generators as their mappings)
+    excitation: tuple[ExcitationSpec | dict[str, Any], ...] = ()
     # the last template model model_for built: (its template parameter values, the model)
     _template_model: tuple[Any, Model] | None = field(
         default=None, init=False, repr=False, compare=False
@@ -112,10 +92,9 @@ class Scenario:
         """The calibratable excitation levels of the config's generators (actuator peaks)."""
         from ..simulation.loads import impact_levels
 
-        entries = self.config.data.get("excitation") or []
         names = [
             n
-            for e in entries
+            for e in self.excitation
             if isinstance(e, Mapping) and e.get("generator") == "actuator_impacts"
             for n in impact_levels(e)
         ]
@@ -154,16 +133,11 @@ class Scenario:
         (SI, sign and offset applied, before interpolation onto the model grid). Empty when
         nothing measures the excitation (generated or file loads)."""
         m = self.measurement
-        entries = self.config.data.get("excitation") or []
         if m is None:
             return [], np.zeros((0, 0))
         times = m.time[m.simulation]
         by_label = {ld.label: ld for ld in self.loads}
-        picked = [
-            by_label[f"{e.get('dof') or e.get('base') or 'gauge'}:{e['channel']}"]
-            for e in entries
-            if isinstance(e, Mapping) and "channel" in e
-        ]
+        picked = [by_label[e.label] for e in self.excitation if isinstance(e, ChannelLoad)]
         values = [np.interp(times, ld.times, ld.values) for ld in picked]
         return picked, np.array(values).reshape(len(values), times.size)
 
@@ -193,26 +167,22 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     solver = from_mapping(SolverSpec, spec.pop("solver", None), "model.solver")
     model = build_model(spec, check=check)
     scenario = Scenario(cfg, spec, model, [], [], np.zeros(0), solver_spec=solver)
-    if params:
-        model, scale = scenario.model_for(params)
-        scenario.model = model
-
     measurement = None
     if data.get("measurement") is not None:
         measurement = _measurement(cfg, data["measurement"])
         if check:  # a rule that needs the log: the band below its Nyquist frequency
             measurement.check_band()
     scenario.measurement = measurement
-    entries = data.get("excitation") or []
-    if not isinstance(entries, list):
-        raise ConfigError("expected a list of excitation entries", key="excitation")
-    for i, e in enumerate(entries):
-        if not isinstance(e, Mapping) or "generator" not in e:  # generators check their own
-            check_keys(e, f"excitation[{i}]", EXCITATION_KEYS)
+    entries = scenario.excitation = read_excitation(data.get("excitation"))
+    if params:  # (after the excitation: its levels are among the names)
+        model, scale = scenario.model_for(params)
+        scenario.model = model
 
     # the time grid: the log (from its start or warm-up) or the file loads, else duration_s
     file_loads = [
-        _file_load(cfg, model, e, f"excitation[{i}]") for i, e in enumerate(entries) if "file" in e
+        _file_load(cfg, model, e, f"excitation[{i}]")
+        for i, e in enumerate(entries)
+        if isinstance(e, FileLoad)
     ]
     if measurement is not None:
         t0, t1 = measurement.simulation_start_s, measurement.segment_end_s
@@ -240,22 +210,14 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     file_iter = iter(file_loads)
     for i, e in enumerate(entries):
         key = f"excitation[{i}]"
-        sources = [s for s in EXCITATION_SOURCES if s in e]
-        if len(sources) != 1:
-            raise ConfigError(
-                "give exactly one source: file (+ column), channel, generator or sine; found "
-                + (", ".join(sources) or "none"),
-                key=key,
-            )
-        if "generator" in e:
-            loads += _generator_loads(model, e, t, key, params)
-            continue
-        if "file" in e:
+        if isinstance(e, FileLoad):
             loads.append(next(file_iter))
-        elif "channel" in e:
+        elif isinstance(e, ChannelLoad):
             loads.append(_channel_load(model, e, measurement, key))
-        else:
+        elif isinstance(e, SineLoad):
             loads.append(_sine_load(model, e, t, key))
+        else:
+            loads += _generator_loads(model, e, t, key, params)
     metric = METRICS.get(str((data.get("targets") or {}).get("metric", "rms")))
     if not loads and (metric is None or metric.needs_excitation):
         raise ConfigError("no excitation: add at least one entry", key="excitation")
@@ -346,53 +308,13 @@ def _measurement(cfg: Config, data: Any) -> Measurement:
     return load_measurement(replace(spec, file=files), config_file=cfg.file)
 
 
-def _target(model: Model, e: Mapping[str, Any], key: str) -> dict[str, Any]:
-    """The gauge (force entries) or base direction of an excitation entry."""
-    given = [k for k in ("dof", "gauge", "base") if k in e]
-    if len(given) != 1:
-        raise ConfigError("give exactly one of dof, gauge or base", key=key)
-    dofs = set(model.dof_names)
-    bodies = list(model.bodies)
-    if "dof" in e:
-        return {"gauge": {_dof(e["dof"], f"{key}.dof", bodies, dofs): 1.0}}
-    if "gauge" in e:
-        g = e["gauge"]
-        if not isinstance(g, Mapping) or not g:
-            raise ConfigError("expected a mapping {dof: coefficient}", key=f"{key}.gauge")
-        return {
-            "gauge": {
-                _dof(d, f"{key}.gauge.{d}", bodies, dofs): as_float(c, f"{key}.gauge.{d}")
-                for d, c in g.items()
-            }
-        }
-    if e["base"] not in TRANSLATIONS:
-        raise ConfigError(
-            f"base direction must be x, y or z, found {e['base']!r}", key=f"{key}.base"
-        )
-    return {"base": e["base"]}
-
-
-def _unit_factor(e: Mapping[str, Any], key: str, base: bool, default_acc: str = "m/s2") -> float:
-    """SI factor of an excitation entry's ``units`` (tbmcal.data.units: one table for the
-    config and the logs) times its ``scale``."""
-    unit = e.get("units", default_acc if base else "N")
-    allowed = ("acceleration",) if base else ("force", "moment")
-    canonical = normalize_unit(unit) if isinstance(unit, str) else None
-    if canonical is None or unit_quantity(canonical) not in allowed:
-        valid = [u for q in allowed for u in units_for(q)]
-        raise ConfigError(
-            f"unknown unit '{unit}'; {suggestion(str(unit), valid)}", key=f"{key}.units"
-        )
-    return si_factor(canonical) * as_float(e.get("scale", 1.0), f"{key}.scale")
-
-
-def _file_load(cfg: Config, model: Model, e: Mapping[str, Any], key: str) -> Load:
+def _file_load(cfg: Config, model: Model, e: FileLoad, key: str) -> Load:
     from ..data import ReadOptions, read_record
 
-    target = _target(model, e, key)
-    path = cfg.resolve(e["file"], f"{key}.file")
-    column = as_str(e.get("column"), f"{key}.column")
-    time_column = e.get("time_column") or _first_column(path, f"{key}.file")
+    gauge = e.gauge_on(model, key)
+    path = cfg.resolve(e.file, f"{key}.file")
+    column = e.column
+    time_column = e.time_column or _first_column(path, f"{key}.file")
     rec = read_record(path, ReadOptions(time_column=time_column))
     if column not in rec.channels:
         raise DataError(
@@ -409,15 +331,7 @@ def _file_load(cfg: Config, model: Model, e: Mapping[str, Any], key: str) -> Loa
             key=f"{key}.column",
             file=str(path),
         )
-    factor = _unit_factor(e, key, "base" in target)
-    return Load(
-        f"{e.get('dof') or e.get('base') or 'gauge'}:{column}",
-        np.asarray(rec.time),
-        values * factor,
-        gauge=target.get("gauge"),
-        base=target.get("base"),
-        scaled="base" not in target,
-    )
+    return e.load(np.asarray(rec.time), values * e.factor, gauge)
 
 
 def _first_column(path: Any, key: str) -> str:
@@ -432,68 +346,35 @@ def _first_column(path: Any, key: str) -> str:
         ) from None
 
 
-def _channel_load(
-    model: Model, e: Mapping[str, Any], measurement: Measurement | None, key: str
-) -> Load:
-    target = _target(model, e, key)
+def _channel_load(model: Model, e: ChannelLoad, measurement: Measurement | None, key: str) -> Load:
+    gauge = e.gauge_on(model, key)
     if measurement is None:
         raise ConfigError(
             "an excitation 'channel' needs a 'measurement' section", key=f"{key}.channel"
         )
-    quantity = "acceleration" if "base" in target else _force_quantity(model, target["gauge"])
+    quantity = "acceleration" if gauge is None else _force_quantity(gauge)
     values = measurement.channel(
-        e["channel"],
-        quantity=quantity,
-        units=e.get("units"),
-        key=f"{key}.channel",
-        window="simulation",
+        e.channel, quantity=quantity, units=e.units, key=f"{key}.channel", window="simulation"
     )
-    values = values * as_float(e.get("scale", 1.0), f"{key}.scale")
+    values = values * e.scale
     times = measurement.time[measurement.simulation]
-    how = e.get("interpolate", "linear")
-    if how not in INTERPOLATIONS:
-        raise ConfigError(
-            f"expected one of {', '.join(INTERPOLATIONS)}, found {how!r}", key=f"{key}.interpolate"
-        )
     fs_model = 1.0 / model.dt
-    if how == "bandlimited" and fs_model > measurement.fs * (1 + 1e-9):
+    if e.interpolate == "bandlimited" and fs_model > measurement.fs * (1 + 1e-9):
         values = measurement.resample(values, measurement.fs, fs_model)
         times = times[0] + model.dt * np.arange(values.size)
-    return Load(
-        f"{e.get('dof') or e.get('base') or 'gauge'}:{e['channel']}",
-        times,
-        values,
-        gauge=target.get("gauge"),
-        base=target.get("base"),
-        scaled="base" not in target,
-    )
+    return e.load(times, values, gauge)
 
 
-def _force_quantity(model: Model, gauge: Mapping[str, float]) -> str:
+def _force_quantity(gauge: Mapping[str, float]) -> str:
     rot = all(d.split(".")[1].startswith("r") for d in gauge)
     return "moment" if rot else "force"
 
 
-def _sine_load(model: Model, e: Mapping[str, Any], t: np.ndarray, key: str) -> Load:
-    target = _target(model, e, key)
-    s = e["sine"]
-    check_keys(
-        s,
-        f"{key}.sine",
-        ("amplitude", "frequency_hz", "phase_deg"),
-        required=("amplitude", "frequency_hz"),
-    )
-    amp = as_float(s["amplitude"], f"{key}.sine.amplitude") * _unit_factor(e, key, "base" in target)
-    f = as_float(s["frequency_hz"], f"{key}.sine.frequency_hz", nonnegative=True)
-    ph = np.radians(as_float(s.get("phase_deg", 0.0), f"{key}.sine.phase_deg"))
-    return Load(
-        f"{e.get('dof') or e.get('base') or 'gauge'}:sine",
-        t,
-        amp * np.sin(2 * np.pi * f * t + ph),
-        gauge=target.get("gauge"),
-        base=target.get("base"),
-        scaled="base" not in target,
-    )
+def _sine_load(model: Model, e: SineLoad, t: np.ndarray, key: str) -> Load:
+    gauge = e.gauge_on(model, key)
+    s = e.sine
+    wave = np.sin(2 * np.pi * s.frequency_hz * t + np.radians(s.phase_deg))
+    return e.load(t, s.amplitude * e.factor * wave, gauge)
 
 
 GENERATORS = ("cutterhead_loads", "actuator_impacts")

@@ -164,3 +164,17 @@ def test_yaml_string_numbers_are_read():
     # YAML 1.1 reads 3e8 (no dot) as a string
     s = ParameterSpace.from_config({"k": {"bounds": ["3e8", "2.5e9"], "scale": "log"}})
     assert s["k"].lo == 3e8
+
+
+def test_calibrate_section_holds_the_read_specs(space):
+    """calibrate.parameters is read once (errors at the key path) into ParameterSpecs that
+    build the same space as the mapping."""
+    from tbmcal._spec import from_mapping
+    from tbmcal.app.fit_problem import CalibrateSpec
+    from tbmcal.calibration.space import ParameterSpec
+
+    cal = from_mapping(CalibrateSpec, {"parameters": CONFIG}, "calibrate")
+    assert all(isinstance(s, ParameterSpec) for s in cal.parameters.values())
+    assert ParameterSpace.from_specs(cal.parameters, known_names=KNOWN) == space
+    with pytest.raises(ConfigError, match=r"calibrate\.parameters\.k\.bounds: inverted"):
+        from_mapping(CalibrateSpec, {"parameters": {"k": {"bounds": [2, 1]}}}, "calibrate")

@@ -39,3 +39,16 @@ def test_force_and_moment_units(units, factor):
 def test_an_acceleration_unit_on_a_force_is_an_error_naming_the_key():
     with pytest.raises(ConfigError, match=r"excitation\[0\]\.units.*unknown unit 'g'"):
         _load_amplitude("g")
+
+
+@pytest.mark.parametrize(
+    ("entry", "key"),
+    [({"interpolate": "linear"}, "interpolate"), ({"time_column": "t"}, "time_column")],
+)
+def test_a_key_of_another_source_is_an_error_naming_it(entry, key):
+    """Each source takes its own keys: ``interpolate`` (a channel's) on a sine is not ignored."""
+    data = copy.deepcopy(BASE)
+    data["excitation"] = [{"dof": "head.x", "sine": {"amplitude": 1.0, "frequency_hz": 12.0},
+                           **entry}]  # fmt: skip
+    with pytest.raises(ConfigError, match=rf"excitation\[0\]\.{key}: unknown key '{key}'"):
+        build_scenario(config_from_dict(data))
