@@ -48,9 +48,6 @@ from .newmark import (
     _phi,
 )
 
-#: a load's modal force on a block at or below this fraction of its largest is taken as zero
-NEGLIGIBLE = 1e-13
-
 
 @njit(cache=True, fastmath=_VECTOR_MATH)
 def _load_states(coef, Ba, Bb, p_in, n_sub, X):
@@ -58,20 +55,17 @@ def _load_states(coef, Ba, Bb, p_in, n_sub, X):
 
     Advanced in the shifted state ξ_j = x_j − Γ1 F_j, for which the recurrence has a single
     input term, ξ_{j+1} = Φ ξ_j + (Φ Γ1 + Γ0) F_j (the form scipy's 'foh' also uses), with
-    the loads applied directly through W = (Φ Γ1 + Γ0) B, and x = ξ + Γ1 B p formed at the
-    kept steps only. Per input step: 4m multiply-adds for Φ and at most 2m·n_loads for the
-    loads, each load over its span of blocks (outside it its modal forces are numerical
-    zeros, ≤ NEGLIGIBLE × its largest: e.g. an axial force on the torsion modes). Inside,
-    the two states of a block are adjacent (a span is one contiguous run) and the spans are
-    walked through zero-based views, which the compiler vectorises. Returns the index of the
-    first kept step whose state is not finite or above BLOWUP, or -1.
+    the loads applied directly through W = (Φ Γ1 + Γ0) B: per input step 2m·n_loads
+    multiply-adds over contiguous blocks (vectorised) and 4m for Φ. x = ξ + Γ1 B p is formed
+    at the kept steps only. Returns the index of the first kept step whose state is not
+    finite or above BLOWUP, or -1.
     """
     m = coef.shape[1]
     nt_in = p_in.shape[0]
     nl = p_in.shape[1]
     two = Bb.shape[0] > 0
     c0, c1, c2, c3 = coef[0], coef[1], coef[2], coef[3]
-    # W = (Φ Γ1 + Γ0) B and V = Γ1 B, (n_loads, 2m), block r's states at 2r and 2r + 1
+    # W = (Φ Γ1 + Γ0) B and V = Γ1 B, (n_loads, 2m): state 0 of every block, then state 1
     WT = np.zeros((nl, 2 * m))
     VT = np.zeros((nl, 2 * m))
     for r in range(m):
@@ -82,25 +76,10 @@ def _load_states(coef, Ba, Bb, p_in, n_sub, X):
         for l in range(nl):
             a = Ba[r, l]
             b = Bb[r, l] if two else 0.0
-            WT[l, 2 * r] = ga0 * a + gb0 * b
-            WT[l, 2 * r + 1] = ga1 * a + gb1 * b
-            VT[l, 2 * r] = coef[8, r] * a + coef[9, r] * b
-            VT[l, 2 * r + 1] = coef[10, r] * a + coef[11, r] * b
-    lo = np.zeros(nl, dtype=np.int64)  # each load's span of states [lo, hi)
-    hi = np.zeros(nl, dtype=np.int64)
-    for l in range(nl):
-        big = 0.0
-        for r in range(2 * m):
-            big = max(big, abs(WT[l, r]), abs(VT[l, r]))
-        first, last = m, -1
-        for r in range(m):
-            size = max(abs(WT[l, 2 * r]), abs(WT[l, 2 * r + 1]), abs(VT[l, 2 * r]),
-                       abs(VT[l, 2 * r + 1]))  # fmt: skip
-            if size > NEGLIGIBLE * big:
-                first = min(first, r)
-                last = r
-        lo[l] = 2 * first
-        hi[l] = 2 * (last + 1) if last >= 0 else 2 * first
+            WT[l, r] = ga0 * a + gb0 * b
+            WT[l, m + r] = ga1 * a + gb1 * b
+            VT[l, r] = coef[8, r] * a + coef[9, r] * b
+            VT[l, m + r] = coef[10, r] * a + coef[11, r] * b
     xi = np.zeros(2 * m)
     acc = np.zeros(2 * m)
     for l in range(nl):  # ξ_0 = −Γ1 F_0 (from rest)
@@ -114,32 +93,28 @@ def _load_states(coef, Ba, Bb, p_in, n_sub, X):
             acc[r] = 0.0
         for l in range(nl):
             pl = prow[l]
-            a, b = lo[l], hi[l]
-            av = acc[a:b]
-            wv = WT[l, a:b]
-            for k in range(b - a):
-                av[k] += wv[k] * pl
+            w = WT[l]
+            for r in range(2 * m):
+                acc[r] += w[r] * pl
         for r in range(m):
-            u0 = xi[2 * r]
-            u1 = xi[2 * r + 1]
-            xi[2 * r] = c0[r] * u0 + c1[r] * u1 + acc[2 * r]
-            xi[2 * r + 1] = c2[r] * u0 + c3[r] * u1 + acc[2 * r + 1]
+            u0 = xi[r]
+            u1 = xi[m + r]
+            xi[r] = c0[r] * u0 + c1[r] * u1 + acc[r]
+            xi[m + r] = c2[r] * u0 + c3[r] * u1 + acc[m + r]
         if step % n_sub == 0:
             i = step // n_sub
+            xr = X[i]
             for r in range(2 * m):
-                acc[r] = xi[r]
+                xr[r] = xi[r]
             prow = p_in[step]
             for l in range(nl):
                 pl = prow[l]
                 v = VT[l]
                 for r in range(2 * m):
-                    acc[r] += v[r] * pl
-            xr = X[i]
+                    xr[r] += v[r] * pl
             norm = 0.0
-            for r in range(m):
-                xr[r] = acc[2 * r]
-                xr[m + r] = acc[2 * r + 1]
-                norm += abs(acc[2 * r]) + abs(acc[2 * r + 1])
+            for r in range(2 * m):
+                norm += abs(xr[r])
             if not norm < BLOWUP:
                 return i
     return -1

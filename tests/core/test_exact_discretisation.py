@@ -266,13 +266,11 @@ def test_linear_template_matches_an_independent_exact_discretisation():
 
 @pytest.mark.parametrize("params", [LINEAR_MESH, None])
 def test_exact_kernel_matches_numpy_twin_on_the_template(params):
-    """The template's loads reach only some of the modal blocks (an axial force not the
-    torsion modes): the kernel skips those numerical zeros, the twin does not."""
+    """The kernel and its twin on the template's own arrays (56 complex blocks, 14 loads on
+    11 input steps per model step, 8 meshes), over its first 2 s."""
     sc = _scenario("tbm_main_drive.yaml", params=params)
     solver = sc.solver()
     _, args = _kernel_args(solver, sc.model)
-    f = np.abs(args["Ba"]) + np.abs(args["Bb"])
-    assert (f <= ek.NEGLIGIBLE * f.max(axis=0)).mean() > 0.3
     nt = 400  # the first 2 s
     args["p_in"] = args["p_in"][: (nt - 1) * args["n_sub"] + 1]
     args["nl_err"] = args["nl_err"][:nt]
