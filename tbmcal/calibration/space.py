@@ -150,8 +150,6 @@ class ParameterSpace:
             out.append(p)
         return cls(out)
 
-    from_dict = from_config
-
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Plain dict in config form; ``ParameterSpace.from_config(space.to_dict())`` equals it."""
         return {p.name: p.to_dict() for p in self.parameters}

@@ -16,7 +16,7 @@ from .._validate import as_float, check_keys, suggestion
 from ..data.units import normalize_unit, si_factor, unit_quantity, units_for
 from ..exceptions import ConfigError
 from ..model import Model
-from ..model.build import _dof
+from ..model.build import model_gauge
 from ..model.model import TRANSLATIONS
 from ..simulation import Load
 
@@ -72,10 +72,7 @@ class _Entry:
         entry."""
         if self.base is not None:
             return None
-        dofs, bodies = set(model.dof_names), list(model.bodies)
-        if self.dof is not None:
-            return {_dof(self.dof, f"{key}.dof", bodies, dofs): 1.0}
-        return {_dof(d, f"{key}.gauge.{d}", bodies, dofs): c for d, c in self.gauge.items()}
+        return model_gauge(model, self.dof, self.gauge, key)
 
     def load(self, times: Any, values: Any, gauge: dict[str, float] | None) -> Load:
         """The entry's Load: ``values`` (N, N·m or m/s²) at ``times`` (s) on ``gauge``."""

@@ -8,11 +8,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from .._spec import from_mapping, option
-from .._validate import as_float
 from ..data.units import check_unit
 from ..exceptions import ConfigError
 from ..model import Model
-from ..model.build import _dof
+from ..model.build import model_gauge
 from ..simulation import QUANTITIES, Sensor
 
 
@@ -71,20 +70,12 @@ def read_sensors(items: Any) -> tuple[SensorSpec, ...]:
 def sensors_for(model: Model, specs: tuple[SensorSpec, ...]) -> list[Sensor]:
     """The sensors of ``specs`` on ``model`` (their DOFs checked: bodies, directions, not
     ground)."""
-    dofs = set(model.dof_names)
-    bodies = list(model.bodies)
     sensors = []
     for i, s in enumerate(specs):
         key = f"sensors[{i}]"
-        if s.dof is not None:
-            gauge = {_dof(s.dof, f"{key}.dof", bodies, dofs): 1.0}
-        else:
-            if not s.gauge:
-                raise ConfigError("expected a mapping {dof: coefficient}", key=f"{key}.gauge")
-            gauge = {
-                _dof(d, f"{key}.gauge.{d}", bodies, dofs): as_float(c, f"{key}.gauge.{d}")
-                for d, c in s.gauge.items()
-            }
+        if s.dof is None and not s.gauge:
+            raise ConfigError("expected a mapping {dof: coefficient}", key=f"{key}.gauge")
+        gauge = model_gauge(model, s.dof, s.gauge, key)
         if "ground" in gauge:
             raise ConfigError("a sensor cannot read 'ground'", key=key)
         sensors.append(Sensor(s.name, gauge, s.quantity, s.relative))

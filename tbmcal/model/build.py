@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import suggestion
+from .._validate import as_float, suggestion
 from ..exceptions import ConfigError, RigidBodyModeWarning
 from .model import DIRECTIONS, GROUND, Body, Damping, Mesh, MeshError, Model, Spring
 from .model_spec import DampingSpec, NewmarkSpec, SpringSpec, read_model
@@ -68,6 +68,21 @@ def _dof(ref: Any, key: str, bodies: Sequence[Body], dofs: set[str]) -> str:
             f"body '{body}' has no DOF '{direction}' (it has {', '.join(has)})", key=key
         )
     return ref
+
+
+def model_gauge(
+    model: Model, dof: Any, gauge: Mapping[Any, Any] | None, key: str
+) -> dict[str, float]:
+    """The {DOF: coefficient} of a config entry on ``model``: its ``dof`` (coefficient 1) or
+    its ``gauge`` {dof: coefficient}; each DOF checked (body, direction, or ``ground``), errors
+    naming ``key.dof`` / ``key.gauge.DOF``."""
+    bodies, dofs = list(model.bodies), set(model.dof_names)
+    if dof is not None:
+        return {_dof(dof, f"{key}.dof", bodies, dofs): 1.0}
+    return {
+        _dof(d, f"{key}.gauge.{d}", bodies, dofs): as_float(c, f"{key}.gauge.{d}")
+        for d, c in (gauge or {}).items()
+    }
 
 
 def _spring(s: SpringSpec, key: str, bodies: Sequence[Body], dofs: set[str]) -> Spring:
