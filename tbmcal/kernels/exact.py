@@ -18,7 +18,8 @@ rows for classical modes: one force per block). States are stored [x_0 of every 
 
 Loads arrive on an input grid of step h = dt / n_sub (the loads' own resolution, so that the
 response to the piecewise-linear load is exact, not to its resampling on the model grid);
-the load response is advanced at h and kept at every n_sub-th step. The nonlinear springs
+the load response is exact at h and kept at every n_sub-th step, its n_sub input steps per
+model step summed by one matrix product (BLAS) for all steps at once. The nonlinear springs
 (backlash, time-varying mesh stiffness; their nominal k is in the linear part) add the
 correction forces −Gᵀ φ(G u − e(t), t) as a second input, by superposition: a recurrence at
 the model step dt with the same hold, implicit in φ at the new step. The deformations are
@@ -50,23 +51,26 @@ from .newmark import (
 
 
 @njit(cache=True, fastmath=_VECTOR_MATH)
-def _load_states(coef, Ba, Bb, p_in, n_sub, X):
-    """Load-only response from rest on the input grid, kept every n_sub-th step in X (nt, 2m).
+def _load_states(coef, Ba, Bb, p_in, n_sub, P, X):
+    """Load-only response from rest on the input grid, kept every n_sub-th step in X (nt, 2m);
+    P (nt, n_loads) holds the loads at the kept steps.
 
     Advanced in the shifted state ξ_j = x_j − Γ1 F_j, for which the recurrence has a single
-    input term, ξ_{j+1} = Φ ξ_j + (Φ Γ1 + Γ0) F_j (the form scipy's 'foh' also uses), with
-    the loads applied directly through W = (Φ Γ1 + Γ0) B: per input step 2m·n_loads
-    multiply-adds over contiguous blocks (vectorised) and 4m for Φ. x = ξ + Γ1 B p is formed
-    at the kept steps only. Returns the index of the first kept step whose state is not
-    finite or above BLOWUP, or -1.
+    input term, ξ_{j+1} = Φ ξ_j + W p_j with W = (Φ Γ1 + Γ0) B (the form scipy's 'foh' also
+    uses). Over one model step of n_sub input steps this sums to
+    ξ_{i+1} = Φ^n_sub ξ_i + Σ_k Φ^(n_sub−1−k) W p_{i·n_sub+k}: the inputs of every model step
+    at once are one matrix product of the loads, viewed as (nt − 1, n_sub·n_loads), with the
+    stacked Φ^(n_sub−1−k) W (BLAS, not a loop over the input steps), and the recurrence runs
+    at the model step. x = ξ + Γ1 B p at the kept steps. Returns the index of the first kept
+    step whose state is not finite or above BLOWUP, or -1.
     """
     m = coef.shape[1]
-    nt_in = p_in.shape[0]
+    nt = X.shape[0]
     nl = p_in.shape[1]
     two = Bb.shape[0] > 0
     c0, c1, c2, c3 = coef[0], coef[1], coef[2], coef[3]
     # W = (Φ Γ1 + Γ0) B and V = Γ1 B, (n_loads, 2m): state 0 of every block, then state 1
-    WT = np.zeros((nl, 2 * m))
+    W = np.zeros((nl, 2 * m))
     VT = np.zeros((nl, 2 * m))
     for r in range(m):
         ga0 = c0[r] * coef[8, r] + c1[r] * coef[10, r] + coef[4, r]
@@ -76,47 +80,55 @@ def _load_states(coef, Ba, Bb, p_in, n_sub, X):
         for l in range(nl):
             a = Ba[r, l]
             b = Bb[r, l] if two else 0.0
-            WT[l, r] = ga0 * a + gb0 * b
-            WT[l, m + r] = ga1 * a + gb1 * b
+            W[l, r] = ga0 * a + gb0 * b
+            W[l, m + r] = ga1 * a + gb1 * b
             VT[l, r] = coef[8, r] * a + coef[9, r] * b
             VT[l, m + r] = coef[10, r] * a + coef[11, r] * b
+    # rows k·n_loads + l: Φ^(n_sub−1−k) W[l]; pw = Φ^j as it goes, Φ^n_sub at the end
+    WS = np.empty((n_sub * nl, 2 * m))
+    pw = np.zeros((4, m))
+    pw[0, :] = 1.0
+    pw[3, :] = 1.0
+    for k in range(n_sub - 1, -1, -1):
+        for l in range(nl):
+            w = W[l]
+            ws = WS[k * nl + l]
+            for r in range(m):
+                ws[r] = pw[0, r] * w[r] + pw[1, r] * w[m + r]
+                ws[m + r] = pw[2, r] * w[r] + pw[3, r] * w[m + r]
+        for r in range(m):
+            a0, a1, a2, a3 = pw[0, r], pw[1, r], pw[2, r], pw[3, r]
+            pw[0, r] = c0[r] * a0 + c1[r] * a2
+            pw[1, r] = c0[r] * a1 + c1[r] * a3
+            pw[2, r] = c2[r] * a0 + c3[r] * a2
+            pw[3, r] = c2[r] * a1 + c3[r] * a3
+    pc = np.ascontiguousarray(p_in)
+    X[0, :] = 0.0
+    np.dot(pc[: (nt - 1) * n_sub].reshape((nt - 1, n_sub * nl)), WS, X[1:])
     xi = np.zeros(2 * m)
-    acc = np.zeros(2 * m)
     for l in range(nl):  # ξ_0 = −Γ1 F_0 (from rest)
-        pl = p_in[0, l]
+        pl = P[0, l]
         for r in range(2 * m):
             xi[r] -= VT[l, r] * pl
-    X[0, :] = 0.0
-    for step in range(1, nt_in):
-        prow = p_in[step - 1]
-        for r in range(2 * m):
-            acc[r] = 0.0
-        for l in range(nl):
-            pl = prow[l]
-            w = WT[l]
-            for r in range(2 * m):
-                acc[r] += w[r] * pl
+    for i in range(1, nt):
+        xr = X[i]  # holds the inputs of step i − 1 → i
         for r in range(m):
             u0 = xi[r]
             u1 = xi[m + r]
-            xi[r] = c0[r] * u0 + c1[r] * u1 + acc[r]
-            xi[m + r] = c2[r] * u0 + c3[r] * u1 + acc[m + r]
-        if step % n_sub == 0:
-            i = step // n_sub
-            xr = X[i]
+            xi[r] = pw[0, r] * u0 + pw[1, r] * u1 + xr[r]
+            xi[m + r] = pw[2, r] * u0 + pw[3, r] * u1 + xr[m + r]
+        for r in range(2 * m):
+            xr[r] = xi[r]
+        for l in range(nl):
+            pl = P[i, l]
+            v = VT[l]
             for r in range(2 * m):
-                xr[r] = xi[r]
-            prow = p_in[step]
-            for l in range(nl):
-                pl = prow[l]
-                v = VT[l]
-                for r in range(2 * m):
-                    xr[r] += v[r] * pl
-            norm = 0.0
-            for r in range(2 * m):
-                norm += abs(xr[r])
-            if not norm < BLOWUP:
-                return i
+                xr[r] += v[r] * pl
+        norm = 0.0
+        for r in range(2 * m):
+            norm += abs(xr[r])
+        if not norm < BLOWUP:
+            return i
     return -1
 
 
@@ -229,10 +241,10 @@ def exact_run(coef, Ba, Bb, p_in, n_sub, coefN, nl_idx, Gx, Ga, Gb, nl_k, nl_eps
     nt = y.shape[0]
     nn = Gx.shape[0]
     X = np.zeros((nt, 2 * m))
-    bad = _load_states(coef, Ba, Bb, p_in, n_sub, X)
+    P = np.ascontiguousarray(p_in[::n_sub])
+    bad = _load_states(coef, Ba, Bb, p_in, n_sub, P, X)
     if bad >= 0:
         return DIVERGED, bad
-    P = np.ascontiguousarray(p_in[::n_sub])
     Y = np.dot(X, np.ascontiguousarray(Cx.T)) + np.dot(P, np.ascontiguousarray(Dp.T))
     if nn > 0:
         mn = nl_idx.size
