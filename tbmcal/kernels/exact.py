@@ -161,6 +161,14 @@ def _nonlinear_states(coefN, nl_idx, Gx, Ga, Gb, nl_k, nl_eps, nl_omega, nl_phas
             for r in range(m):
                 acc += Gx[i, r] * ga[r] + Gx[i, m + r] * gb[r]
             H[i, j] = acc
+    # the load states' share of the deformations at every step, one product: X G_xᵀ
+    GxT = np.zeros((2 * m_all, nn))
+    for r in range(m):
+        q = nl_idx[r]
+        for j in range(nn):
+            GxT[q, j] += Gx[j, r]
+            GxT[m_all + q, j] += Gx[j, m + r]
+    DL = np.dot(X, GxT)
     xn0 = np.zeros(m)
     xn1 = np.zeros(m)
     p0 = np.zeros(m)
@@ -184,17 +192,15 @@ def _nonlinear_states(coefN, nl_idx, Gx, Ga, Gb, nl_k, nl_eps, nl_omega, nl_phas
             nb[r] += GbT[j, r] * fj
     for i in range(1, nt):
         t = t0 + i * dt
-        xi = X[i]
         for r in range(m):
             u0 = xn0[r]
             u1 = xn1[r]
             p0[r] = c0[r] * u0 + c1[r] * u1 - g4[r] * na[r] - g5[r] * nb[r]
             p1[r] = c2[r] * u0 + c3[r] * u1 - g6[r] * na[r] - g7[r] * nb[r]
         for j in range(nn):
-            acc = -nl_err[i, j]
+            acc = DL[i, j] - nl_err[i, j]
             for r in range(m):
-                q = nl_idx[r]
-                acc += Gx[j, r] * (xi[q] + p0[r]) + Gx[j, m + r] * (xi[m_all + q] + p1[r])
+                acc += Gx[j, r] * p0[r] + Gx[j, m + r] * p1[r]
             d_lin[j] = acc
         if not _nonlinear_solve(d, d_lin, H, t, nl_k, nl_eps, nl_omega, nl_phase, nl_b,
                                 nl_err[i], f, slope, work):  # fmt: skip

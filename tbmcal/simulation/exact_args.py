@@ -228,11 +228,21 @@ def _complex_args(w, phi, C, B, S, kind, D, G, common, h, dt, max_mode_hz):
 
 
 def _coupled_groups(adjacent: np.ndarray) -> list[np.ndarray]:
-    """The connected components (index arrays, ascending) of a symmetric boolean matrix."""
-    from scipy.sparse.csgraph import connected_components
-
-    n, labels = connected_components(adjacent, directed=False)
-    return [np.flatnonzero(labels == k) for k in range(n)]
+    """The connected components (index arrays, ascending, in the order of their first
+    index) of a symmetric boolean matrix, by breadth-first search."""
+    n = adjacent.shape[0]
+    label = np.full(n, -1)
+    groups = []
+    for seed in range(n):
+        if label[seed] >= 0:
+            continue
+        label[seed] = len(groups)
+        frontier = np.array([seed])
+        while frontier.size:
+            frontier = np.flatnonzero(adjacent[frontier].any(axis=0) & (label < 0))
+            label[frontier] = len(groups)
+        groups.append(np.flatnonzero(label == len(groups)))
+    return groups
 
 
 def _compact_nonlinear(args: dict) -> dict:

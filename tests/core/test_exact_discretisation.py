@@ -143,6 +143,23 @@ def test_coefficients_match_scipy_foh():
         np.testing.assert_allclose(g0 + Phi @ g1, Bd, rtol=1e-8, atol=1e-15)
 
 
+def test_damping_coupled_groups_are_scipys_connected_components():
+    from scipy.sparse.csgraph import connected_components
+
+    from tbmcal.simulation.exact_args import _coupled_groups
+
+    rng = np.random.default_rng(5)
+    for n, density in ((1, 0.0), (7, 0.0), (12, 0.08), (30, 0.05), (56, 0.02), (9, 1.0)):
+        a = rng.random((n, n)) < density
+        a = a | a.T | np.eye(n, dtype=bool)
+        count, labels = connected_components(a, directed=False)
+        expected = [np.flatnonzero(labels == k) for k in range(count)]
+        got = _coupled_groups(a)
+        assert len(got) == count
+        for g, e in zip(got, expected, strict=True):
+            np.testing.assert_array_equal(g, e)
+
+
 # -- closed-form SDOF responses at a coarse step (ω·dt = 2) -----------------------------------
 M1, K1, ZETA = 2.0, 800.0, 0.04
 W1 = np.sqrt(K1 / M1)
