@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     import pandas as pd
     from scipy import signal as sps
 
-    from tbmcal.data import load_measurement
+    from tbmcal.data import load_measurement, parse_measurement_spec
 
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "log.csv"
@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
         spec = {"file": path.name, "time_column": "time_s", "units": "g", "filter": FILTER}
 
         def tb_read():
-            return load_measurement(spec, base_dir=d)
+            return load_measurement(parse_measurement_spec(spec), base_dir=d)
 
         read_s, m = median_time(tb_read, args.runs)
         names = [c for c in m.columns]

@@ -122,8 +122,8 @@ class Baseline:
     C_springs: np.ndarray
     rayleigh: tuple[float, float]
     zeta: float
-    B_fixed: np.ndarray  # (n, n_loads): columns not scaled by load_scale
-    B_scaled: np.ndarray
+    B: np.ndarray  # (n, n_loads): the load columns at load_scale 1 and the levels as generated
+    load_factors: list[tuple[int, int, float]]  # (column, theta index, divisor): B[:, l] × θ/d
     p: np.ndarray  # (nt, n_loads)
     S: np.ndarray  # (n_sensors, n) acceleration rows of the compared sensors
     D: np.ndarray  # (n_sensors, n_loads) feed-through (base excitation)
@@ -131,7 +131,6 @@ class Baseline:
     lo: np.ndarray
     hi: np.ndarray
     log_scale: np.ndarray
-    load_scale_index: int | None
     postprocess: Callable[[np.ndarray], np.ndarray]
     metric: str
     error: str
@@ -156,8 +155,10 @@ class Baseline:
             w2, phi = sla.eigh(K, self.M)
             MPhi = self.M @ phi
             C = C + (MPhi * (2 * self.zeta * np.sqrt(np.clip(w2, 0, None)))) @ MPhi.T
-        s = 1.0 if self.load_scale_index is None else theta[self.load_scale_index]
-        B = self.B_fixed + s * self.B_scaled
+        f = np.ones(self.B.shape[1])
+        for col, i, divisor in self.load_factors:  # load_scale, and the actuators' levels
+            f[col] *= theta[i] / divisor
+        B = self.B * f
         A = newmark_average_acceleration(self.M, C, K, self.p @ B.T, self.dt)
         return (A @ self.S.T + self.p @ self.D.T).T
 
@@ -202,7 +203,14 @@ def build_baseline(config: Path) -> tuple[Baseline, Any]:
     if any(p.fixed or len(p.targets_names) > 1 for p in params):
         raise NotImplementedError("the baseline handles free, untied parameters")
     names = [p.name for p in params]
-    k_names = [n for n in names if n != "load_scale"]
+    levels = {ld.level[0]: ld.level[1] for ld in sc.loads if ld.level is not None}
+    k_names = [n for n in names if n != "load_scale" and n not in levels]
+    load_factors = []  # as load_matrix: base excitation is never scaled
+    for col, ld in enumerate(sc.loads):
+        if ld.scaled and not ld.is_base and "load_scale" in names:
+            load_factors.append((col, names.index("load_scale"), 1.0))
+        if ld.level is not None and ld.level[0] in names:
+            load_factors.append((col, names.index(ld.level[0]), ld.level[1]))
     theta0 = space.targets(space.x0())
 
     def stiffness(values: dict[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -229,8 +237,6 @@ def build_baseline(config: Path) -> tuple[Baseline, Any]:
 
     model = sc.model
     solver = cond.solver
-    B1 = load_matrix(model, sc.loads, 1.0)
-    B0 = load_matrix(model, sc.loads, 0.0)
     S_all, kind, D_all = output_matrices(model, sc.sensors, sc.loads)
     idx = [[s.name for s in sc.sensors].index(n) for n in cond.sensors]
     if np.any(kind[idx] != 0):
@@ -240,7 +246,7 @@ def build_baseline(config: Path) -> tuple[Baseline, Any]:
     nt = solver.t.size
     meas = sc.measurement
     if meas is None:  # published RMS values over targets.segment of the simulation
-        start, dur = targets.segment
+        start, dur = targets.segment.start_s, targets.segment.duration_s
         i0 = int(round(start / dt))
         i1 = nt if dur is None else min(nt, i0 + int(round(dur / dt)) + 1)
 
@@ -283,8 +289,8 @@ def build_baseline(config: Path) -> tuple[Baseline, Any]:
         C_springs=C_springs,
         rayleigh=(d.rayleigh_alpha, d.rayleigh_beta),
         zeta=float(d.modal_zeta or 0.0),
-        B_fixed=B0,
-        B_scaled=B1 - B0,
+        B=load_matrix(model, sc.loads, 1.0),
+        load_factors=load_factors,
         p=solver.p,
         S=S_all[idx],
         D=D_all[idx],
@@ -292,7 +298,6 @@ def build_baseline(config: Path) -> tuple[Baseline, Any]:
         lo=np.array([p.lo for p in params]),
         hi=np.array([p.hi for p in params]),
         log_scale=np.array([p.scale == "log" for p in params]),
-        load_scale_index=names.index("load_scale") if "load_scale" in names else None,
         postprocess=postprocess,
         metric=targets.metric,
         error=targets.error,
@@ -637,7 +642,7 @@ def bench_identification() -> dict[str, Any]:
             t = time.perf_counter()
             r = fit(cfg, out=Path(tmp) / f"run{i}", progress=False)
             wall = time.perf_counter() - t
-            err = max(abs(r.parameters[f"k{j + 1}"] / truth[j] - 1) for j in range(4))
+            err = max(abs(r.parameters[f"k{j + 1}"].value / truth[j] - 1) for j in range(4))
             out["chain"].append({"wall_s": round(wall, 2), "evaluations": r.summary["nfev"],
                                  "worst_error_pct": round(100 * err, 3),
                                  "verdict": r.summary["verdict"]["status"]})  # fmt: skip

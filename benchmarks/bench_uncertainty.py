@@ -72,7 +72,7 @@ def run(walkers: int | None, steps: int, budget_s: float) -> dict:
         t = time.perf_counter()
         out = fit(CONFIG, out=Path(tmp) / "run", progress=False)
         fit_s = time.perf_counter() - t
-        x = space.to_unit({k: out.parameters[k] for k in space.free_names})
+        x = space.to_unit({k: out.parameters[k].value for k in space.free_names})
         fit_method = (out.summary.get("uncertainty") or {}).get("method")
     _log(f"fit {fit_s:.1f} s (its uncertainty: {fit_method}); laplace ...")
 
