@@ -19,7 +19,7 @@ rows for classical modes: one force per block). States are stored [x_0 of every 
 Loads arrive on an input grid of step h = dt / n_sub (the loads' own resolution, so that the
 response to the piecewise-linear load is exact, not to its resampling on the model grid);
 the load response is exact at h and kept at every n_sub-th step, its n_sub input steps per
-model step summed by one matrix product (BLAS) for all steps at once. The nonlinear springs
+model step summed by one matrix product (BLAS) for a chunk of steps at once. The nonlinear springs
 (backlash, time-varying mesh stiffness; their nominal k is in the linear part) add the
 correction forces −Gᵀ φ(G u − e(t), t) as a second input, by superposition: a recurrence at
 the model step dt with the same hold, implicit in φ at the new step. The deformations are
@@ -49,23 +49,27 @@ from .newmark import (
     _phi,
 )
 
+#: model steps per chunk of the load response (its inputs and states stay in cache)
+CHUNK = 256
+
 
 @njit(cache=True, fastmath=_VECTOR_MATH)
-def _load_states(coef, Ba, Bb, p_in, n_sub, P, X):
-    """Load-only response from rest on the input grid, kept every n_sub-th step in X (nt, 2m);
-    P (nt, n_loads) holds the loads at the kept steps.
+def _load_response(coef, Ba, Bb, p_in, n_sub, P, CxT, GxT, Y, DL):
+    """Load-only response from rest on the model grid: Y = X Cxᵀ (nt, n_out) and the
+    nonlinear springs' deformations DL = X Gxᵀ (nt, n_nl) of the states X (nt, 2m) at the
+    model steps; P (nt, n_loads) holds the loads at those steps.
 
     Advanced in the shifted state ξ_j = x_j − Γ1 F_j, for which the recurrence has a single
     input term, ξ_{j+1} = Φ ξ_j + W p_j with W = (Φ Γ1 + Γ0) B (the form scipy's 'foh' also
     uses). Over one model step of n_sub input steps this sums to
-    ξ_{i+1} = Φ^n_sub ξ_i + Σ_k Φ^(n_sub−1−k) W p_{i·n_sub+k}: the inputs of every model step
-    at once are one matrix product of the loads, viewed as (nt − 1, n_sub·n_loads), with the
-    stacked Φ^(n_sub−1−k) W (BLAS, not a loop over the input steps), and the recurrence runs
-    at the model step. x = ξ + Γ1 B p at the kept steps. Returns the index of the first kept
-    step whose state is not finite or above BLOWUP, or -1.
+    ξ_{i+1} = Φ^n_sub ξ_i + Σ_k Φ^(n_sub−1−k) W p_{i·n_sub+k}: the inputs of CHUNK model
+    steps at once are one matrix product of the loads, viewed as (nt − 1, n_sub·n_loads), with
+    the stacked Φ^(n_sub−1−k) W (BLAS, not a loop over the input steps), and the recurrence
+    runs at the model step; x = ξ + Γ1 B p. X is kept a chunk at a time. Returns the first
+    model step whose state is not finite or above BLOWUP, or -1.
     """
     m = coef.shape[1]
-    nt = X.shape[0]
+    nt = Y.shape[0]
     nl = p_in.shape[1]
     two = Bb.shape[0] > 0
     c0, c1, c2, c3 = coef[0], coef[1], coef[2], coef[3]
@@ -102,45 +106,53 @@ def _load_states(coef, Ba, Bb, p_in, n_sub, P, X):
             pw[1, r] = c0[r] * a1 + c1[r] * a3
             pw[2, r] = c2[r] * a0 + c3[r] * a2
             pw[3, r] = c2[r] * a1 + c3[r] * a3
-    pc = np.ascontiguousarray(p_in)
-    X[0, :] = 0.0
-    np.dot(pc[: (nt - 1) * n_sub].reshape((nt - 1, n_sub * nl)), WS, X[1:])
+    P2 = np.ascontiguousarray(p_in)[: (nt - 1) * n_sub].reshape((nt - 1, n_sub * nl))
+    X = np.empty((min(CHUNK, nt - 1), 2 * m))
+    Y[0, :] = 0.0  # from rest: x_0 = 0
+    DL[0, :] = 0.0
     xi = np.zeros(2 * m)
-    for l in range(nl):  # ξ_0 = −Γ1 F_0 (from rest)
+    for l in range(nl):  # ξ_0 = −Γ1 F_0
         pl = P[0, l]
         for r in range(2 * m):
             xi[r] -= VT[l, r] * pl
-    for i in range(1, nt):
-        xr = X[i]  # holds the inputs of step i − 1 → i
-        for r in range(m):
-            u0 = xi[r]
-            u1 = xi[m + r]
-            xi[r] = pw[0, r] * u0 + pw[1, r] * u1 + xr[r]
-            xi[m + r] = pw[2, r] * u0 + pw[3, r] * u1 + xr[m + r]
-        for r in range(2 * m):
-            xr[r] = xi[r]
-        for l in range(nl):
-            pl = P[i, l]
-            v = VT[l]
+    for i0 in range(1, nt, CHUNK):
+        n = min(CHUNK, nt - i0)
+        Xc = X[:n]
+        np.dot(P2[i0 - 1 : i0 - 1 + n], WS, Xc)  # the inputs of steps i0 − 1 → i0, …
+        for c in range(n):
+            xr = Xc[c]
+            for r in range(m):
+                u0 = xi[r]
+                u1 = xi[m + r]
+                xi[r] = pw[0, r] * u0 + pw[1, r] * u1 + xr[r]
+                xi[m + r] = pw[2, r] * u0 + pw[3, r] * u1 + xr[m + r]
             for r in range(2 * m):
-                xr[r] += v[r] * pl
-        norm = 0.0
-        for r in range(2 * m):
-            norm += abs(xr[r])
-        if not norm < BLOWUP:
-            return i
+                xr[r] = xi[r]
+            for l in range(nl):
+                pl = P[i0 + c, l]
+                v = VT[l]
+                for r in range(2 * m):
+                    xr[r] += v[r] * pl
+            norm = 0.0
+            for r in range(2 * m):
+                norm += abs(xr[r])
+            if not norm < BLOWUP:
+                return i0 + c
+        np.dot(Xc, CxT, Y[i0 : i0 + n])
+        if DL.shape[1] > 0:
+            np.dot(Xc, GxT, DL[i0 : i0 + n])
     return -1
 
 
 @njit(cache=True, fastmath=_VECTOR_MATH)
-def _nonlinear_states(coefN, nl_idx, Gx, Ga, Gb, nl_k, nl_eps, nl_omega, nl_phase, nl_b, nl_err,
-                      t0, dt, X, XN, PHI):  # fmt: skip
+def _nonlinear_states(coefN, Gx, Ga, Gb, nl_k, nl_eps, nl_omega, nl_phase, nl_b, nl_err, t0,
+                      dt, DL, XN, PHI):  # fmt: skip
     """The nonlinear springs' response at the model step, by superposition on the load
-    response X (nt, 2m_all): the correction-force states of the coupled blocks ``nl_idx``
-    (mn,) go to XN (nt, 2mn) (row 0 at rest), φ to PHI (nt, n_nl). Returns (status, step)."""
+    response, whose deformations of the springs are DL (nt, n_nl): the correction-force
+    states of the coupled blocks go to XN (nt, 2mn) (row 0 at rest), φ to PHI (nt, n_nl).
+    Returns (status, step)."""
     m = coefN.shape[1]
-    m_all = X.shape[1] // 2
-    nt = X.shape[0]
+    nt = DL.shape[0]
     nn = Gx.shape[0]
     two = Gb.shape[0] > 0
     GaT = np.ascontiguousarray(Ga.T)  # (nn, m)
@@ -161,14 +173,6 @@ def _nonlinear_states(coefN, nl_idx, Gx, Ga, Gb, nl_k, nl_eps, nl_omega, nl_phas
             for r in range(m):
                 acc += Gx[i, r] * ga[r] + Gx[i, m + r] * gb[r]
             H[i, j] = acc
-    # the load states' share of the deformations at every step, one product: X G_xᵀ
-    GxT = np.zeros((2 * m_all, nn))
-    for r in range(m):
-        q = nl_idx[r]
-        for j in range(nn):
-            GxT[q, j] += Gx[j, r]
-            GxT[m_all + q, j] += Gx[j, m + r]
-    DL = np.dot(X, GxT)
     xn0 = np.zeros(m)
     xn1 = np.zeros(m)
     p0 = np.zeros(m)
@@ -246,18 +250,26 @@ def exact_run(coef, Ba, Bb, p_in, n_sub, coefN, nl_idx, Gx, Ga, Gb, nl_k, nl_eps
     m = coef.shape[1]
     nt = y.shape[0]
     nn = Gx.shape[0]
-    X = np.zeros((nt, 2 * m))
+    mn = nl_idx.size
+    # the springs' deformations from all states: Gx scattered to the blocks nl_idx
+    GxT = np.zeros((2 * m, nn))
+    for r in range(mn):
+        q = nl_idx[r]
+        for j in range(nn):
+            GxT[q, j] += Gx[j, r]
+            GxT[m + q, j] += Gx[j, mn + r]
     P = np.ascontiguousarray(p_in[::n_sub])
-    bad = _load_states(coef, Ba, Bb, p_in, n_sub, P, X)
+    Y = np.empty((nt, y.shape[1]))
+    DL = np.empty((nt, nn))
+    bad = _load_response(coef, Ba, Bb, p_in, n_sub, P, np.ascontiguousarray(Cx.T), GxT, Y, DL)
     if bad >= 0:
         return DIVERGED, bad
-    Y = np.dot(X, np.ascontiguousarray(Cx.T)) + np.dot(P, np.ascontiguousarray(Dp.T))
+    Y += np.dot(P, np.ascontiguousarray(Dp.T))
     if nn > 0:
-        mn = nl_idx.size
         PHI = np.zeros((nt, nn))
         XN = np.zeros((nt, 2 * mn))
-        st, step = _nonlinear_states(coefN, nl_idx, Gx, Ga, Gb, nl_k, nl_eps, nl_omega, nl_phase,
-                                     nl_b, nl_err, t0, dt, X, XN, PHI)  # fmt: skip
+        st, step = _nonlinear_states(coefN, Gx, Ga, Gb, nl_k, nl_eps, nl_omega, nl_phase, nl_b,
+                                     nl_err, t0, dt, DL, XN, PHI)  # fmt: skip
         if st != OK:
             return st, step
         CxN = np.empty((2 * mn, Cx.shape[0]))
