@@ -90,6 +90,21 @@ def test_exact_kernel_matches_numpy_twin(h, damping, path, nonlinear):
     _close(y1, y2)
 
 
+def test_exact_kernel_reports_divergence_where_its_twin_does(h):
+    """A block made unstable (Φ × 1.2) blows up past the kernel's first chunks of steps."""
+    model, loads, sensors, t = _small_problem(h, None, False)
+    t = time_grid(model.dt, 4.0)
+    solver = Solver(model, loads, sensors, t)
+    _, args = _kernel_args(solver, model)
+    args["coef"] = args["coef"].copy()
+    args["coef"][:4, 0] *= 1.2
+    y1, y2 = np.zeros((t.size, len(sensors))), np.zeros((t.size, len(sensors)))
+    st1 = ek.exact_run(*args.values(), y1)
+    st2 = er.exact_run_numpy(*args.values(), y2)
+    assert tuple(st1) == tuple(st2) and st1[0] == ek.DIVERGED
+    assert 2 * ek.CHUNK < st1[1] < t.size
+
+
 def test_exact_batch_matches_twin_and_single_runs(h):
     model, loads, sensors, t = _small_problem(h, None, True)
     solver = Solver(model, loads, sensors, t)
