@@ -61,7 +61,9 @@ def test_bench_fit_quick():
 
 def test_bench_batch_quick():
     d = _run("bench_batch.py", "--quick")
-    assert d, "no figures"
+    assert d["same_results_all_modes"]  # one worker, two, Dask: the same calibrations
+    for mode, r in d["runs"].items():
+        assert r["ok"] == r["logs"] == d["logs"] and not r["failed"], (mode, r)
 
 
 def test_bench_data():

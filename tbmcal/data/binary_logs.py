@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import importlib
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,17 @@ from .files import check_file
 from .record import Record
 from .timebase import ReadOptions, assemble_record, column_floats, header_unit
 
+
+def _optional(module: str, what: str, package: str, extra: str, src: str) -> Any:
+    """Import the optional library a format needs, or say which extra installs it."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise DataError(
+            f"reading {what} needs {package}: pip install 'tbmcal[{extra}]'", file=src
+        ) from None
+
+
 # --------------------------------------------------------------------------- Parquet
 
 
@@ -24,12 +36,7 @@ def read_parquet(path: str | Path, opts: ReadOptions | None = None) -> Record:
     path = Path(path)
     check_file(path)
     src = str(path)
-    try:
-        import pyarrow.parquet as pq
-    except ImportError:
-        raise DataError(
-            "reading Parquet needs pyarrow: pip install 'tbmcal[parquet]'", file=src
-        ) from None
+    pq = _optional("pyarrow.parquet", "Parquet", "pyarrow", "parquet", src)
     try:
         tab = pq.read_table(path)
     except Exception as e:  # pyarrow raises several types for a corrupt file
@@ -103,12 +110,7 @@ def read_mat(path: str | Path, opts: ReadOptions | None = None) -> Record:
     check_file(path)
     src = str(path)
     if _is_mat73(path):
-        try:
-            import h5py
-        except ImportError:
-            raise DataError(
-                "reading MATLAB v7.3 files needs h5py: pip install 'tbmcal[hdf5]'", file=src
-            ) from None
+        h5py = _optional("h5py", "MATLAB v7.3 files", "h5py", "hdf5", src)
         arrays: dict[str, np.ndarray] = {}
         try:
             with h5py.File(path, "r") as f:
@@ -153,10 +155,7 @@ def read_tdms(path: str | Path, opts: ReadOptions | None = None) -> Record:
     path = Path(path)
     check_file(path)
     src = str(path)
-    try:
-        from nptdms import TdmsFile
-    except ImportError:
-        raise DataError("reading TDMS needs npTDMS: pip install 'tbmcal[tdms]'", file=src) from None
+    TdmsFile = _optional("nptdms", "TDMS", "npTDMS", "tdms", src).TdmsFile
     try:
         f = TdmsFile.read(path)
     except Exception as e:  # npTDMS raises several types for a corrupt file

@@ -11,7 +11,7 @@ import numpy as np
 from ..kernels import foh
 from ..model.model import Model
 from .excitation import Load, load_matrix
-from .kernel_args import KernelArgs, classical_modes
+from .kernel_args import KernelArgs, classical_modes, spring_args
 from .sensors import Sensor, output_matrices
 
 #: complex modes with an eigenvector matrix worse conditioned than this: Newmark dense instead
@@ -44,15 +44,7 @@ def exact_args(
     G = nl.gauges
     nn = G.shape[0]
     acc, vel, dis = kind == 0, kind == 1, kind == 2
-    common = dict(
-        kind=kind,
-        nl_k=nl.k,
-        nl_eps=nl.eps,
-        nl_omega=nl.omega,
-        nl_phase=nl.phase,
-        nl_b=nl.backlash,
-        limit_exceeded=False,
-    )
+    common = dict(spring_args(kind, nl), limit_exceeded=False)
     if cq is not None:  # classical: modes (q, q̇), one force per block
         keep = slice(None)
         if max_mode_hz is not None:

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model.modal import undamped_modes
-from ..model.model import Model
+from ..model.model import Model, NonlinearSprings
 
 #: off-diagonal modal damping below this × the largest diagonal term counts as classical
 CLASSICAL_TOL = 1e-8
@@ -22,6 +22,13 @@ class KernelArgs:
     path: str
     args: dict = field(default_factory=dict)
     integrator: str = "newmark"
+
+
+def spring_args(kind: np.ndarray, nl: NonlinearSprings) -> dict:
+    """The kernel inputs both integrators take alike: the sensors' kinds and the nonlinear
+    springs' k (N/m), mesh variation eps, omega (rad/s), phase (rad) and backlash (m)."""
+    return dict(kind=kind, nl_k=nl.k, nl_eps=nl.eps, nl_omega=nl.omega, nl_phase=nl.phase,
+                nl_b=nl.backlash)  # fmt: skip
 
 
 def classical_modes(model: Model, path: str):

@@ -63,34 +63,17 @@ def _band(value: Any, key: str) -> tuple[float, float]:
     return lo, hi
 
 
-def _share(value: Any, key: str) -> float:
-    """A fraction in [0, 1]."""
-    x = as_float(value, key, nonnegative=True)
-    if x > 1:
-        raise ConfigError(f"must be in [0, 1], found {x}", key=key)
-    return x
+def _interval(lo: float, hi: float, *, open_lo: bool = False, open_hi: bool = False) -> Any:
+    """The kind of a number in [lo, hi] ("(" / ")": that end excluded)."""
+    text = f"{'(' if open_lo else '['}{lo:g}, {hi:g}{')' if open_hi else ']'}"
 
+    def parse(value: Any, key: str) -> float:
+        x = as_float(value, key)
+        if x < lo or x > hi or (open_lo and x == lo) or (open_hi and x == hi):
+            raise ConfigError(f"must be in {text}, found {x:g}", key=key)
+        return x
 
-def _open_share(value: Any, key: str) -> float:
-    """A fraction in (0, 1)."""
-    x = as_float(value, key)
-    if not 0.0 < x < 1.0:
-        raise ConfigError(f"must be in (0, 1), found {x}", key=key)
-    return x
-
-
-def _efficiency(value: Any, key: str) -> float:
-    x = as_float(value, key, positive=True)
-    if x > 1:
-        raise ConfigError(f"must be <= 1, found {x}", key=key)
-    return x
-
-
-def _psi(value: Any, key: str) -> float:
-    x = as_float(value, key)
-    if not -0.2 <= x <= 0.2:
-        raise ConfigError(f"psi must be in [-0.2, 0.2], found {x}", key=key)
-    return x
+    return parse
 
 
 def _motor_balance(value: Any, key: str) -> str:
@@ -133,7 +116,7 @@ class Cutter:
     tip_width_m: float = option(0.019, "float+")
     spacing_m: float | None = option(None, "float+")
     c: float = option(2.12, "float+")
-    psi: float = option(0.2, _psi)
+    psi: float = option(0.2, _interval(-0.2, 0.2))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -174,7 +157,7 @@ class Composite:
     centre, or covering ``soft_share`` of the face, toward ``direction_deg``."""
 
     interface_m: float | None = option(None, "float")
-    soft_share: float | None = option(None, _open_share)
+    soft_share: float | None = option(None, _interval(0.0, 1.0, open_lo=True, open_hi=True))
     direction_deg: float = option(90.0, "float")
     soft_ucs_mpa: float = option(60.0, "float+")
     soft_tensile_mpa: float | None = option(None, "float+")
@@ -247,7 +230,7 @@ class CutterheadLoads:
     ring_teeth: int = option(174, "int1")
     pinion_teeth: int = option(14, "int1")
     reducer_ratio: float = option(22.0, "float+")
-    gear_efficiency: float = option(1.0, _efficiency)
+    gear_efficiency: float = option(1.0, _interval(0.0, 1.0, open_lo=True))
     motor_balance: str = option("mean", _motor_balance)
     motor_ripple: float = option(0.01, "float0")
     load_scale: float = option(1.0, "float0")
@@ -299,7 +282,7 @@ class StatisticalLoads(CutterheadLoads):
     """``mode: statistical``: mean + broadband + periodic part at RMS levels."""
 
     mode: str = option("statistical", ("statistical",))
-    periodic_share: float = option(0.3, _share)
+    periodic_share: float = option(0.3, _interval(0.0, 1.0))
     fluctuation: Fluctuation = option(kind=Fluctuation, factory=Fluctuation)
     torque_law: TorqueLaw | None = option(None, _torque_law)
     rms: Rms = option(kind=Rms, factory=Rms)
@@ -333,7 +316,7 @@ class ActuatorImpacts:
     seed: int = option(0, "int0")
     rate_hz: float = option(2.0, "float+")
     duration_s: float = option(0.02, "float+")
-    spread: float = option(0.5, _share)
+    spread: float = option(0.5, _interval(0.0, 1.0))
     axial_kn: float | None = option(None, "float+")
     horizontal_kn: float | None = option(None, "float+")
     load_scale: float = option(1.0, "float0")

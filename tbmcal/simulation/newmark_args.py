@@ -9,7 +9,7 @@ import numpy as np
 
 from ..model.model import Model
 from .excitation import Load, load_matrix
-from .kernel_args import KernelArgs, classical_modes
+from .kernel_args import KernelArgs, classical_modes, spring_args
 from .sensors import Sensor, output_matrices
 
 
@@ -31,13 +31,8 @@ def newmark_args(model: Model, loads: Sequence[Load], sensors: Sequence[Sensor],
     w, phi, diag, M, C, K = classical_modes(model, path)
     limit = stability_limit(beta, gamma)
     common = dict(
-        kind=kind,
+        spring_args(kind, nl),
         Dy=D,
-        nl_k=nl.k,
-        nl_eps=nl.eps,
-        nl_omega=nl.omega,
-        nl_phase=nl.phase,
-        nl_b=nl.backlash,
         limit_exceeded=bool(w.max() * dt > limit),
         wdt=float(w.max() * dt),
         limit=limit,

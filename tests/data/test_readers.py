@@ -296,3 +296,12 @@ def test_unknown_time_column(tmp_path, signals, write_csv):
         r"did you mean 'time'\?",
     ):
         read_record(p, ReadOptions(time_column="tme"))
+
+
+def test_a_missing_optional_reader_library_says_which_extra_installs_it():
+    from tbmcal.data.binary_logs import _optional
+
+    with pytest.raises(DataError) as err:
+        _optional("tbmcal_no_such_module", "TDMS", "npTDMS", "tdms", "log.tdms")
+    assert "reading TDMS needs npTDMS: pip install 'tbmcal[tdms]'" in str(err.value)
+    assert err.value.file == "log.tdms"

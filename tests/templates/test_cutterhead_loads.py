@@ -187,3 +187,25 @@ def test_bad_spec_names_the_key(spec, key):
         _loads(spec, T)
     assert err.value.key == key
     assert str(err.value).startswith(key + ": ")
+
+
+@pytest.mark.parametrize(
+    ("spec", "key", "interval"),
+    [
+        ({"cutter": {"psi": 0.3}}, "excitation[0].cutter.psi", "[-0.2, 0.2]"),
+        ({"gear_efficiency": 0.0}, "excitation[0].gear_efficiency", "(0, 1]"),
+        ({"composite": {"soft_share": 1.0}}, "excitation[0].composite.soft_share", "(0, 1)"),
+        ({"mode": "statistical", "periodic_share": -0.1}, "excitation[0].periodic_share",
+         "[0, 1]"),
+    ],
+)  # fmt: skip
+def test_a_fraction_outside_its_interval_names_key_and_interval(spec, key, interval):
+    with pytest.raises(ConfigError) as err:
+        cutterhead_spec(spec)
+    assert err.value.key == key and f"must be in {interval}" in str(err.value)
+
+
+def test_the_ends_of_the_intervals_that_include_them_are_accepted():
+    s = cutterhead_spec({"gear_efficiency": 1.0, "cutter": {"psi": -0.2}})
+    assert s.gear_efficiency == 1.0 and s.cutter.psi == -0.2
+    assert cutterhead_spec({"mode": "statistical", "periodic_share": 0.0}).periodic_share == 0.0
