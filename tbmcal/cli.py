@@ -22,6 +22,11 @@ def _common(
     seed: bool = True,
 ) -> None:
     p.add_argument("--out", metavar="DIR", help=out)
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="write into a folder holding files tbmcal did not write, or the inputs' folder",
+    )
     if seed:
         p.add_argument("--seed", type=int, help="random seed (overrides calibrate.seed)")
     p.add_argument("--quiet", action="store_true", help="no progress, only errors")
@@ -147,8 +152,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         warnings.showwarning = _show_warning
     restore = _terminate_as_interrupt()
     try:
+        from ._outdir import allow_overwrite
+
         _check_args(args)
-        return COMMANDS[args.command](args)
+        with allow_overwrite(args.overwrite):
+            return COMMANDS[args.command](args)
     except KeyboardInterrupt:
         print("tbmcal: interrupted", file=sys.stderr)
         return EXIT_FAILED
@@ -368,8 +376,13 @@ def cmd_fit(args) -> int:
         return EXIT_FAILED
     s = res.summary
     if res.note:  # --resume on a finished fit: nothing done
-        _emit(args, s, res.note)
-        return EXIT_OK
+        if s.get("status") == "ok":
+            _emit(args, s, res.note)
+            return EXIT_OK
+        if args.json:
+            _emit(args, s, "")
+        print(f"tbmcal: {res.note}", file=sys.stderr)  # a failed fit stays failed: exit 3
+        return EXIT_FAILED
     lines = [
         f"fit {s['status']}: objective {s['objective_before']:.6g} -> "
         f"{s['objective_after']:.6g} in {s['nfev']} evaluations, {s['wall_time_s']:.1f} s"
@@ -394,9 +407,8 @@ def cmd_fit(args) -> int:
     ident = s.get("identifiability") or {}
     if ident.get("warning"):
         lines.append(f"warning: {ident['warning']}")
-    lines.append(
-        f"wrote {res.run_dir}/calibrated.yaml, errors.csv, errors.md, history.csv, fit.json"
-    )
+    cal = "" if s["status"] == "failed" else "calibrated.yaml, "  # (a failed fit has none)
+    lines.append(f"wrote {res.run_dir}/{cal}errors.csv, errors.md, history.csv, fit.json")
     _emit(args, s, "\n".join(lines))
     return EXIT_OK if s["status"] == "ok" else EXIT_FAILED
 
@@ -450,8 +462,11 @@ def _expand(args) -> int:
 
 
 def cmd_report(args) -> int:
+    from ._outdir import claim
     from .report import render_report
 
+    if args.out:  # (the report checks that RUN_DIR is a run directory)
+        claim(args.out, key="--out", command="tbmcal report", create=False)
     res = render_report(args.run_dir, out=args.out)
     for w in res.warnings:
         print(f"tbmcal: warning: {w}", file=sys.stderr)
@@ -511,8 +526,13 @@ def cmd_batch(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    from ._outdir import claim
     from .app.sweep import sweep
+    from .config import load_config
 
+    if args.out:
+        inputs = load_config(args.config).input_files()
+        claim(args.out, key="--out", inputs=inputs, command="tbmcal sweep", create=False)
     res = sweep(
         args.config,
         args.param,

@@ -23,9 +23,12 @@ MCMC_STATE = "mcmc_state.npz"
 
 #: the files a finished fit writes (fit.json first: it says what the run is)
 RUN_FILES = (FIT_JSON, ERRORS_CSV, HISTORY_CSV, SIGNALS_CSV, CALIBRATED_YAML)
+REPORT_FILES = ("report.html", "report.md")
 #: what a fresh (not resumed) fit removes first, fit.json before history.csv: a kill in
-#: between never leaves one run's fit.json with another run's history
-RESET_FILES = (FIT_JSON, HISTORY_CSV, HISTORY_RESIDUALS)
+#: between never leaves one run's fit.json with another run's history; then the earlier run's
+#: other outputs (its report and calibrated values must not stand beside the new fit)
+RESET_FILES = (FIT_JSON, HISTORY_CSV, HISTORY_RESIDUALS, CALIBRATED_YAML, ERRORS_CSV, ERRORS_MD,
+               SIGNALS_CSV, *REPORT_FILES)  # fmt: skip
 #: the tables of a batch directory
 SUMMARY_CSV = "summary.csv"
 DRIFT_CSV = "drift.csv"

@@ -269,9 +269,14 @@ def run_batch(
     data_dir = Path(data_dir).resolve()
     if not data_dir.is_dir():
         raise ConfigError(f"not a folder: {data_dir}", key="DATA_DIR")
+    from .._outdir import claim
+
+    key = "--out" if out is not None else ("output.dir" if cfg.output.dir else "name")
     if out is None:
         out = cfg.run_dir(None) / "batch"
     out = Path(out).resolve()
+    claim(out, key=key, file=None if key == "--out" else cfg.file, inputs=cfg.input_files(),
+          input_dirs=[data_dir], command="tbmcal batch", create=False)  # fmt: skip
     workers = as_int(workers or 1, "workers", minimum=1)
     seed = seed if seed is not None else (cfg.data.get("calibrate") or {}).get("seed")
     settings = {
@@ -373,8 +378,10 @@ class _Context:
             return self._run_pass(*args, **kwargs)
 
     def _run_pass(self, workers, scheduler, resume, force, progress, on_log, only=None):
+        from .._outdir import mark
+
         t0 = time.monotonic()
-        self.out.mkdir(parents=True, exist_ok=True)
+        mark(self.out, "tbmcal batch")
         logs = self.plan(only)
         ref_name = self.opts.reference
         if ref_name is not None and not any(ref_name in (lg.name, lg.file.stem) for lg in logs):

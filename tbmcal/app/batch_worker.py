@@ -243,9 +243,11 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
     from .._lock import RunLocked
     from .fitting import FitInterrupted, fit
 
+    from .._outdir import mark
+
     cfg: Config = job["config"]
     log, run_dir = Path(job["log"]), Path(job["run_dir"])
-    run_dir.mkdir(parents=True, exist_ok=True)
+    mark(run_dir, "tbmcal batch")  # the batch's own folder: its state file is tbmcal's
     old = _read_state(run_dir) or {}
     resume = bool(job["resume"] and old.get("key") == job["key"] and old.get("state") == "running")
     initial, attempt = job["initial"], "warm" if job["initial"] else "cold"

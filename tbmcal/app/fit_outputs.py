@@ -211,7 +211,10 @@ def write_outputs(
     atomic_write_text(
         run_dir / ERRORS_MD, _markdown(errors, f"Errors: {problem.config.name}", params)
     )
-    atomic_write_text(run_dir / CALIBRATED_YAML, dump_yaml(cal))
+    if summary["status"] == "failed":  # no calibrated values to use: no calibrated.yaml
+        (run_dir / CALIBRATED_YAML).unlink(missing_ok=True)
+    else:
+        atomic_write_text(run_dir / CALIBRATED_YAML, dump_yaml(cal))
     buf = io.StringIO()
     signals_frame(problem, x_best).to_csv(buf, index=False, float_format="%.7g")
     atomic_write_text(run_dir / SIGNALS_CSV, buf.getvalue())

@@ -143,7 +143,7 @@ def _fit(
     t0 = time.monotonic()
     cfg = config if isinstance(config, Config) else load_config(config)
     problem, opt_spec = preflight(cfg)
-    run_dir = cfg.run_dir(str(out) if out else None) if write else None
+    run_dir = cfg.run_dir(str(out) if out else None, claim=False) if write else None
     seed_in_config = config_seed(problem.calibrate)
     if isinstance(optimizer, Optimizer) and optimizer.seed is not None:
         seed_in_config = optimizer.seed
@@ -152,7 +152,7 @@ def _fit(
     except ConfigError as exc:
         raise exc.located(file=cfg.file) from None
     if run_dir is not None:
-        run_dir.mkdir(parents=True, exist_ok=True)  # after every check of the input: nothing left
+        cfg.claim(run_dir, str(out) if out else None)  # after every check of the input
 
     opt = staged(problem, opt)
     lock = RunLock(run_dir, "tbmcal fit").acquire() if run_dir is not None else None
@@ -265,10 +265,12 @@ def _finished_output(run_dir: Path, old: Mapping[str, Any]) -> FitResult:
         errors = pd.read_csv(run_dir / ERRORS_CSV)
     except (OSError, ValueError):
         errors = pd.DataFrame(old.get("errors") or [])
+    failed = old["status"] == "failed"
     note = (
-        f"nothing to resume: the fit in {run_dir} finished (status {old['status']}, "
-        f"{old.get('nfev', '?')} evaluations, {old['finished_utc']}); its files are unchanged. "
-        "Run without --resume to fit again."
+        f"{'error: ' if failed else ''}nothing to resume: the fit in {run_dir} finished "
+        f"(status {old['status']}, {old.get('nfev', '?')} evaluations, {old['finished_utc']})"
+        + (f": {' '.join(str(old.get('message') or '').split())[:200]}" if failed else "")
+        + "; its files are unchanged. Run without --resume to fit again."
     )
     return FitResult.from_summary(cast(FitRecord, old), errors, run_dir=run_dir, note=note)
 

@@ -86,20 +86,78 @@ class Config:
         tried = " or ".join(str(c) for c in dict.fromkeys(candidates))
         raise ConfigError(f"file not found: {value} (looked for {tried})", key=key, file=self.file)
 
-    def run_dir(self, out: str | None = None) -> Path:
+    def run_dir(self, out: str | None = None, *, claim: bool = True) -> Path:
         """--out (relative to the working directory), else output.dir (relative to the
         config's folder), else reports/<name>/ (relative to the working directory).
 
-        ConfigError (naming ``--out`` or ``output.dir``) when the directory cannot be made:
-        the path or one of its parents is a file, or the nearest existing folder is not
-        writable."""
+        ConfigError (naming ``--out``, ``output.dir`` or ``name``) when the directory cannot be
+        made: the path or one of its parents is a file, or the nearest existing folder is not
+        writable; with ``claim`` (see tbmcal._outdir) also when it holds files tbmcal did not
+        write or the config or one of its data files; claim=False only checks the path (the
+        caller claims it before writing).
+        """
         if out:
-            return check_out_dir(out, "--out")
-        if self.output.dir:
-            d = Path(self.output.dir)
-            return check_out_dir(d if d.is_absolute() else self.base_dir / d, "output.dir",
-                                 file=self.file)  # fmt: skip
-        return check_out_dir(Path("reports") / self.name, "name", file=self.file)
+            key, file, d = "--out", None, check_out_dir(out, "--out")
+        elif self.output.dir:
+            key, file, d = "output.dir", self.file, Path(self.output.dir)
+            d = check_out_dir(self.base_dir / d, key, file=file)
+            self._inside_base(d)
+        else:
+            key, file = "name", self.file
+            d = check_out_dir(Path("reports") / self.name, key, file=file)
+        if claim:
+            self.claim(d, out)
+        return d
+
+    def _inside_base(self, d: Path) -> None:
+        """A relative output.dir stays inside the config's folder, symbolic links followed."""
+        if Path(str(self.output.dir)).is_absolute():
+            return
+        base, real = self.base_dir.resolve(), d.resolve()
+        if real != base and base not in real.parents:
+            raise ConfigError(
+                f"{self.output.dir!r} leads out of the config's folder {base} to {real} through "
+                "a symbolic link (a relative output.dir stays inside the config's folder); "
+                "give an absolute path, or --out",
+                key="output.dir",
+                file=self.file,
+            )
+
+    def claim(self, d: Path, out: str | None = None) -> Path:
+        """Claim the run directory ``d`` (from ``out``, see run_dir) for the outputs (see
+        tbmcal._outdir.claim), this config's files as the inputs."""
+        from .._outdir import claim
+
+        if out:
+            return claim(d, key="--out", inputs=self.input_files())
+        key = "output.dir" if self.output.dir else "name"
+        return claim(d, key=key, file=self.file, inputs=self.input_files())
+
+    def input_files(self) -> list[Path]:
+        """The config file and the data files it names (those that exist)."""
+        files = [self.path] if self.path and self.path.exists() else []
+        refs: list[tuple[Any, str]] = []
+        for i, e in enumerate(self.data.get("excitation") or []):
+            if isinstance(e, Mapping) and "file" in e:
+                refs.append((e["file"], f"excitation[{i}].file"))
+        ms = self.data.get("measurement")
+        for m in ms if isinstance(ms, list) else [ms] if ms else []:
+            if not isinstance(m, Mapping):
+                continue
+            f = m.get("file")
+            if isinstance(f, Mapping):
+                refs += [(v, "measurement.file") for v in f.values()]
+            elif f is not None:
+                refs.append((f, "measurement.file"))
+            for e in m.get("excitation") or []:
+                if isinstance(e, Mapping) and "file" in e:
+                    refs.append((e["file"], "measurement.excitation.file"))
+        for value, key in refs:
+            try:
+                files.append(self.resolve(value, key))
+            except (ConfigError, TypeError):
+                continue
+        return files
 
     def with_data(self, data: Mapping[str, Any]) -> Config:
         return Config(data, self.path, self.sha256)
