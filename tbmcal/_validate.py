@@ -51,7 +51,9 @@ def as_float(
     nonnegative: bool = False,
 ) -> float:
     """A finite float, optionally > 0 or >= 0; ConfigError naming ``key`` otherwise."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool):  # YAML true/false: not 1.0/0.0
+        raise ConfigError(f"expected a number, found {value!r}", key=key)
+    if not isinstance(value, (int, float)):
         try:
             value = float(value)  # YAML 1.1 reads "1e9" as a string
         except (TypeError, ValueError):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import sys
@@ -163,6 +164,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # stdout closed early (`tbmcal ... | head`): not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as exc:  # a file the command reads or writes: name it, in one line
+        if args.debug:
+            raise
+        print(f"tbmcal: error: {os_error_text(exc)}", file=sys.stderr)
+        return EXIT_FAILED if exc.errno in _RUN_ERRNOS else EXIT_INPUT
     except Exception as exc:  # noqa: BLE001 - one place turns errors into exit codes
         from .app.commands import SimulationFailed
         from .exceptions import TbmcalError
@@ -175,6 +181,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if isinstance(exc, TbmcalError):
             print(f"tbmcal: error: {exc}", file=sys.stderr)
             return EXIT_INPUT
+        if type(exc).__module__.split(".")[0] in ("sqlalchemy", "optuna"):
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:300]
+            print(f"tbmcal: error: optuna storage: {first}", file=sys.stderr)
+            return EXIT_FAILED
         print(
             f"tbmcal: internal error: {type(exc).__name__}: {exc} (rerun with --debug for "
             "the traceback)",
@@ -183,6 +193,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILED
     finally:
         restore()
+
+
+#: errors of the machine, not of the input: the run failed (exit 3); any other OSError is a
+#: path the user gave that cannot be read or written (exit 1)
+_RUN_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.ENOMEM}
+
+
+def os_error_text(exc: OSError) -> str:
+    """One line for an OSError: the file, what went wrong, and for a full disk what to do."""
+    what = exc.strerror or str(exc)
+    where = f"{exc.filename}: " if exc.filename else ""
+    if exc.filename2:
+        where = f"{exc.filename} -> {exc.filename2}: "
+    hint = ""
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        hint = "; free some space, then rerun (a fit: with --resume)"
+    return f"{where}{what} (errno {errno.errorcode.get(exc.errno or 0, exc.errno)}){hint}"
 
 
 #: the package that provides a database driver module (what `pip install` needs)
@@ -223,6 +250,17 @@ def _check_args(args) -> None:
             )
     if getattr(args, "storage", None):
         _check_storage(args.storage)
+    if getattr(args, "max_evals", None) is not None and args.max_evals < 1:
+        raise ConfigError(
+            f"expected an evaluation budget >= 1, found {args.max_evals}", key="--max-evals"
+        )
+    if getattr(args, "optimizer", None) and args.optimizer not in NAMES:
+        from ._validate import suggestion
+
+        raise ConfigError(
+            f"unknown optimizer {args.optimizer!r}; {suggestion(args.optimizer, NAMES)}",
+            key="--optimizer",
+        )
 
 
 def _check_storage(url: str) -> None:
@@ -230,9 +268,12 @@ def _check_storage(url: str) -> None:
     database driver is installed."""
     from .exceptions import ConfigError
 
+    from .config.storage import check_storage_file
+
     if url.startswith("journal:"):
         if not url[len("journal:") :]:
             raise ConfigError("expected journal:PATH, found no path", key="--storage")
+        check_storage_file(url, "--storage")
         return
     try:
         from sqlalchemy.engine import make_url
@@ -253,6 +294,7 @@ def _check_storage(url: str) -> None:
         raise ConfigError(
             f"unknown database '{scheme}' in {url!r}; expected {expected}", key="--storage"
         ) from None
+    check_storage_file(url, "--storage")
     try:
         dialect.import_dbapi()
     except ImportError as exc:

@@ -163,6 +163,32 @@ def _rebase_paths(data: dict, cfg: Config, run_dir: Path) -> None:
     data.pop("output", None)
 
 
+def record_failure(run_dir: Path, exc: BaseException) -> None:
+    """fit.json of a fit that stopped on an error (a full disk, an unwritable file): status
+    failed and the reason, so it is not left saying running. Best effort: when even that cannot
+    be written (the disk is full), fit.json is rewritten in place, where its blocks already
+    are."""
+    path = run_dir / FIT_JSON
+    try:
+        state = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        state = {}
+    if not isinstance(state, dict) or state.get("status") != "running":
+        return
+    state.update(status="failed", ok=False,
+                 message=f"stopped on an error: {' '.join(str(exc).split())[:300]}")  # fmt: skip
+    text = json.dumps(state, indent=2, default=json_default)
+    try:
+        atomic_write_text(path, text)
+    except OSError:
+        try:
+            with open(path, "r+", encoding="utf-8") as f:
+                f.write(text)
+                f.truncate()
+        except OSError:
+            pass
+
+
 def write_outputs(
     problem: Problem, run_dir: Path, summary: FitRecord, errors: pd.DataFrame, x_best: np.ndarray
 ) -> None:

@@ -42,6 +42,7 @@ from ..calibration.result import OptimizeResult
 from ..calibration.space import ParameterSpace
 from ..calibration.uncertainty import Uncertainty
 from ..config import Config, load_config
+from ..config.storage import check_storage_file, resolve_storage
 from ..exceptions import ConfigError, DataError, FitWarning, TbmcalError, TbmcalWarning
 from ..model import modal_analysis
 from ..rundir_schema import (
@@ -56,7 +57,7 @@ from ..rundir_schema import (
     ParameterRecord,
 )
 from .fit_intervals import intervals
-from .fit_outputs import error_table, write_outputs
+from .fit_outputs import error_table, record_failure, write_outputs
 from .fit_problem import Problem, config_seed, preflight, staged
 from .fit_result import FitResult
 from .model_metrics import judge_fit
@@ -147,10 +148,14 @@ def _fit(
     seed_in_config = config_seed(problem.calibrate)
     if isinstance(optimizer, Optimizer) and optimizer.seed is not None:
         seed_in_config = optimizer.seed
+    if isinstance(opt_spec.get("storage"), str):  # relative: from the config's folder
+        opt_spec["storage"] = resolve_storage(opt_spec["storage"], cfg.base_dir)
     try:
         opt = _optimizer(opt_spec, optimizer, max_evals, storage, run_dir)
+        if isinstance(opt, OptunaSearch) and opt.storage and run_dir is not None:
+            check_storage_file(opt.storage, "--storage" if storage else "calibrate.optimizer")
     except ConfigError as exc:
-        raise exc.located(file=cfg.file) from None
+        raise exc.located(file=None if storage else cfg.file) from None
     if run_dir is not None:
         cfg.claim(run_dir, str(out) if out else None)  # after every check of the input
 
@@ -246,6 +251,10 @@ def _fit(
         )
         if run_dir is not None:
             write_outputs(problem, run_dir, summary, errors, x_best)
+    except Exception as exc:
+        if run_dir is not None:  # fit.json must not be left saying running
+            record_failure(run_dir, exc)
+        raise
     finally:
         if lock is not None:
             lock.release()

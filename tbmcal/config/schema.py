@@ -202,6 +202,12 @@ def check_top_values(data: Mapping[str, Any]) -> None:
     the config's folder, or absolute) and ``calibrate.seed``."""
     if "name" in data:
         name = as_str(data["name"], "name")
+        if any(ord(c) < 32 or ord(c) == 127 for c in name):
+            raise ConfigError(
+                f"expected a plain name on one line, found {name[:40]!r}: a line break or "
+                "control character would break the folder name and the printed output",
+                key="name",
+            )
         if name.strip() in (".", "..") or any(c in name for c in "/\\\0"):
             raise ConfigError(
                 f"expected a plain name (it becomes the folder reports/<name>/), found {name!r}; "

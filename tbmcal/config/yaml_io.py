@@ -60,13 +60,43 @@ def load_yaml(path: str | Path) -> Any:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"cannot read the file: {exc}", file=str(path)) from None
     try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        loader = _Loader(text)
+        try:
+            node = loader.get_single_node()
+            if node is not None:
+                _no_duplicates(node, "", path)
+            return loader.construct_document(node) if node is not None else None
+        finally:
+            loader.dispose()
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
         raise ConfigError(
             f"invalid YAML: {where}{getattr(exc, 'problem', exc)}", file=str(path)
         ) from None
+
+
+def _no_duplicates(node: yaml.Node, key: str, path: Path) -> None:
+    """ConfigError naming the key path and both lines when a mapping repeats a key (YAML says
+    keys are unique; PyYAML would keep the last one silently)."""
+    if isinstance(node, yaml.MappingNode):
+        seen: dict[str, int] = {}
+        for k, v in node.value:
+            name = str(k.value) if isinstance(k, yaml.ScalarNode) else "?"
+            where = f"{key}.{name}" if key else name
+            line = k.start_mark.line + 1
+            if isinstance(k, yaml.ScalarNode) and name in seen and name != "<<":
+                raise ConfigError(
+                    f"key '{name}' appears twice (lines {seen[name]} and {line}); expected each "
+                    "key once: delete the one that is wrong",
+                    key=where,
+                    file=str(path),
+                )
+            seen[name] = line
+            _no_duplicates(v, where, path)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, v in enumerate(node.value):
+            _no_duplicates(v, f"{key}[{i}]", path)
 
 
 def dump_yaml(data: Any) -> str:

@@ -78,7 +78,11 @@ def sniff_csv(path: Path, delimiter: str | None) -> CsvLayout:
     )
     utf16 = _utf16(head)
     if utf16 is None and b"\x00" in head:
-        raise binary
+        raise DataError(
+            f"this is not a text (CSV) file: it contains binary bytes ({head.count(0)} NUL bytes "
+            f"in the first {len(head)}); check the file and its extension",
+            file=src,
+        )
     encoding = "utf-8"
     if utf16 is not None:  # a spreadsheet's "Unicode text" export
         encoding = utf16
