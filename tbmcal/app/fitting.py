@@ -60,6 +60,7 @@ from .fit_intervals import intervals
 from .fit_outputs import error_table, record_failure, write_outputs
 from .fit_problem import Problem, config_seed, preflight, staged
 from .fit_result import FitResult
+from .fit_resume import verify_history
 from .model_metrics import judge_fit
 
 
@@ -197,6 +198,7 @@ def _fit(
             # it still is); the first start is kept
             state["started_utc"] = old.get("started_utc") or state["started_utc"]
             state["resumed_utc"] = started.isoformat(timespec="seconds")
+        kept = (run_dir / FIT_JSON).read_bytes() if run_dir is not None and old else None
         if run_dir is not None:
             atomic_write_text(run_dir / FIT_JSON, json.dumps(state, indent=2))
 
@@ -225,6 +227,8 @@ def _fit(
             penalty=PENALTY,
             store_residuals=isinstance(opt, (LeastSquares, Staged)),
         )
+        if resume and evals.n_loaded and run_dir is not None:  # checked first (fit_resume)
+            verify_history(evals, objective, run_dir / FIT_JSON, kept)
         status, message = "ok", ""
         result = None
         try:
@@ -252,7 +256,7 @@ def _fit(
         if run_dir is not None:
             write_outputs(problem, run_dir, summary, errors, x_best)
     except Exception as exc:
-        if run_dir is not None:  # fit.json must not be left saying running
+        if run_dir is not None and not isinstance(exc, TbmcalError):  # not left "running"
             record_failure(run_dir, exc)
         raise
     finally:

@@ -19,7 +19,8 @@ instead of simulating those points again. Rows are written whole and the file
 is flushed after each batch (fsynced at most every FSYNC_INTERVAL_S), so a killed process loses
 at most the batch in flight, a power cut at most the last second, and a
 KeyboardInterrupt in a batch leaves only complete rows (a torn last line from a hard kill is
-dropped on resume; any other row that does not read back is an error naming its line).
+dropped on resume with the rest of its batch, which is evaluated again under the same batch
+number; any other row that does not read back is an error naming its line).
 
 Cache: a point is identified by its unit coordinates rounded to 12 decimals; it is evaluated at
 most once. ``resume=True`` loads an existing history.csv into the cache: replaying the same
@@ -350,7 +351,7 @@ class Evaluations:
         assert self.path is not None
         raw = self.path.read_text(encoding="utf-8")
         if raw and not raw.endswith("\n"):  # torn last row from a hard kill: drop it
-            raw = raw[: raw.rfind("\n") + 1]
+            raw = _drop_torn_batch(raw[: raw.rfind("\n") + 1], self.columns)
             atomic_write_text(self.path, raw)
         lines = list(csv.reader(io.StringIO(raw)))
         if not lines or lines[0] != self.columns:
@@ -427,6 +428,25 @@ class Evaluations:
         except ValueError:
             raise ValueError("residuals: expected numbers separated by spaces") from None
         return x, f, res, status == "ok", batch, elapsed
+
+
+def _drop_torn_batch(raw: str, columns: Sequence[str]) -> str:
+    """history.csv without the rows of its last batch: a torn last line means that batch's one
+    write was cut, so its rows are incomplete; the resumed run evaluates the whole batch again
+    under the same batch number instead of splitting it."""
+    lines = raw.splitlines(keepends=True)
+    if len(lines) < 2 or "batch" not in columns:
+        return raw
+    col = list(columns).index("batch")
+
+    def batch(line: str) -> str | None:
+        fields = next(csv.reader([line]), [])
+        return fields[col] if len(fields) == len(columns) else None
+
+    last = batch(lines[-1])
+    while len(lines) > 1 and last is not None and batch(lines[-1]) == last:
+        lines.pop()
+    return "".join(lines)
 
 
 def _csv_line(fields: Sequence[str]) -> str:
