@@ -20,6 +20,8 @@ import io
 import json
 import os
 import re
+import shutil
+import subprocess
 import sys
 import tempfile
 from collections.abc import Callable, Iterator
@@ -110,9 +112,10 @@ def demo_logs(folder: Path, n: int = 2) -> Path:
 @dataclass
 class Case:
     """setup(tmp) writes the inputs and returns the command line; the run happens in
-    ``tmp/cwd`` when cwd is set. words: texts the error line (stderr) must hold; after(tmp):
-    a problem with what is left on disk, or None; outputs: folders (relative to tmp) whose
-    files the command may write or change; everything else present before must be unchanged."""
+    ``tmp/cwd`` when cwd is set. words: texts stderr must hold; after(tmp, stdout): a problem
+    with what is left on disk or printed, or None; outputs: folders (relative to tmp) whose
+    files the command may write or change; everything else present before must be unchanged;
+    errors: how many ``tbmcal: error:`` lines (0 for a success or a failed run)."""
 
     name: str
     expected: str
@@ -120,11 +123,12 @@ class Case:
     code: int = 1
     words: tuple[str, ...] = ()
     outputs: tuple[str, ...] = ()
-    after: Callable[[Path], str | None] | None = None
+    after: Callable[[Path, str], str | None] | None = None
     cwd: str | None = None
     patch: Callable[[], contextlib.AbstractContextManager] | None = None
+    subprocess: bool = False  # run `python -m tbmcal.cli` (the workers' stderr is the real one)
     slow: bool = False
-    errors: int = 1  # how many `tbmcal: error:` lines (0: a success or a run failure)
+    errors: int = 1
 
 
 def _log_named(name: str, *extra: str):
@@ -157,7 +161,7 @@ def _stale_report(tmp):
     return ["fit", str(cfg), "--out", str(run), "--quiet"]
 
 
-def _no_stale_report(tmp):
+def _no_stale_report(tmp, stdout):
     left = [n for n in ("report.html", "report.md") if (tmp / "run" / n).exists()]
     return f"{', '.join(left)} of the earlier run left beside the new fit" if left else None
 
@@ -196,7 +200,7 @@ def _cut_history(tmp):
     return ["fit", str(cfg), "--out", str(run), "--resume", "--quiet"]
 
 
-def _same_history(tmp):
+def _same_history(tmp, stdout):
     cols = ["index", "batch", "objective"]
     a = pd.read_csv(tmp / "run" / "history.csv")[cols]
     b = pd.read_csv(tmp / "ref" / "history.csv")[cols]
@@ -215,7 +219,7 @@ def _enospc():
     return mock.patch.object(Evaluations, "_write", full)
 
 
-def _not_running(tmp):
+def _not_running(tmp, stdout):
     fit = json.loads((tmp / "run" / "fit.json").read_text())
     return f"fit.json left {fit['status']!r}" if fit.get("status") == "running" else None
 
@@ -290,10 +294,6 @@ def _nul_log(tmp):
     return ["check", str(config(tmp, log=log))]
 
 
-def _short_line(tmp):
-    return None
-
-
 def _batch_rerun_failed(tmp):
     data = demo_logs(tmp / "data", 1)
     (data / "2026-12-02T0800_broken.csv").write_text("time_s,F2_N\n0,1\n")
@@ -303,8 +303,28 @@ def _batch_rerun_failed(tmp):
     return ["batch", str(cfg), str(data), "--out", str(tmp / "b"), "--no-report", "--json"]
 
 
-def _batch_counts(tmp):
+def _batch_counts(tmp, stdout):
+    c = json.loads(stdout)["counts"]
+    if (c["failed"], c["skipped"]) != (1, 1):
+        return f"--json counts failed {c['failed']}, skipped {c['skipped']}; expected 1 and 1"
     return None
+
+
+def _one_log(tmp, stdout):
+    logs = [lg["file"] for lg in json.loads(stdout)["logs"]]
+    return None if len(logs) == 1 else f"the rerun read {len(logs)} logs: {logs}"
+
+
+def _nul_batch(tmp):
+    data = tmp / "data"
+    data.mkdir()
+    (data / "2026-12-01T0800_nul.csv").write_bytes(b"\0" * 4096)
+    return ["batch", str(batch_config(tmp)), str(data), "--out", str(tmp / "b"), "--no-report"]
+
+
+def _short_reason(tmp, stdout):
+    reason = str(pd.read_csv(tmp / "b" / "summary.csv")["reason"].iloc[0])
+    return None if len(reason) <= 300 else f"summary.csv's reason is {len(reason)} characters"
 
 
 def _batch_out_in_data(tmp):
@@ -342,7 +362,7 @@ def _journal_relative(tmp):
     return ["fit", str(cfg), "--out", str(tmp / "run"), "--quiet"]
 
 
-def _journal_in_config_folder(tmp):
+def _journal_in_config_folder(tmp, stdout):
     if (tmp / "cwd" / "study.log").exists():
         return "the journal was written into the working directory"
     if not (tmp / "proj" / "study.log").exists():
@@ -360,20 +380,40 @@ def _worker_warning(tmp):
 def _unstable(tmp):
     def edit(d):
         d["model"]["integrator"] = "newmark"
-        d["model"]["newmark"] = {"beta": 0.0, "gamma": 0.5}
-        d["model"]["dt"] = 0.005
+        d["model"]["newmark"] = {"beta": 0.0, "gamma": 0.5}  # central differences
+        d["model"]["bodies"][3]["mass"] = 2.0  # a 254 Hz mode: omega * dt = 3.2 > 2
+        d["model"]["dt"] = 0.002
+
     return ["check", str(config(tmp, edit))]
 
 
-def _no_calibrated(tmp):
-    return None
+def _failing_fit(tmp):
+    """Newmark stable at the config's values, unstable at the start point of the search (k4 at
+    its initial value): every evaluation diverges, the fit fails."""
+
+    def edit(d):
+        d["model"]["integrator"] = "newmark"
+        d["model"]["newmark"] = {"beta": 0.0, "gamma": 0.5}
+        d["model"]["bodies"][3]["mass"] = 2.0
+        d["calibrate"]["parameters"] = {"k4": {"bounds": [5.0e5, 4.0e7], "initial": 3.9e7}}
+        d["calibrate"]["optimizer"]["max_evals"] = 1
+
+    return ["fit", str(config(tmp, edit)), "--out", str(tmp / "run"), "--quiet"]
+
+
+def _no_calibrated(tmp, stdout):
+    fit = json.loads((tmp / "run" / "fit.json").read_text())
+    if fit.get("status") != "failed":
+        return f"fit.json says {fit.get('status')!r}, expected failed"
+    wrote = (tmp / "run" / "calibrated.yaml").exists()
+    return "a failed fit wrote calibrated.yaml" if wrote else None
 
 
 CASES: list[Case] = [
     # -- wrong: data lost, or a failure reported as success
     Case("`cd DIR && fit cfg.yaml --out .`, the log is DIR/signals.csv",
          "exit 1 naming --out and the log; the log unchanged",
-         _log_named("signals.csv"), words=("--out", "inputs", "signals.csv"), cwd="DIR"),
+         _log_named("signals.csv"), words=("--out", "input", "signals.csv"), cwd="DIR"),
     Case("the same with the log named history.csv", "exit 1 naming --out and the log",
          _log_named("history.csv"), words=("--out", "history.csv"), cwd="DIR"),
     Case("the same with errors.csv and --overwrite", "exit 1: never over an input",
@@ -384,13 +424,12 @@ CASES: list[Case] = [
          _foreign_out, words=("--out", "did not write", "errors.md", "--overwrite")),
     Case("fit reports/x/calibrated.yaml (the run directory holds the config)",
          "exit 1 naming the config's folder; the config unchanged",
-         _fit_own_calibrated, words=("cfg.yaml" and "calibrated.yaml", "name", "inputs"), cwd=".",
-         slow=True),
+         _fit_own_calibrated, words=("reports/x/calibrated.yaml", "name", "input"), slow=True),
     Case("a fresh fit into a run directory with another run's report.html",
          "exit 0; the earlier report removed", _stale_report, code=0, errors=0,
          outputs=("run",), after=_no_stale_report, slow=True),
     Case("--resume on a failed fit", "exit 3 saying the fit failed; nothing written",
-         _resume_failed, code=3, errors=0, words=("nothing to resume", "failed"), slow=True),
+         _resume_failed, code=3, words=("nothing to resume", "status failed", "diverged")),
     Case("--resume with a history.csv row whose objective was altered",
          "exit 1 naming history.csv, the line and both objectives",
          _altered_row, words=("history.csv", "line 11", "objective", "0.0001"), slow=True),
@@ -405,8 +444,8 @@ CASES: list[Case] = [
         "simulate", str(config(tmp)), "--out", "/sys/tbmcal_hostile"], words=("--out", "/sys")),
     Case("--storage journal:/dev/null", "exit 1 naming --storage",
          _storage("journal:/dev/null"), words=("--storage", "/dev/null", "regular file")),
-    Case("--storage sqlite on a read-only mount", "exit 1 naming --storage",
-         _storage("sqlite:////proc/tbmcal_study.db"), words=("--storage", "/proc", "writ")),
+    Case("--storage sqlite where nothing can be written (/proc)", "exit 1 naming --storage",
+         _storage("sqlite:////proc/tbmcal_study.db"), words=("--storage", "/proc", "writable")),
     Case("--storage sqlite on a directory", "exit 1 naming --storage",
          _storage("sqlite:///{tmp}/adir", lambda tmp: (tmp / "adir").mkdir()),
          words=("--storage", "adir", "a directory")),
@@ -433,7 +472,7 @@ CASES: list[Case] = [
     Case("--params with an unknown name", "exit 1 naming the params file",
          _bad_params, words=("my_params.yaml", "--params", "k_nope")),
     Case("a time column in ms named time_s", "exit 1 saying the times look like ms",
-         _log_edit(_ms), words=("log.csv", "time_s", "millisecond")),
+         _log_edit(_ms), words=("log.csv", "milliseconds", "time_scale: ms")),
     Case("one 1e160 spike", "exit 1 naming the sample, not 'at the rails'",
          _log_edit(_spike), words=("log.csv", "A2", "1e+160", "sample")),
     Case("the log is /dev/zero", "exit 1: not a regular file", _special_log("zero"),
@@ -443,14 +482,15 @@ CASES: list[Case] = [
     Case("a 4096-NUL-byte log", "exit 1 with a short reason", _nul_log,
          words=("log.csv", "binary", "NUL")),
     Case("batch rerun with a failed log", "the failed log counted as failed, not skipped",
-         _batch_rerun_failed, code=0, errors=0, outputs=("b",), slow=True),
+         _batch_rerun_failed, code=0, errors=0, outputs=("b",), after=_batch_counts, slow=True),
     Case("batch --out DATA_DIR", "exit 1 naming --out", _batch_out_in_data,
          words=("--out", "data folder")),
     Case("batch output inside the data folder, rerun", "the outputs not read back as logs",
-         _batch_out_below_data, code=0, errors=0, outputs=("data/out",), slow=True),
+         _batch_out_below_data, code=0, errors=0, outputs=("data/out",), after=_one_log,
+         slow=True),
     Case("a dangling symlink among the logs", "reported, naming the link",
-         _dangling, code=0, errors=0, words=("2026-12-03T0800_moved.csv", "missing"),
-         outputs=("b",), slow=True),
+         _dangling, code=0, errors=0, words=("2026-12-03T0800_moved.csv", "missing file",
+                                             "left out"), outputs=("b",), slow=True),
     Case("output.dir through a symlink out of the config's folder", "exit 1 naming output.dir",
          _out_symlink, words=("cfg.yaml", "output.dir", "symbolic link")),
     Case("a relative journal path in the config", "the journal in the config's folder",
@@ -458,10 +498,15 @@ CASES: list[Case] = [
          after=_journal_in_config_folder, cwd="cwd", slow=True),
     Case("a newline in name", "exit 1 naming name", _check(put("name", "x\nwrote /etc/passwd")),
          words=("cfg.yaml", "name", "line break")),
+    Case("a 4096-NUL-byte log in a batch", "the log failed with a short reason",
+         _nul_batch, code=1, words=("NUL", "binary"), outputs=("b",), after=_short_reason),
     Case("worker warnings", "one tbmcal: warning: line each, no file:line",
-         _worker_warning, code=0, errors=0, outputs=("b",), slow=True),
+         _worker_warning, code=0, errors=0, outputs=("b",), words=("tbmcal: warning:",),
+         subprocess=True, slow=True),
     Case("an unstable Newmark configuration", "check exits 1 naming model.newmark",
-         _unstable, words=("cfg.yaml", "model", "unstable")),
+         _unstable, words=("cfg.yaml", "model.newmark", "unstable", "dt <=")),
+    Case("a fit whose every evaluation diverges", "exit 3; fit.json failed, no calibrated.yaml",
+         _failing_fit, code=3, errors=0, outputs=("run",), after=_no_calibrated),
 ]  # fmt: skip
 
 
@@ -473,8 +518,17 @@ class Seen:
     problems: list[str] = field(default_factory=list)
 
     def line(self, tmp: Path) -> str:
-        lines = [ln for ln in self.err.splitlines() if ln.startswith("tbmcal:")]
+        """The first error line (else the first other ``tbmcal:`` line that is no warning:
+        warnings of parallel workers come in any order), normalised so that the table does
+        not change from run to run."""
+        lines = [ln for ln in self.err.splitlines() if ln.startswith("tbmcal: error:")]
+        lines = lines or [
+            ln
+            for ln in self.err.splitlines()
+            if ln.startswith("tbmcal:") and not ln.startswith("tbmcal: warning:")
+        ]
         text = lines[0] if lines else ""
+        text = re.sub(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\+00:00", "<time>", text)
         for p in sorted({str(tmp), os.path.realpath(tmp)}, key=len, reverse=True):
             text = text.replace(p, "<tmp>")
         text = re.sub(r"\d+(\.\d+)? s\b", "N s", text)
@@ -513,11 +567,19 @@ def run_case(case: Case, tmp: Path) -> tuple[Seen, list[str]]:
     err, out = io.StringIO(), io.StringIO()
     patch = case.patch() if case.patch else contextlib.nullcontext()
     with _in(tmp / case.cwd if case.cwd else tmp), patch:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-            try:
-                code = main(argv)
-            except SystemExit as exc:
-                code = int(exc.code or 0)
+        if case.subprocess:
+            env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), *sys.path]))
+            proc = subprocess.run([sys.executable, "-m", "tbmcal.cli", *argv], env=env,
+                                  capture_output=True, text=True, timeout=900)  # fmt: skip
+            code = proc.returncode
+            err.write(proc.stderr)
+            out.write(proc.stdout)
+        else:
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+                try:
+                    code = main(argv)
+                except SystemExit as exc:
+                    code = int(exc.code or 0)
     seen = Seen(code, err.getvalue())
     problems = []
     if code != case.code:
@@ -539,7 +601,7 @@ def run_case(case: Case, tmp: Path) -> tuple[Seen, list[str]]:
     if changed:
         problems.append(f"changed: {', '.join(changed)}")
     if case.after:
-        p = case.after(tmp)
+        p = case.after(tmp, out.getvalue())
         if p:
             problems.append(p)
     seen.problems = problems
@@ -556,8 +618,8 @@ def table(results: list[tuple[Case, Seen, Path]]) -> str:
             "shown as `<tmp>`; every case also checks that no input file changed (sha256).", "",
             "| case | expected | seen |", "|---|---|---|"]  # fmt: skip
     for case, seen, tmp in results:
-        verdict = "as expected" if not seen.problems else "NOT as expected: " + "; ".join(
-            seen.problems
+        verdict = (
+            "as expected" if not seen.problems else "NOT as expected: " + "; ".join(seen.problems)
         )
         line = seen.line(tmp).replace("|", "\\|")
         shown = f"exit {seen.code}" + (f": `{line}`" if line else "")
@@ -575,10 +637,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.k and args.k not in case.name:
             continue
         tmp = Path(tempfile.mkdtemp(prefix="tbmcal_hostile_"))
-        seen, problems = run_case(case, tmp)
+        try:
+            seen, problems = run_case(case, tmp)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
         results.append((case, seen, tmp))
-        print(f"{'ok ' if not problems else 'BAD'} {case.name}: {problems or ''}",
-              file=sys.stderr)
+        print(f"{'ok ' if not problems else 'BAD'} {case.name}: {problems or ''}", file=sys.stderr)
     text = table(results)
     if args.k:
         print(text)

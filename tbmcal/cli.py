@@ -179,6 +179,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"tbmcal: {exc}", file=sys.stderr)
             return EXIT_FAILED
         if isinstance(exc, TbmcalError):
+            if getattr(exc, "key", None) == "--params" and getattr(args, "params", None):
+                exc = type(exc)(exc.message, key="--params", file=str(args.params))  # type: ignore[attr-defined]
             print(f"tbmcal: error: {exc}", file=sys.stderr)
             return EXIT_INPUT
         if type(exc).__module__.split(".")[0] in ("sqlalchemy", "optuna"):
@@ -266,9 +268,8 @@ def _check_args(args) -> None:
 def _check_storage(url: str) -> None:
     """An optuna storage URL (journal:PATH, sqlite:///PATH or another database URL) whose
     database driver is installed."""
-    from .exceptions import ConfigError
-
     from .config.storage import check_storage_file
+    from .exceptions import ConfigError
 
     if url.startswith("journal:"):
         if not url[len("journal:") :]:

@@ -91,7 +91,10 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
+import stat
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -104,7 +107,7 @@ from .._progress import Progress
 from .._validate import as_int
 from ..config import Config, load_config
 from ..data.files import file_sha256
-from ..exceptions import ConfigError, TbmcalError
+from ..exceptions import ConfigError, TbmcalError, TbmcalWarning
 from ..rundir_schema import DRIFT_CSV, FIT_JSON, SUMMARY_CSV
 from .batch_executors import _executor, _LiveProgress
 from .batch_tables import (
@@ -145,9 +148,13 @@ class BatchResult:
 
     @property
     def counts(self) -> dict[str, int]:
-        c = {"total": len(self.logs), "ok": 0, "failed": 0, "skipped": 0}
+        c = {"total": len(self.logs), "ok": 0, "failed": 0, "skipped": 0, "failed_unchanged": 0}
         for lg in self.logs:
-            c[lg.status] = c.get(lg.status, 0) + 1
+            if lg.status == "skipped" and lg.result == "failed":  # failed before, not retried:
+                c["failed"] += 1  # still a failed log (counted apart as unchanged too)
+                c["failed_unchanged"] += 1
+            else:
+                c[lg.status] = c.get(lg.status, 0) + 1
         c["fitted"] = self.fitted
         c["flagged"] = int(self.drift["flagged"].sum()) if len(self.drift) else 0
         return c
@@ -170,9 +177,10 @@ class BatchResult:
     def text(self) -> str:
         """Human-readable lines for the CLI."""
         c = self.counts
+        again = f" ({c['failed_unchanged']} unchanged since)" if c["failed_unchanged"] else ""
         lines = [
             f"batch: {c['total']} logs: {c['ok']} calibrated, {c['skipped']} unchanged "
-            f"(skipped), {c['failed']} failed; {c['flagged']} drift flags",
+            f"(skipped), {c['failed']} failed{again}; {c['flagged']} drift flags",
         ]
         if self.data_failures:
             lines.append(f"{self.data_failures} log(s) failed on their data (see summary.csv):")
@@ -337,17 +345,40 @@ class _Context:
             seed,
         )
         self.config_sha = _config_key(cfg)
+        self._reported: set[Path] = set()
 
     def listing(self) -> dict[Path, tuple[int, int]]:
-        files = sorted(p for p in self.data_dir.glob(self.opts.pattern) if p.is_file())
+        """The logs matching the pattern: regular files outside the batch's own output and
+        any folder tbmcal writes (a pattern such as ``**/*.csv`` would read summary.csv
+        back); a log that cannot be read (a dangling symbolic link) is reported, once."""
+        from .._outdir import is_tbmcal_dir
+
         out = {}
-        for p in files:
+        for p in sorted(self.data_dir.glob(self.opts.pattern)):
+            if p.is_relative_to(self.out) or any(
+                is_tbmcal_dir(d) for d in p.parents
+                if d != self.data_dir and d.is_relative_to(self.data_dir)
+            ):  # fmt: skip
+                continue
             try:
                 st = p.stat()
-            except OSError:
+            except OSError as exc:
+                self._report(p, "a symbolic link to a missing file" if p.is_symlink()
+                             else f"cannot be read ({exc.strerror})")  # fmt: skip
+                continue
+            if not stat.S_ISREG(st.st_mode):
+                if not p.is_dir():
+                    self._report(p, "not a regular file")
                 continue
             out[p] = (st.st_size, st.st_mtime_ns)
         return out
+
+    def _report(self, p: Path, why: str) -> None:
+        if p not in self._reported:
+            self._reported.add(p)
+            target = f" ({os.readlink(p)})" if p.is_symlink() else ""
+            warnings.warn(f"{p}: {why}{target}: left out of the batch", TbmcalWarning,
+                          stacklevel=3)  # fmt: skip
 
     def plan(self, only: set[Path] | None) -> list[LogOutcome]:
         files = [p for p in self.listing() if only is None or p in only]

@@ -6,6 +6,8 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import sys
+import warnings
 from typing import Any
 
 from .._progress import Progress
@@ -52,7 +54,8 @@ class _Pool:
         # set for the pool's lifetime; this process's BLAS and numba are already initialised
         self._saved = {k: os.environ.get(k) for k in _SINGLE_THREAD_ENV}
         os.environ.update(_SINGLE_THREAD_ENV)
-        self.ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+        self.ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                         initializer=_worker_warnings)  # fmt: skip
 
     def submit(self, job: dict[str, Any]) -> cf.Future:
         return self.ex.submit(_calibrate_log, job)
@@ -68,6 +71,16 @@ class _Pool:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"tbmcal: warning: {message}", file=sys.stderr)
+
+
+def _worker_warnings() -> None:
+    """A worker process prints warnings as the command line does: one ``tbmcal: warning:``
+    line, without Python's file:line and source line."""
+    warnings.showwarning = _show_warning
 
 
 class _Dask:

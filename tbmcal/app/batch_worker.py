@@ -241,9 +241,8 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
     Never raises for a bad log or an interruption: the outcome says what happened.
     """
     from .._lock import RunLocked
-    from .fitting import FitInterrupted, fit
-
     from .._outdir import mark
+    from .fitting import FitInterrupted, fit
 
     cfg: Config = job["config"]
     log, run_dir = Path(job["log"]), Path(job["run_dir"])

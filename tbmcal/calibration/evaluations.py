@@ -351,7 +351,7 @@ class Evaluations:
         assert self.path is not None
         raw = self.path.read_text(encoding="utf-8")
         if raw and not raw.endswith("\n"):  # torn last row from a hard kill: drop it
-            raw = _drop_torn_batch(raw[: raw.rfind("\n") + 1], self.columns)
+            raw = _drop_torn_batch(raw, self.columns)
             atomic_write_text(self.path, raw)
         lines = list(csv.reader(io.StringIO(raw)))
         if not lines or lines[0] != self.columns:
@@ -431,20 +431,21 @@ class Evaluations:
 
 
 def _drop_torn_batch(raw: str, columns: Sequence[str]) -> str:
-    """history.csv without the rows of its last batch: a torn last line means that batch's one
-    write was cut, so its rows are incomplete; the resumed run evaluates the whole batch again
-    under the same batch number instead of splitting it."""
-    lines = raw.splitlines(keepends=True)
-    if len(lines) < 2 or "batch" not in columns:
-        return raw
-    col = list(columns).index("batch")
+    """history.csv (``raw`` ends in a torn line) without the torn line and the rows of its
+    batch before it: a batch is written in one write, so a cut one is incomplete; the resumed
+    run evaluates that batch again under the same batch number instead of splitting it. (When
+    the torn line is too short to tell its batch, only it goes.)"""
+    cut = raw.rfind("\n") + 1
+    lines, torn = raw[:cut].splitlines(keepends=True), raw[cut:].split(",")
+    col = list(columns).index("batch") if "batch" in columns else -1
+    if col < 0 or len(torn) <= col + 1:
+        return raw[:cut]
 
     def batch(line: str) -> str | None:
         fields = next(csv.reader([line]), [])
         return fields[col] if len(fields) == len(columns) else None
 
-    last = batch(lines[-1])
-    while len(lines) > 1 and last is not None and batch(lines[-1]) == last:
+    while len(lines) > 1 and batch(lines[-1]) == torn[col]:
         lines.pop()
     return "".join(lines)
 

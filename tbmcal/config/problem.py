@@ -162,6 +162,14 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     ]
     if measurement is not None:
         t0, t1 = measurement.simulation_start_s, measurement.segment_end_s
+        if model.duration_s is not None and model.duration_s < t1 - t0 - 1e-9:
+            raise ConfigError(
+                f"expected at least the {t1 - t0:g} s the measurement needs (from {t0:g} s, "
+                f"the simulation's start, to {t1:g} s, the segment's end), found "
+                f"{model.duration_s:g} s; with a measurement the segment sets the span: remove "
+                "model.duration_s or shorten measurement.segment",
+                key="model.duration_s",
+            )
     elif file_loads:
         t0 = max(float(ld.times[0]) for ld in file_loads)
         t1 = min(float(ld.times[-1]) for ld in file_loads)
@@ -219,6 +227,26 @@ MAX_STEP_DOFS = 5e7
 MIN_PERIODS = 3.0
 
 
+def _check_newmark_stable(model: Model, w: np.ndarray) -> None:
+    """Newmark with 2·beta < gamma is stable only while ω·dt stays below its limit for every
+    mode: a step beyond it diverges on the first simulation (ConfigError naming model.newmark
+    and the largest stable dt)."""
+    if model.integrator != "newmark" or not np.isfinite(w).any():
+        return
+    from ..simulation.newmark_args import stability_limit
+
+    limit = stability_limit(model.beta, model.gamma)
+    wmax = float(np.max(w[np.isfinite(w)]))
+    if wmax * model.dt > limit:
+        raise ConfigError(
+            f"beta = {model.beta:g}, gamma = {model.gamma:g} is unstable at dt = {model.dt:g} s: "
+            f"it needs ω·dt <= {limit:.3g} for every mode, and the highest "
+            f"({wmax / (2 * np.pi):.4g} Hz) has ω·dt = {wmax * model.dt:.3g}; use dt <= "
+            f"{limit / wmax:.3g} s, or beta = 0.25 (unconditionally stable)",
+            key="model.newmark",
+        )
+
+
 def check_time_grid(model: Model, measurement: Measurement | None, duration: float) -> None:
     """Reject a time grid that cannot work (ConfigError naming the key):
 
@@ -245,12 +273,13 @@ def check_time_grid(model: Model, measurement: Measurement | None, duration: flo
             "take minutes and a fit hours; use a larger dt or a shorter segment",
             key="model.dt",
         )
-    if measurement is None:
-        return
     from ..model.modal import undamped_modes
 
     K, _ = model.stiffness_damping()
     w, _ = undamped_modes(np.diag(model.mass_diagonal()), K)
+    _check_newmark_stable(model, w)
+    if measurement is None:
+        return
     f = np.sort(w[np.isfinite(w)]) / (2 * np.pi)
     f = f[f > 1e-6 * max(float(f.max()) if f.size else 1.0, 1e-300)]
     hp = measurement.spec.filter.highpass_hz

@@ -81,8 +81,7 @@ def check_storage_file(url: str, key: str, file: str | None = None) -> None:
         os.unlink(tmp)
     except OSError as exc:
         raise ConfigError(
-            f"{f}: cannot write the study there: {folder} is not writable "
-            f"({exc.strerror or exc})",
+            f"{f}: cannot write the study there: {folder} is not writable ({exc.strerror or exc})",
             key=key,
             file=file,
         ) from None

@@ -195,8 +195,13 @@ class Measurement:
         i1 = int(np.floor(end * self.fs + 1e-6)) + 1
         i1 = min(i1, self.n)
         if i1 - i0 < 2:
+            ms = ""
+            if self.dt >= 1.0:  # a log sampled once a second or slower: milliseconds as s?
+                ms = (f"; the time column steps by {self.dt:g} (read as seconds): if it is in "
+                      f"milliseconds, set {self.key}.time_scale: ms")  # fmt: skip
             raise DataError(
-                f"segment {start:g}-{end:g} s holds fewer than 2 samples",
+                f"segment {start:g}-{end:g} s holds fewer than 2 samples (the log has "
+                f"{self.n} samples, one every {self.dt:g} s){ms}",
                 key=f"{self.key}.segment",
                 file=self._src,
             )
@@ -299,12 +304,38 @@ class Measurement:
                 key=f"{key} ({name})",
                 file=self._src,
             )
+        self._check_spikes(name, x, key)
         frac = clip_fraction(x)
         if frac > self.spec.clip_fraction:
             raise DataError(
                 f"channel looks clipped: {100 * frac:.3g} % of samples sit at the rails "
                 f"(min {np.nanmin(x):.6g}, max {np.nanmax(x):.6g}); threshold "
                 f"{100 * self.spec.clip_fraction:g} % ({self.key}.clip_fraction)",
+                key=f"{key} ({name})",
+                file=self._src,
+            )
+
+    #: a sample this many times the channel's typical deviation (MAD) from its median is not a
+    #: measurement (a transmission error, a wrong scale); it would also stretch the range so
+    #: that every other sample reads "at the rails"
+    SPIKE_RATIO = 1e6
+
+    def _check_spikes(self, name: str, x: np.ndarray, key: str) -> None:
+        f = x[np.isfinite(x)]
+        if f.size < 3:
+            return
+        med = float(np.median(f))
+        mad = float(np.median(np.abs(f - med)))
+        if mad <= 0:
+            return
+        bad = np.flatnonzero(np.isfinite(x) & (np.abs(x - med) > self.SPIKE_RATIO * mad))
+        if bad.size and bad.size <= 0.01 * f.size:
+            i = int(bad[0])
+            more = f" and {bad.size - 1} more" if bad.size > 1 else ""
+            raise DataError(
+                f"a spike: sample {i} is {float(x[i]):.6g}, {abs(float(x[i]) - med) / mad:.3g} "
+                f"times the channel's typical deviation ({mad:.4g}) from its median{more}; a "
+                "transmission error or a wrong scale? remove or repair that sample",
                 key=f"{key} ({name})",
                 file=self._src,
             )

@@ -52,5 +52,14 @@ def get_optimizer(spec: Mapping[str, Any] | str, key: str = "calibrate.optimizer
             f"unknown optimizer '{name}'; {suggestion(name, classes)}", key=f"{key}.name"
         )
     cls = classes[name]
+    own = set(keys_of(cls.Options))
+    for k in section:
+        if k != "name" and k not in own:  # another optimizer's setting (check_keys passed)
+            owners = sorted(n for n, c in classes.items() if k in keys_of(c.Options))
+            raise ConfigError(
+                f"'{k}' is a setting of {' and '.join(owners)}, not of {name}; {name} takes "
+                f"{', '.join(sorted(own))}",
+                key=f"{key}.{k}",
+            )
     options = from_mapping(cls.Options, {k: v for k, v in section.items() if k != "name"}, key)
     return cls.from_options(options)
