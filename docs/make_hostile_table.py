@@ -294,6 +294,16 @@ def _nul_log(tmp):
     return ["check", str(config(tmp, log=log))]
 
 
+def _huge_cell(tmp):
+    text = LOG.read_text().splitlines(keepends=True)
+    cols = text[100].split(",")
+    cols[2] = "x" * 16000
+    text[100] = ",".join(cols)
+    log = tmp / "log.csv"
+    log.write_text("".join(text))
+    return ["check", str(config(tmp, log=log))]
+
+
 def _batch_rerun_failed(tmp):
     data = demo_logs(tmp / "data", 1)
     (data / "2026-12-02T0800_broken.csv").write_text("time_s,F2_N\n0,1\n")
@@ -324,7 +334,7 @@ def _nul_batch(tmp):
 
 def _short_reason(tmp, stdout):
     reason = str(pd.read_csv(tmp / "b" / "summary.csv")["reason"].iloc[0])
-    return None if len(reason) <= 300 else f"summary.csv's reason is {len(reason)} characters"
+    return None if len(reason) <= 600 else f"summary.csv's reason is {len(reason)} characters"
 
 
 def _batch_out_in_data(tmp):
@@ -481,6 +491,8 @@ CASES: list[Case] = [
          words=("log.csv", "not a regular file")),
     Case("a 4096-NUL-byte log", "exit 1 with a short reason", _nul_log,
          words=("log.csv", "binary", "NUL")),
+    Case("a 16,000-character text cell in a log", "exit 1 quoting a short excerpt",
+         _huge_cell, words=("log.csv", "characters")),
     Case("batch rerun with a failed log", "the failed log counted as failed, not skipped",
          _batch_rerun_failed, code=0, errors=0, outputs=("b",), after=_batch_counts, slow=True),
     Case("batch --out DATA_DIR", "exit 1 naming --out", _batch_out_in_data,

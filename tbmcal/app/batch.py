@@ -177,7 +177,11 @@ class BatchResult:
     def text(self) -> str:
         """Human-readable lines for the CLI."""
         c = self.counts
-        again = f" ({c['failed_unchanged']} unchanged since)" if c["failed_unchanged"] else ""
+        again = (
+            f" ({c['failed_unchanged']} of them unchanged, not retried)"
+            if c["failed_unchanged"]
+            else ""
+        )
         lines = [
             f"batch: {c['total']} logs: {c['ok']} calibrated, {c['skipped']} unchanged "
             f"(skipped), {c['failed']} failed{again}; {c['flagged']} drift flags",

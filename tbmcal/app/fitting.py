@@ -151,10 +151,11 @@ def _fit(
         seed_in_config = optimizer.seed
     if isinstance(opt_spec.get("storage"), str):  # relative: from the config's folder
         opt_spec["storage"] = resolve_storage(opt_spec["storage"], cfg.base_dir)
+    given = storage or opt_spec.get("storage")  # (not the run directory's own study.db)
     try:
         opt = _optimizer(opt_spec, optimizer, max_evals, storage, run_dir)
-        if isinstance(opt, OptunaSearch) and opt.storage and run_dir is not None:
-            check_storage_file(opt.storage, "--storage" if storage else "calibrate.optimizer")
+        if isinstance(opt, OptunaSearch) and given and opt.storage == given:
+            check_storage_file(given, "--storage" if storage else "calibrate.optimizer.storage")
     except ConfigError as exc:
         raise exc.located(file=None if storage else cfg.file) from None
     if run_dir is not None:

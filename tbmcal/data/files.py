@@ -9,6 +9,22 @@ from pathlib import Path
 from ..exceptions import DataError
 
 
+def excerpt(value: object, limit: int = 40) -> str:
+    """``repr(value)``, cut to ``limit`` characters with the full length said: a message quotes
+    a short excerpt of bad bytes, never a whole binary cell or header."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(str(value))} characters)"
+
+
+def names_excerpt(names: list[str], limit: int = 12) -> str:
+    """The first ``limit`` names, each cut by :func:`excerpt` (a column list in a message)."""
+    shown = [n if len(n) <= 40 else excerpt(n) for n in names[:limit]]
+    more = f", ... ({len(names)} in all)" if len(names) > limit else ""
+    return ", ".join(shown) + more
+
+
 def file_sha256(path: Path) -> str:
     """Hex sha256 of a file's bytes."""
     with open(path, "rb") as f:

@@ -28,7 +28,7 @@ import pandas as pd
 
 from .._validate import nearest
 from ..exceptions import ConfigError, DataError
-from .files import file_sha256
+from .files import excerpt, file_sha256, names_excerpt
 from .record import Record, make_record
 
 TIME_SCALES = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "μs": 1e-6, "ns": 1e-9, "min": 60.0}
@@ -93,7 +93,7 @@ def column_floats(values: Any, name: str, source: str, first_line: int | None = 
     if bad.size:
         i = int(bad[0])
         raise DataError(
-            f"non-numeric value {s.iloc[i]!r} at data row {i} (0-based)"
+            f"non-numeric value {excerpt(s.iloc[i])} at data row {i} (0-based)"
             + (f", file line {first_line + i}" if first_line is not None else "")
             + f"; {bad.size} such values; expected numbers",
             key=name,
@@ -115,7 +115,9 @@ def _unknown_column(name: str, names: list[str], *, key: str, source: str) -> Da
     near = nearest(name, names)
     hint = f"did you mean '{near}'? " if near else ""
     return DataError(
-        f"column '{name}' not found; {hint}available: {', '.join(names)}", key=key, file=source
+        f"column '{name}' not found; {hint}available: {names_excerpt(names)}",
+        key=key,
+        file=source,
     )
 
 
@@ -157,7 +159,8 @@ def assemble_record(
         if time_col is None:
             raise DataError(
                 "no time column found (looked for a column named time, t, time_s, timestamp); "
-                f"give {key}.time_column or {key}.sample_rate_hz; columns: {', '.join(names)}",
+                f"give {key}.time_column or {key}.sample_rate_hz; columns: "
+                f"{names_excerpt(names)}",
                 file=src,
             )
     if time_col is not None:

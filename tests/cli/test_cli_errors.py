@@ -114,14 +114,17 @@ def test_usage_error_exits_2():
 
 
 def test_unstable_model_is_a_run_failure_not_a_crash(tmp_path):
-    """Central difference beyond its stability limit: exit 3 with the reason, no traceback."""
+    """Central difference beyond its stability limit at the config's values: the config is
+    wrong (issue 21: check and simulate refuse it), exit 1 naming model.newmark and the
+    largest stable dt, no traceback."""
     data = yaml.safe_load((CONFIGS / "two_mass.yaml").read_text())
     data["model"]["integrator"] = "newmark"
     data["model"]["newmark"] = {"beta": 0.0, "gamma": 0.5}
     data["model"]["dt"] = 0.05
     proc = run_cli("simulate", _write(tmp_path, data), "--out", tmp_path / "out")
-    assert proc.returncode == 3, proc.stderr
-    assert "diverged" in proc.stderr and "stability limit" in proc.stderr
+    assert proc.returncode == 1, proc.stderr
+    assert "model.newmark" in proc.stderr and "unstable" in proc.stderr
+    assert "use dt <=" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "out" / "simulated.csv").exists()
 

@@ -58,7 +58,7 @@ def test_batch_counts_data_failures_and_exits_0(tmp_path):
 
     again = run_cli("batch", path, logs, "--out", out)
     assert again.returncode == 0, again.stderr
-    assert "0 calibrated, 3 unchanged (skipped)" in again.stdout
+    assert "0 calibrated, 2 unchanged (skipped), 1 failed (1 of them unchanged" in again.stdout
     assert "1 unchanged log(s) had failed before" in again.stdout
     assert "2026-12-03T0800_bad.csv" in again.stdout
     assert (out / "report.html").is_file()
