@@ -166,6 +166,30 @@ def _no_stale_report(tmp, stdout):
     return f"{', '.join(left)} of the earlier run left beside the new fit" if left else None
 
 
+def _dir_for_history(tmp):
+    cfg, run = config(tmp), tmp / "run"
+    quiet(["fit", str(cfg), "--out", str(run)])
+    (run / "history.csv").unlink()
+    (run / "history.csv").mkdir()
+    return ["fit", str(cfg), "--out", str(run), "--quiet"]
+
+
+def _foreign_report_out(tmp):
+    run = tmp / "run"
+    quiet(["fit", str(config(tmp)), "--out", str(run)])
+    mine = tmp / "mine"
+    mine.mkdir()
+    (mine / "report.html").write_text("<html>my own report</html>\n")
+    return ["report", str(run), "--out", str(mine)]
+
+
+def _foreign_simulate_out(tmp):
+    mine = tmp / "results"
+    mine.mkdir()
+    (mine / "rms.csv").write_text("sensor,rms\nmine,1.0\n")
+    return ["simulate", str(config(tmp)), "--out", str(mine)]
+
+
 def _resume_failed(tmp):
     cfg, run = config(tmp), tmp / "run"
     quiet(["fit", str(cfg), "--out", str(run)])
@@ -438,6 +462,13 @@ CASES: list[Case] = [
     Case("a fresh fit into a run directory with another run's report.html",
          "exit 0; the earlier report removed", _stale_report, code=0, errors=0,
          outputs=("run",), after=_no_stale_report, slow=True),
+    Case("a directory where the run directory's history.csv should be",
+         "exit 1 naming history.csv", _dir_for_history, outputs=("run",),
+         words=("history.csv", "expected a file, found a directory")),
+    Case("report --out a folder holding the user's report.html", "exit 1 naming --out",
+         _foreign_report_out, words=("--out", "did not write", "report.html")),
+    Case("simulate --out a folder holding the user's rms.csv", "exit 1 naming --out",
+         _foreign_simulate_out, words=("--out", "did not write", "rms.csv")),
     Case("--resume on a failed fit", "exit 3 saying the fit failed; nothing written",
          _resume_failed, code=3, words=("nothing to resume", "status failed", "diverged")),
     Case("--resume with a history.csv row whose objective was altered",

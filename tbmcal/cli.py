@@ -205,6 +205,12 @@ _RUN_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.ENOMEM}
 def os_error_text(exc: OSError) -> str:
     """One line for an OSError: the file, what went wrong, and for a full disk what to do."""
     what = exc.strerror or str(exc)
+    what = {
+        errno.EISDIR: f"expected a file, found a directory ({what})",
+        errno.ENOTDIR: f"expected a folder on the path, found a file ({what})",
+        errno.EROFS: f"cannot write there: {what}",
+        errno.EACCES: f"permission denied ({what})",
+    }.get(exc.errno or 0, what)
     where = f"{exc.filename}: " if exc.filename else ""
     if exc.filename2:
         where = f"{exc.filename} -> {exc.filename2}: "
@@ -505,12 +511,14 @@ def _expand(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from ._outdir import claim
+    from ._outdir import claim, mark
     from .report import render_report
 
     if args.out:  # (the report checks that RUN_DIR is a run directory)
         claim(args.out, key="--out", command="tbmcal report", create=False)
     res = render_report(args.run_dir, out=args.out)
+    if args.out:
+        mark(args.out, "tbmcal report")  # tbmcal's folder now: a second report may replace it
     for w in res.warnings:
         print(f"tbmcal: warning: {w}", file=sys.stderr)
     payload = {
@@ -569,7 +577,7 @@ def cmd_batch(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from ._outdir import claim
+    from ._outdir import claim, mark
     from .app.sweep import sweep
     from .config import load_config
 
@@ -585,6 +593,8 @@ def cmd_sweep(args) -> int:
         out=args.out,
         progress=None if not args.quiet else False,
     )
+    if args.out:
+        mark(args.out, "tbmcal sweep")  # tbmcal's folder now: a second sweep may replace it
     text = res.text() + "\nwrote " + ", ".join(str(f) for f in res.files)
     if res.n_failed:
         text += f"\n{res.n_failed} of {len(res.values)} values failed (status in sweep.csv)"

@@ -57,8 +57,8 @@ def get_optimizer(spec: Mapping[str, Any] | str, key: str = "calibrate.optimizer
         if k != "name" and k not in own:  # another optimizer's setting (check_keys passed)
             owners = sorted(n for n, c in classes.items() if k in keys_of(c.Options))
             raise ConfigError(
-                f"'{k}' is a setting of {' and '.join(owners)}, not of {name}; {name} takes "
-                f"{', '.join(sorted(own))}",
+                f"unknown key '{k}' for {name}: it is a setting of {' and '.join(owners)}; "
+                f"{name} takes {', '.join(sorted(own))}",
                 key=f"{key}.{k}",
             )
     options = from_mapping(cls.Options, {k: v for k, v in section.items() if k != "name"}, key)
