@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..calibration import mcmc
+from ..calibration import basins, mcmc
 from ..calibration import uncertainty as uq
 from ..calibration.identifiability import Identifiability
 from ..calibration.uncertainty import Uncertainty
@@ -155,3 +155,86 @@ def step_bias(problem: Problem, x: np.ndarray, J: np.ndarray, r: np.ndarray) -> 
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(v0 != 0, v1 / v0 - 1.0, 0.0)
     return np.nan_to_num(rel)
+
+
+#: a determined parameter correlated this strongly with an undetermined one is not determined
+#: either: its local interval is only conditional on the other's value
+TIED = 0.99
+
+
+def global_confidence(
+    problem: Problem,
+    unc: Uncertainty,
+    ident: Identifiability,
+    x: np.ndarray,
+    r: np.ndarray,
+    f_best: float,
+    phases: list[dict[str, Any]],
+    residuals_batch: Callable[[np.ndarray], np.ndarray],
+) -> tuple[Uncertainty, list[str]]:
+    """The local intervals ``unc`` made global (calibration.basins): parameters tied to an
+    undetermined one, or moved by another basin that fits within the noise, are not determined
+    (their intervals cover both); a modal estimate outside the local interval widens it (model
+    form). Returns the intervals and the verdict's reasons."""
+    space = problem.space
+    names = list(unc.names)
+    warns = list(unc.warnings)
+    corr = np.nan_to_num(np.asarray(ident.correlation, dtype=float))
+    tied = {}
+    for j, nm in enumerate(names):
+        if not unc.undetermined[j]:
+            ties = [names[i] for i in range(len(names))
+                    if unc.undetermined[i] and abs(corr[i, j]) >= TIED]  # fmt: skip
+            if ties:
+                tied[nm] = ties
+    if tied:
+        und = tuple(u or nm in tied for u, nm in zip(unc.undetermined, names, strict=True))
+        lo = np.array(
+            [space[n].lo if n in tied else v for n, v in zip(names, unc.lower, strict=True)]
+        )
+        hi = np.array(
+            [space[n].hi if n in tied else v for n, v in zip(names, unc.upper, strict=True)]
+        )
+        std = np.where([n in tied for n in names], np.nan, unc.std)
+        unc = unc.replace(undetermined=und, lower=lo, upper=hi, std=std)
+        for nm, ties in tied.items():
+            warns.append(f"{nm} is tied to the undetermined {', '.join(ties)} (|correlation| ≥ "
+                         f"{TIED}): not determined either; its interval is its bounds")  # fmt: skip
+    rivals = basins.find_rivals(unc, x, r, f_best, basins.end_points(phases), residuals_batch)
+    reasons = basins.rival_reasons(rivals, names, space.from_unit, x, f_best)
+    if rivals:
+        unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
+                           [rv.differs for rv in rivals], undetermined=True)  # fmt: skip
+    modal = basins.end_points(phases, stand_in="modal")
+    if modal:
+        xm = np.clip(modal[0][0], 0.0, 1.0)
+        gap = [nm for nm in basins.model_form_gap(unc, x, xm) if _moves_modes(problem, x, xm, nm)]
+        if gap:
+            unc = basins.cover(unc, [xm], space.from_unit, [gap], undetermined=False)
+            vm = space.from_unit(xm)
+            vb = space.from_unit(x)
+            what = ", ".join(f"{nm} {vm[names.index(nm)]:.4g} against {vb[names.index(nm)]:.4g}"
+                             for nm in gap)  # fmt: skip
+            warns.append(f"model form: the identified modes alone give {what}, outside the local "
+                         "intervals; the intervals are widened to cover them (conditional on "
+                         "the model)")  # fmt: skip
+            unc = unc.replace(extra={**unc.extra, "model_form": list(gap)})
+    if rivals:
+        unc = unc.replace(extra={**unc.extra, "basins": [
+            {"objective": rv.objective, "statistic": round(rv.statistic, 6),
+             "parameters": dict(zip(names, map(float, space.from_unit(rv.x)), strict=True)),
+             "differs": list(rv.differs)} for rv in rivals]})  # fmt: skip
+    return unc.replace(warnings=tuple(warns)), reasons
+
+
+def _moves_modes(problem: Problem, x: np.ndarray, xm: np.ndarray, name: str) -> bool:
+    """Whether setting parameter ``name`` to its modal estimate changes the model's natural
+    frequencies (a load scale or a damping ratio does not: the modes say nothing of it)."""
+    space = problem.space
+    j = list(space.free_names).index(name)
+    x2 = np.array(x, dtype=float)
+    x2[j] = xm[j]
+    sc = problem.scenarios[0]
+    f0 = modal_analysis(sc.model_for(space.targets(x))[0]).frequencies_hz
+    f1 = modal_analysis(sc.model_for(space.targets(x2))[0]).frequencies_hz
+    return f0.shape != f1.shape or bool(np.any(np.abs(f1 - f0) > 1e-9 * np.abs(f0).max()))

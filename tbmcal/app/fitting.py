@@ -55,7 +55,7 @@ from ..rundir_schema import (
     FitState,
     ParameterRecord,
 )
-from .fit_intervals import intervals
+from .fit_intervals import global_confidence, intervals
 from .fit_outputs import error_table, write_outputs
 from .fit_problem import Problem, config_seed, preflight, staged
 from .fit_result import FitResult
@@ -379,11 +379,16 @@ def _summarise(
 
     ident: Identifiability | None = None
     unc: Uncertainty | None = None
+    rival_reasons: list[str] = []
     if after.ok and space.dim:
         J = jacobian(residuals_batch, x_best)
         ident = analyse(space.free_names, x_best, J, after.residuals)
         unc = intervals(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
                         run_dir, finished=status == "ok")  # fmt: skip
+        phases = (result.info.get("phases") or []) if result is not None else []
+        unc, rival_reasons = global_confidence(
+            problem, unc, ident, x_best, after.residuals, after.objective, phases, residuals_batch
+        )
     values = space.values(x_best)
     params: dict[str, ParameterRecord] = {}
     for p in space.names:
@@ -398,24 +403,29 @@ def _summarise(
         }
         if ident is not None and p in ident.names:
             params[p]["at_bound"] = p in ident.at_bound
-            params[p]["determined"] = p in ident.determined
+            params[p]["determined"] = p in ident.determined and not (
+                unc is not None and unc.undetermined[unc.names.index(p)]
+            )
         if unc is not None and p in unc.names:
             params[p].update(cast(ParameterRecord, unc.parameter(p)))
     errors = error_table(problem, before, after)
     ok = status == "ok" and after.ok
     residuals = None
-    if objective.targets.kind.waveform and after.ok:
-        best = space.targets(x_best)
-        residuals = [cast(np.ndarray, c.measured) - Objective.signals(c, [best])[0]
-                     for c in objective.conditions]  # fmt: skip
-    model_best = problem.scenarios[0].model_for(space.targets(x_best))[0]
+    best = space.targets(x_best)
+    simulated = _best_signals(objective, best) if after.ok else None
+    if objective.targets.kind.waveform and after.ok and simulated is not None:
+        residuals = [cast(np.ndarray, c.measured) - y
+                     for c, y in zip(objective.conditions, simulated, strict=True)]  # fmt: skip
+    model_best = problem.scenarios[0].model_for(best)[0]
     at_bound = ident.at_bound if ident is not None else ()
+    first = None
+    if simulated is not None:
+        first = dict(zip(objective.conditions[0].sensors, simulated[0], strict=True))
     verdict = judge_fit(problem.scenarios, objective.targets, model_best, after.objective,
-                        at_bound, after.ok, residuals)  # fmt: skip
+                        at_bound, after.ok, residuals, first, rival_reasons)  # fmt: skip
     for reason in verdict.reasons:
         warnings.warn(reason, FitWarning, stacklevel=2)
-    model_after, _ = problem.scenarios[0].model_for(space.targets(x_best))
-    freqs = modal_analysis(model_after).frequencies_hz
+    freqs = modal_analysis(model_best).frequencies_hz
     summary: FitRecord = {
         "status": status if status != "ok" or after.ok else "failed",
         "message": message if after.ok else after.message,
@@ -462,6 +472,21 @@ def _summarise(
         "ok": ok,
     }
     return summary, errors
+
+
+def _best_signals(objective: Any, best: dict[str, float]) -> list[np.ndarray] | None:
+    """Each condition's compared simulated signals at the best point (None where a condition
+    cannot simulate them, like published values, or a simulation fails)."""
+    out = []
+    for c in objective.conditions:
+        try:
+            y = Objective.signals(c, [best])[0]
+        except (AttributeError, TypeError, ValueError):
+            return None
+        if isinstance(y, str):
+            return None
+        out.append(y)
+    return out
 
 
 def _phases(space: ParameterSpace, result: Any) -> list[dict[str, Any]]:

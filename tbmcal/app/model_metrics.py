@@ -7,7 +7,7 @@ sensors in SI with sign and alignment, the configured filter applied, cut to the
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -108,24 +108,38 @@ def judge_fit(
     at_bound: Sequence[str],
     ok: bool,
     residuals: Sequence[np.ndarray] | None = None,
+    simulated: Mapping[str, np.ndarray] | None = None,
+    basins: Sequence[str] = (),
 ) -> Verdict:
     """The verdict of a fit whose best model is ``model`` (modes: the first condition's);
-    ``residuals``: measured − simulated per condition, for the waveform noise floor."""
+    ``residuals``: measured − simulated per condition, for the waveform noise floor;
+    ``simulated``: the first condition's compared simulated signal per sensor name at the best
+    point (what the model predicts visible); ``basins``: reasons of calibration.basins."""
     from ..calibration.modal_objective import model_modes_at
-    from ..calibration.verdict import judge
+    from ..calibration.mode_power import mode_shares
+    from ..calibration.verdict import ModeEvidence, judge
 
-    measured = freqs = shapes = None
+    evidence = None
     floor = None
     sc = scenarios[0]
     if sc.measurement is not None and sc.measured_sensors()[0]:
         io = measured_io(sc, targets.band_hz)
+        freqs, shapes = model_modes_at(model, io.sensors)
         try:
             measured = condition_modes(io, output_only=targets.output_only)
         except (ValueError, np.linalg.LinAlgError):
             measured = None
-        freqs, shapes = model_modes_at(model, io.sensors)
+        if measured is not None:
+            names = [s.name for s in io.sensors]
+            meas_share = mode_shares(io.y, io.fs, measured.frequency_hz, measured.shapes,
+                                     io.band_hz)  # fmt: skip
+            model_share = None
+            if simulated is not None and all(n in simulated for n in names):
+                y_sim = np.vstack([simulated[n] for n in names])
+                model_share = mode_shares(y_sim, io.fs, freqs, shapes, io.band_hz)
+            evidence = ModeEvidence(measured, freqs, shapes, meas_share, model_share,
+                                    io.band_hz)  # fmt: skip
         if targets.kind.waveform and residuals is not None:
             floor = noise_floor(scenarios, residuals, targets)
     return judge(objective=objective, waveform=targets.kind.waveform, at_bound=at_bound,
-                 noise_floor=floor, measured=measured, model_freq_hz=freqs,
-                 model_shapes=shapes, ok=ok)  # fmt: skip
+                 noise_floor=floor, modes=evidence, ok=ok, basins=basins)  # fmt: skip

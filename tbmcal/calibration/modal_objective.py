@@ -1,15 +1,25 @@
 """The ``modal`` metric: model modes against the modes identified in the logs.
 
-Each measured mode (``tbmcal identify``) is paired with one model mode by an assignment that
-minimises (1 − MAC) + |ln(f_model / f_measured)| (MAC of the shapes at the sensors, Allemang &
-Brown 1982); residuals per measured mode are the relative frequency error ln(f_model/f_meas)
-and ``MAC_WEIGHT`` × sqrt(1 − MAC), each times sqrt(quality) of the measured mode. Only the
-linearised model's eigen problem is solved per evaluation: the objective is smooth between
-pairing changes and cheap.
+Measured and model modes are paired one to one where they belong together, and the rest stay
+unpaired (**partial pairing**): the pairing minimises Σ_j q_j e_j² over the measured modes, the
+error of a measured mode j paired with model mode i being
+e_ij = sqrt(ln(f_i / f_j)² + MAC_WEIGHT² (1 − MAC_ij)) (MAC of the shapes at the sensors,
+Allemang & Brown 1982) and q_j = max(quality_j, 0.1); a measured mode may instead stay
+unpaired at the fixed error ``UNPAIRED`` (a linear assignment with one dummy column per
+measured mode, Kuhn-Munkres via scipy's linear_sum_assignment). So a measured mode the model
+does not have (torsion, an out-of-plane or a sensor-mount mode in a planar model) costs a
+bounded, constant amount and never makes an evaluation fail, and a model mode the logs do not
+show costs nothing. Every e_j is at most UNPAIRED, and the objective, a minimum over pairings
+of continuous terms, stays continuous where the pairing changes.
+
+Residuals per measured mode: sqrt(q_j) × (ln(f_i/f_j), MAC_WEIGHT sqrt(1 − MAC)) when paired,
+sqrt(q_j) × (UNPAIRED, 0) when not (constant: no parameter moves it, so it adds nothing to the
+Jacobian; the intervals leave such residuals out of the noise estimate). Only the linearised
+model's eigen problem is solved per evaluation: cheap.
 
 errors.csv for ``modal``: one row per measured mode (``sensor`` = ``mode N``): ``measured`` /
-``simulated_*`` the frequencies (Hz), ``error_*_pct`` the relative frequency error, and
-``mac_before`` / ``mac_after`` the MAC of the paired shapes.
+``simulated_*`` the frequencies (Hz; empty for an unpaired mode), ``error_*_pct`` the relative
+frequency error, and ``mac_before`` / ``mac_after`` the MAC of the paired shapes (0 unpaired).
 """
 
 from __future__ import annotations
@@ -37,6 +47,10 @@ if TYPE_CHECKING:
 #: frequencies are far more precise than identified shapes: 0.01 % against MAC 0.95–0.999 on
 #: the chain logs, where weight 1 let shape noise outweigh a 5 % frequency error)
 MAC_WEIGHT = 0.1
+#: the error of a measured mode left unpaired: ln 2, a factor 2 in frequency. Large enough that
+#: a start from defaults a factor 2–4 off in stiffness still pairs and feels a gradient, and
+#: bounded, so an unmodelled mode costs the same wherever the model's modes are
+UNPAIRED = float(np.log(2.0))
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -50,28 +64,52 @@ def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Pairing:
-    """Measured mode j paired with model mode ``model_index[j]``: its frequency and MAC."""
+    """Measured mode j paired with model mode ``model_index[j]`` (−1: unpaired), its frequency
+    (NaN unpaired), MAC (0 unpaired) and error e_j (UNPAIRED unpaired)."""
 
     model_index: np.ndarray  # (m,)
     model_frequency_hz: np.ndarray  # (m,)
     mac: np.ndarray  # (m,)
+    error: np.ndarray  # (m,)
+
+    @property
+    def paired(self) -> np.ndarray:
+        return self.model_index >= 0
+
+    def unpaired_model_modes(self, n_model: int) -> np.ndarray:
+        """Indices of the model modes no measured mode is paired with."""
+        return np.setdiff1d(np.arange(n_model), self.model_index[self.paired])
 
 
 def pair_modes(
     measured: MeasuredModes, model_freq_hz: np.ndarray, model_shapes: np.ndarray
 ) -> Pairing:
-    """Pair each measured mode with a distinct model mode (model_shapes: (k, n_sensors))."""
-    f_meas = measured.frequency_hz
+    """Partial one-to-one pairing of measured and model modes (model_shapes: (k, n_sensors));
+    see the module docstring."""
+    f_meas = np.asarray(measured.frequency_hz, dtype=float)
+    m, k = f_meas.size, int(np.size(model_freq_hz))
+    if k == 0:
+        return Pairing(np.full(m, -1), np.full(m, np.nan), np.zeros(m), np.full(m, UNPAIRED))
     M = mac(measured.shapes, model_shapes)
     with np.errstate(divide="ignore"):
-        df = np.abs(np.log(np.maximum(model_freq_hz[None, :], 1e-12) / f_meas[:, None]))
-    cost = (1.0 - M) + df
+        df = np.log(np.maximum(model_freq_hz[None, :], 1e-12) / f_meas[:, None])
+    e2 = df**2 + MAC_WEIGHT**2 * np.maximum(1.0 - M, 0.0)
+    q = np.maximum(np.asarray(measured.quality, dtype=float), 0.1)[:, None]
+    big = 1e6 * (1.0 + float(np.max(e2[np.isfinite(e2)], initial=1.0)))
+    dummy = np.full((m, m), big)
+    np.fill_diagonal(dummy, UNPAIRED**2)  # measured mode j alone: its own dummy column
+    cost = np.hstack([np.where(np.isfinite(e2), e2, big), dummy]) * q
     rows, cols = linear_sum_assignment(cost)
-    idx = np.full(f_meas.size, -1)
-    idx[rows] = cols
-    f = np.where(idx >= 0, model_freq_hz[np.maximum(idx, 0)], np.nan)
-    m = np.where(idx >= 0, M[np.arange(f_meas.size), np.maximum(idx, 0)], 0.0)
-    return Pairing(idx, f, m)
+    idx = np.full(m, -1)
+    real = cols < k
+    idx[rows[real]] = cols[real]
+    j = np.arange(m)
+    paired = idx >= 0
+    i = np.maximum(idx, 0)
+    f = np.where(paired, model_freq_hz[i], np.nan)
+    mm = np.where(paired, M[j, i], 0.0)
+    err = np.where(paired, np.sqrt(e2[j, i]), UNPAIRED)
+    return Pairing(idx, f, mm, err)
 
 
 def model_modes_at(model: Model, sensors: Sequence[Sensor]) -> tuple[np.ndarray, np.ndarray]:
@@ -112,7 +150,6 @@ class ModalObjective:
         self.labels = labels
         self.weights = np.concatenate([np.maximum(m.quality, 0.1) for m in self.modes])
         self.measured = np.array(measured)
-        self.last_mac: list[np.ndarray] = []
 
     @property
     def n_residuals(self) -> int:
@@ -139,15 +176,15 @@ class ModalObjective:
                 continue
             f_model = np.concatenate([p.model_frequency_hz for p in ps])
             macs = np.concatenate([p.mac for p in ps])
-            if not np.all(np.isfinite(f_model)):
-                out.append(_failed(self, "fewer model modes than measured modes"))
-                continue
-            rel = np.log(f_model / self.measured)
-            shape = MAC_WEIGHT * np.sqrt(np.maximum(1.0 - macs, 0.0))
+            paired = np.concatenate([p.paired for p in ps])
+            with np.errstate(invalid="ignore"):
+                rel = np.where(paired, np.log(f_model / self.measured), UNPAIRED)
+            shape = np.where(paired, MAC_WEIGHT * np.sqrt(np.maximum(1.0 - macs, 0.0)), 0.0)
             e = np.sqrt(rel**2 + shape**2)  # one error per mode: frequency and shape
             sw = np.sqrt(self.weights)
             r = np.concatenate([sw * rel, sw * shape])
-            out.append(Evaluation(self.combine(e), r, np.expm1(rel), f_model, mac=macs))
+            errors = np.where(paired, np.expm1(rel), np.nan)
+            out.append(Evaluation(self.combine(e), r, errors, f_model, mac=macs))
         return out
 
     def batch_fn(self, values: list[dict[str, float]]) -> tuple[np.ndarray, np.ndarray]:

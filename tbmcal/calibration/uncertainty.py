@@ -3,7 +3,8 @@
 Pure arrays. From the Jacobian J (m, n) of the residuals in the optimizer's unit cube and the
 residuals r (m,) at the optimum:
 
-- noise variance s² = ‖r‖² / (m − n);
+- noise variance s² = ‖r‖² / (m − n) (without blocks, residuals whose Jacobian row is zero,
+  like the fixed cost of an unpaired mode, are left out of m and r: no parameter explains them);
 - the number of *independent* residuals m_eff: a waveform residual is autocorrelated, so each
   block (one sensor of one condition) counts its effective sample size
   n_eff = n / τ, τ = 1 + 2 Σ ρ_k, summed with Geyer's initial positive (monotone) sequence;
@@ -155,6 +156,10 @@ def laplace(
     x = np.asarray(x, dtype=float)
     J = np.nan_to_num(np.asarray(J, dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
     r = np.asarray(r, dtype=float)
+    if blocks is None:  # residuals no parameter moves (an unpaired mode's fixed cost) carry no
+        live = np.any(J != 0.0, axis=1)  # information and are no noise: left out
+        if live.sum() > J.shape[1]:
+            J, r = J[live], r[live]
     m, n = J.shape
     s2 = float(r @ r) / max(m - n, 1)
     m_eff = effective_size(r, blocks)

@@ -1,12 +1,24 @@
 """Is the fit probably right? A verdict from checks that need no knowledge of the truth.
 
-``suspect`` when at least one of these holds, each giving a reason:
+Modes: measured and model modes are paired as the ``modal`` metric pairs them (partial pairing,
+see modal_objective); a pair *matches* when its frequencies agree within ``FREQ_TOL`` and its
+shapes with MAC ≥ ``MAC_MIN``. What the sensors can see decides what an unmatched mode means
+(mode_power: a mode's share of a set of signals, the power projected on its shape near its
+frequency):
 
-- a clear measured mode (identification quality ≥ ``CLEAR_QUALITY``) has no model mode within
-  ``FREQ_TOL`` in frequency (pairing by MAC and frequency, see modal_objective), or its paired
-  shape has MAC < ``MAC_MIN``;
-- a model mode that the sensors see (its largest sensor amplitude ≥ 20 % of the largest of any
-  mode) lies between two clear measured modes with no measured mode within ``FREQ_TOL``;
+- a model mode is *predicted visible* when it carries at least ``VISIBLE_SHARE`` of the model's
+  own simulated response at the sensors under the fit's excitation (without a simulation:
+  when its largest sensor amplitude is at least 20 % of the largest of any mode);
+- a clear measured mode (quality ≥ ``CLEAR_QUALITY``) without a match is *unmodelled* (torsion,
+  out-of-plane, a sensor's mount: a mode the model does not have). It makes the fit suspect
+  when it carries at least ``UNMODELLED_SHARE`` of the measured power, or when a predicted
+  visible model mode in the band is unmatched too (a misplaced mode); otherwise it is listed;
+- a predicted visible model mode inside the identification band that no measured mode matches
+  makes the fit suspect; an invisible one is listed as not measured.
+
+Further reasons for ``suspect``:
+
+- another basin fits about as well (calibration.basins: parameters not determined);
 - the objective is far above what the data's noise allows: ``objective > FAR × floor +
   FLOOR_MARGIN`` (waveform only), the floor being the part of the fit's residual that the
   measured excitation does not explain linearly (a right model leaves only noise there; a
@@ -32,6 +44,10 @@ if TYPE_CHECKING:
 FREQ_TOL = 0.03
 MAC_MIN = 0.6
 CLEAR_QUALITY = 0.5
+#: share of the model's simulated response above which a model mode counts as visible
+VISIBLE_SHARE = 0.02
+#: share of the measured power above which an unmodelled measured mode makes the fit suspect
+UNMODELLED_SHARE = 0.25
 FAR = 1.5
 FLOOR_MARGIN = 0.01
 AT_BOUND_FAR = 1.25
@@ -39,40 +55,153 @@ AT_BOUND_FAR = 1.25
 
 @dataclass(frozen=True)
 class Verdict:
-    """``status`` good | suspect, the ``reasons``, the noise floor and the mode pairing."""
+    """``status`` good | suspect, the ``reasons``, the ``notes`` (what was checked and found
+    harmless: unmodelled and invisible modes), the noise floor and the mode rows."""
 
     status: str
     reasons: tuple[str, ...]
     noise_floor: float | None = None
     modes: tuple[dict[str, Any], ...] = field(default_factory=tuple)
+    notes: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "status": self.status,
             "reasons": list(self.reasons),
+            "notes": list(self.notes),
             "noise_floor": self.noise_floor,
             "modes": [dict(m) for m in self.modes],
         }
 
 
-def mode_table(
-    measured: MeasuredModes, model_freq_hz: np.ndarray, model_shapes: np.ndarray
-) -> list[dict[str, Any]]:
-    """One row per measured mode: its frequency, the paired model mode, error %, MAC."""
-    p = pair_modes(measured, model_freq_hz, model_shapes)
-    rows = []
-    for j, f in enumerate(measured.frequency_hz):
+@dataclass(frozen=True)
+class ModeEvidence:
+    """What the verdict compares: the measured modes and their shares of the measured power,
+    the model's modes at the sensors (frequencies Hz, shapes (k, n_sensors)) and their shares
+    of the simulated response (None: no simulation), and the identification band (Hz)."""
+
+    measured: MeasuredModes
+    model_freq_hz: np.ndarray
+    model_shapes: np.ndarray
+    measured_share: np.ndarray | None = None
+    model_share: np.ndarray | None = None
+    band_hz: tuple[float, float] | None = None
+
+
+def _num(v: float) -> float | None:
+    v = float(v)
+    return v if np.isfinite(v) else None
+
+
+def mode_table(ev: ModeEvidence) -> list[dict[str, Any]]:
+    """The mode rows: one per measured mode (``pairing`` ``paired`` when it matches, else
+    ``unmodelled``) with its paired model mode (0: none), error %, MAC and power share; then
+    one per model mode in the band that matches no measured mode (``not measured``, with
+    ``visible`` and ``predicted_share``)."""
+    m = ev.measured
+    p = pair_modes(m, ev.model_freq_hz, ev.model_shapes)
+    visible = _visible(ev)
+    rows: list[dict[str, Any]] = []
+    matched_model: set[int] = set()
+    for j, f in enumerate(m.frequency_hz):
+        i = int(p.model_index[j])
         fm = float(p.model_frequency_hz[j])
+        err = 100.0 * (fm / float(f) - 1.0) if i >= 0 else float("nan")
+        match = i >= 0 and abs(err) <= 100 * FREQ_TOL and p.mac[j] >= MAC_MIN
+        if match:
+            matched_model.add(i)
         rows.append({
+            "pairing": "paired" if match else "unmodelled",
             "measured_hz": float(f),
-            "damping_ratio": float(measured.damping_ratio[j]),
-            "quality": float(measured.quality[j]),
-            "model_mode": int(p.model_index[j]) + 1,  # 0: unpaired
-            "model_hz": fm,
-            "error_pct": 100.0 * (fm / float(f) - 1.0),
+            "damping_ratio": float(m.damping_ratio[j]),
+            "quality": float(m.quality[j]),
+            "power_share": None if ev.measured_share is None else float(ev.measured_share[j]),
+            "model_mode": i + 1,  # 0: unpaired
+            "model_hz": _num(fm),
+            "error_pct": _num(err),
             "mac": float(p.mac[j]),
         })  # fmt: skip
+    lo, hi = _band(ev)
+    for i, f in enumerate(ev.model_freq_hz):
+        if i in matched_model or not lo < f < hi:
+            continue
+        rows.append({
+            "pairing": "not measured",
+            "measured_hz": None,
+            "model_mode": i + 1,
+            "model_hz": float(f),
+            "visible": bool(visible[i]),
+            "predicted_share": None if ev.model_share is None else float(ev.model_share[i]),
+        })  # fmt: skip
     return rows
+
+
+def _band(ev: ModeEvidence) -> tuple[float, float]:
+    """Where a visible model mode should have been identified: the band, FREQ_TOL inside its
+    edges (the filter's roll-off); without a band, the range of the clear measured modes."""
+    if ev.band_hz is not None:
+        return ev.band_hz[0] * (1 + FREQ_TOL), ev.band_hz[1] * (1 - FREQ_TOL)
+    clear = ev.measured.frequency_hz[ev.measured.quality >= CLEAR_QUALITY]
+    return (float(clear.min()), float(clear.max())) if clear.size >= 2 else (np.inf, -np.inf)
+
+
+def _visible(ev: ModeEvidence) -> np.ndarray:
+    if ev.model_share is not None:
+        return np.asarray(ev.model_share) >= VISIBLE_SHARE
+    amp = np.max(np.abs(ev.model_shapes), axis=1) if np.size(ev.model_shapes) else np.zeros(0)
+    return amp >= 0.2 * (float(np.max(amp)) if amp.size else 0.0)
+
+
+def _pct(share: float | None) -> str:
+    return "" if share is None else f", {100 * share:.3g} % of the measured power"
+
+
+def mode_checks(ev: ModeEvidence) -> tuple[list[dict[str, Any]], list[str], list[str]]:
+    """The mode rows, the reasons for suspect and the notes (see the module docstring)."""
+    rows = mode_table(ev)
+    reasons: list[str] = []
+    notes: list[str] = []
+    unseen = [r for r in rows if r["pairing"] == "not measured"]
+    visible_unseen = [r for r in unseen if r["visible"]]
+    seen: list[float] = []  # clear measured modes judged so far, best quality first
+    measured = [(j, r) for j, r in enumerate(rows) if r["pairing"] != "not measured"]
+    for j, r in sorted(measured, key=lambda jr: -jr[1]["quality"]):
+        if r["quality"] < CLEAR_QUALITY or any(
+            abs(r["measured_hz"] / f - 1.0) <= FREQ_TOL for f in seen
+        ):
+            continue  # unclear, or a near-duplicate of a clearer measured mode
+        seen.append(r["measured_hz"])
+        if r["pairing"] == "paired":
+            continue
+        what = f"measured mode {j + 1} at {r['measured_hz']:.4g} Hz"
+        if r["model_mode"] >= 1:
+            near = (f"nearest model mode {r['model_mode']} at {r['model_hz']:.4g} Hz, "
+                    f"{r['error_pct']:+.1f} %, MAC {r['mac']:.2f}")  # fmt: skip
+        else:
+            near = "no model mode paired"
+        share = r["power_share"]
+        if share is not None and share >= UNMODELLED_SHARE:
+            reasons.append(f"{what} has no partner in the model ({near}{_pct(share)}): the model "
+                           "misses a mode that carries much of the response")  # fmt: skip
+        elif visible_unseen:
+            o = min(visible_unseen, key=lambda u: abs(np.log(u["model_hz"] / r["measured_hz"])))
+            reasons.append(f"{what} has no partner in the model ({near}) while model mode "
+                           f"{o['model_mode']} at {o['model_hz']:.4g} Hz, predicted visible, was "
+                           "not measured: a mode is probably misplaced")  # fmt: skip
+        else:
+            notes.append(f"{what} is unmodelled: no model mode matches it ({near}"
+                         f"{_pct(share)}); the model has no such mode (torsion, out-of-plane, "
+                         "a sensor's mount?)")  # fmt: skip
+    for o in unseen:
+        share = o["predicted_share"]
+        amount = "" if share is None else f" ({100 * share:.3g} % of the simulated response)"
+        if o["visible"]:
+            reasons.append(f"model mode {o['model_mode']} at {o['model_hz']:.4g} Hz is predicted "
+                           f"visible at these sensors{amount} but was not measured")  # fmt: skip
+        else:
+            notes.append(f"model mode {o['model_mode']} at {o['model_hz']:.4g} Hz was not "
+                         f"measured; the model predicts it invisible here{amount}")  # fmt: skip
+    return rows, reasons, notes
 
 
 def judge(
@@ -81,44 +210,22 @@ def judge(
     waveform: bool,
     at_bound: Sequence[str],
     noise_floor: float | None,
-    measured: MeasuredModes | None,
-    model_freq_hz: np.ndarray | None,
-    model_shapes: np.ndarray | None,
+    modes: ModeEvidence | None,
     ok: bool = True,
+    basins: Sequence[str] = (),
 ) -> Verdict:
     """The verdict of a finished fit (see the module docstring); ``waveform``: the metric
-    compares waveforms (the only objective the noise floor bounds)."""
+    compares waveforms (the only objective the noise floor bounds); ``basins``: the reasons
+    of calibration.basins (another basin fits as well)."""
     reasons: list[str] = []
     if not ok:
         reasons.append("the fit did not finish with a valid simulation")
     rows: list[dict[str, Any]] = []
-    if measured is not None and measured.frequency_hz.size and model_freq_hz is not None:
-        rows = mode_table(measured, model_freq_hz, model_shapes)
-        seen: list[float] = []  # clear modes judged so far, best quality first
-        for j in sorted(range(len(rows)), key=lambda i: -rows[i]["quality"]):
-            r = rows[j]
-            if r["quality"] < CLEAR_QUALITY or any(
-                abs(r["measured_hz"] / f - 1.0) <= FREQ_TOL for f in seen
-            ):
-                continue  # unclear, or a near-duplicate of a clearer measured mode
-            seen.append(r["measured_hz"])
-            if r["model_mode"] < 1:
-                reasons.append(
-                    f"measured mode {j + 1} at {r['measured_hz']:.4g} Hz has no model mode "
-                    "near it (the model has fewer modes than the logs show)"
-                )
-            elif abs(r["error_pct"]) > 100 * FREQ_TOL:
-                reasons.append(
-                    f"measured mode {j + 1} at {r['measured_hz']:.4g} Hz has no model mode "
-                    f"near it (nearest paired: {r['model_hz']:.4g} Hz, {r['error_pct']:+.1f} %)"
-                )
-            elif r["mac"] < MAC_MIN:
-                reasons.append(
-                    f"measured mode {j + 1} at {r['measured_hz']:.4g} Hz pairs with model mode "
-                    f"{r['model_mode']} ({r['model_hz']:.4g} Hz) but their shapes differ "
-                    f"(MAC {r['mac']:.2f} < {MAC_MIN})"
-                )
-        reasons += _unmatched_model_modes(measured, model_freq_hz, model_shapes)
+    notes: list[str] = []
+    if modes is not None and modes.measured.frequency_hz.size:
+        rows, why, notes = mode_checks(modes)
+        reasons += why
+    reasons += list(basins)
     floor = noise_floor
     if floor is not None and waveform and objective > FAR * floor + FLOOR_MARGIN:
         reasons.append(
@@ -131,26 +238,5 @@ def judge(
                 f"parameter {name} sits at a bound of its range and the objective "
                 f"{objective:.4g} is above the noise floor: the truth may lie outside the bounds"
             )
-    return Verdict("suspect" if reasons else "good", tuple(reasons), floor, tuple(rows))
-
-
-def _unmatched_model_modes(
-    measured: MeasuredModes, model_freq_hz: np.ndarray, model_shapes: np.ndarray
-) -> list[str]:
-    """Model modes well inside the identified range that no measured mode is near."""
-    clear = measured.frequency_hz[measured.quality >= CLEAR_QUALITY]
-    if clear.size < 2:
-        return []
-    lo, hi = float(clear.min()), float(clear.max())
-    out = []
-    amp = np.max(np.abs(model_shapes), axis=1)
-    ref = float(np.max(amp)) if amp.size else 0.0
-    for i, f in enumerate(model_freq_hz):
-        if not lo < f < hi or amp[i] < 0.2 * ref:
-            continue
-        if np.min(np.abs(measured.frequency_hz / f - 1.0)) > FREQ_TOL:
-            out.append(
-                f"model mode {i + 1} at {f:.4g} Hz lies between identified modes but none "
-                "was measured near it"
-            )
-    return out
+    return Verdict("suspect" if reasons else "good", tuple(reasons), floor, tuple(rows),
+                   tuple(notes))  # fmt: skip

@@ -4,6 +4,7 @@ summary table (model, data, optimizer, evaluations, times) and the verdict."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from ..rundir_schema import FIT_JSON
 from . import format as fm
@@ -200,21 +201,32 @@ def add_verdict(b: Builder, run: RunData) -> None:
         floor = v.get("noise_floor")
         extra = f" (noise floor of the objective {fm.fmt_num(floor)})" if floor else ""
         b.add(fm.Para(f"Verdict: good — no check found a sign of a wrong fit{extra}."))
+    for note in v.get("notes") or ():
+        b.add(fm.Para(f"Checked: {note}."))
     modes = v.get("modes") or []
     if modes:
         rows, flagged = [], set()
         for i, m in enumerate(modes):
-            rows.append((str(i + 1), fm.fmt_num(m["measured_hz"]),
-                         fm.fmt_num(100 * m["damping_ratio"], 3), fm.fmt_num(m["quality"], 3),
-                         str(m["model_mode"]), fm.fmt_num(m["model_hz"]),
-                         fm.fmt_pct(m["error_pct"]), fm.fmt_num(m["mac"], 3)))  # fmt: skip
-            if abs(m["error_pct"]) > 3 or m["mac"] < 0.6:
+            share = _pct_or_none(m.get("power_share", m.get("predicted_share")))
+            rows.append((m.get("pairing", "paired"), fm.fmt_num(m.get("measured_hz")),
+                         fm.fmt_num(_pct_or_none(m.get("damping_ratio")), 3),
+                         fm.fmt_num(m.get("quality"), 3), str(m.get("model_mode") or "–"),
+                         fm.fmt_num(m.get("model_hz")), fm.fmt_pct(m.get("error_pct")),
+                         fm.fmt_num(m.get("mac"), 3), fm.fmt_num(share, 3)))  # fmt: skip
+            if m.get("pairing", "paired") != "paired":
                 flagged.add(i)
         b.add(fm.Table(
-            ("measured mode", "f (Hz)", "ζ (%)", "quality", "model mode", "f model (Hz)",
-             "frequency error", "MAC"),
-            tuple(rows), "rrrrrrrr",
-            "Measured vs model modes: modes identified in the logs, each paired with a model "
-            "mode by MAC and frequency (after the fit).",
+            ("pairing", "measured f (Hz)", "ζ (%)", "quality", "model mode", "model f (Hz)",
+             "frequency error", "MAC", "power share (%)"),
+            tuple(rows), "lrrrrrrrr",
+            "Measured vs model modes: each measured mode paired with a model mode where "
+            "frequency and MAC say they belong together (after the fit); unmodelled: a measured "
+            "mode the model does not have; not measured: a model mode in the band the logs do "
+            "not show. Power share: of the measured power (measured modes) or of the model's "
+            "simulated response (model modes).",
             frozenset(flagged),
         ))  # fmt: skip
+
+
+def _pct_or_none(v: Any) -> float | None:
+    return None if v is None else 100.0 * float(v)

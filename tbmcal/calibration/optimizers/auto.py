@@ -129,7 +129,7 @@ class GlobalRefine(Optimizer):
                 with _limit(tr, max(share, 0)):
                     run = hj.run(tr, s, checkpoint=checkpoint)
                 phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": run.fun,
-                               "status": run.status})  # fmt: skip
+                               "x": run.x.tolist(), "status": run.status})  # fmt: skip
                 if run.status == STATUS_CALLBACK:
                     raise StopRequested
                 if best_run is None or run.fun < best_run.fun:

@@ -26,12 +26,15 @@ is recorded in ``info["phases"]`` with its objective, evaluations and point.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ...exceptions import TbmcalWarning
+from ..objective import PENALTY
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
 from .auto import GlobalRefine, GlobalRefineOptions, _limit
 from .base import BudgetExhausted, IterationState, Optimizer, StopRequested, Tracker
@@ -118,7 +121,15 @@ class Staged(Optimizer):
             ]  # fmt: skip
             phases.append({"phase": name, "nfev": r1.nfev, "fun": r1.fun, "x": r1.x.tolist(),
                            "objective": name})  # fmt: skip
-            c = self._candidates(np.array(rec.X), np.array(rec.F))
+            F_all = np.array(rec.F)
+            if F_all.size and not np.any(np.isfinite(F_all) & (F_all < PENALTY)):
+                warnings.warn(
+                    f"the '{name}' stand-in stage failed on all {F_all.size} of its evaluations "
+                    "(no candidate from it): the search relies on the other stages",
+                    TbmcalWarning,
+                    stacklevel=2,
+                )
+            c = self._candidates(np.array(rec.X), F_all)
             pool_x += list(c)
             pool_f += list(range(len(c)))  # rank within its own stand-in
             smooth_nfev += r1.nfev
@@ -169,8 +180,8 @@ class Staged(Optimizer):
         return tr.result(status, message, self.name, phases=phases, smooth_nfev=smooth_nfev)
 
     def _candidates(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """The best distinct points of one smooth search (finite objective only)."""
-        order = [i for i in np.argsort(F, kind="stable") if np.isfinite(F[i])]
+        """The best distinct points of one smooth search (valid evaluations only)."""
+        order = [i for i in np.argsort(F, kind="stable") if np.isfinite(F[i]) and F[i] < PENALTY]
         return self._distinct([X[i] for i in order], self.n_candidates, X.shape[1])
 
     def _distinct(self, points: list, limit: int, dim: int | None = None) -> np.ndarray:

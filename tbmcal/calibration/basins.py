@@ -1,0 +1,167 @@
+"""Global confidence: the other basins a search found, and what they leave undetermined.
+
+Laplace (and MCMC started there) intervals are local: they cannot see a second basin. But a
+multi-start search visits several (``auto``: each Hooke-Jeeves start; the staged strategy: each
+local run from a stand-in's candidate), and their end points are kept in the result's phases.
+
+A candidate end point c is a **rival** of the best point b when
+
+- it lies in another basin: some free parameter differs from b by more than
+  max(``SEPARATION_SIGMAS`` × its local standard error, ``MIN_SEPARATION``) in the unit cube;
+- it fits within what the noise allows: β (‖r_c‖² − ‖r_b‖²) ≤ χ²_{n, 0.95}, β = m_eff / (m s²)
+  the precision of the Laplace noise model (uncertainty.laplace; s² = ‖r_b‖²/(m − n)), n the
+  number of free parameters: c lies inside b's 95 % likelihood-ratio region (Wilks, "The
+  large-sample distribution of the likelihood ratio for testing composite hypotheses", 1938).
+
+The parameters that differ between a rival and the best are **not determined** by the data:
+their intervals are widened to cover every rival's value and flagged ``basins``, and the verdict
+is suspect, naming them. Only where no rival exists is the basin unique and the local interval
+the answer.
+
+**Model form.** The staged strategy also ends on the *identified modes* alone (the ``modal``
+stand-in, which weighs the data by its resonances, not by its phase). Where the model's form is
+right both estimates agree within the local interval. Where they do not, the difference is the
+model-form error of the parameter, and its interval is widened to cover the modal estimate and
+flagged ``model_form`` (conditional on the model: another model may move it further).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.stats import chi2
+
+from .uncertainty import Uncertainty
+
+SEPARATION_SIGMAS = 3.0
+MIN_SEPARATION = 0.02
+#: at most this many candidates get their residuals evaluated (the lowest objectives first)
+MAX_CANDIDATES = 6
+LEVEL = 0.95
+
+
+@dataclass(frozen=True)
+class Rival:
+    """A candidate end point in another basin that fits within the noise of the best."""
+
+    x: np.ndarray  # unit cube
+    objective: float
+    statistic: float  # β ΔSSR, against chi2.ppf(LEVEL, n)
+    differs: tuple[str, ...]
+
+
+def end_points(phases: Sequence[Mapping[str, Any]], stand_in: str | None = None) -> list:
+    """(x, objective) of each search phase that records its end point on the target
+    (stand_in None) or on the named smooth stand-in."""
+    out = []
+    for p in phases:
+        if "x" not in p or p.get("objective", "target") != (stand_in or "target"):
+            continue
+        out.append((np.asarray(p["x"], dtype=float), float(p.get("fun", np.inf))))
+    return out
+
+
+def _separated(a: np.ndarray, b: np.ndarray, unit_std: np.ndarray) -> np.ndarray:
+    tol = np.maximum(SEPARATION_SIGMAS * np.nan_to_num(unit_std, nan=0.0), MIN_SEPARATION)
+    return np.abs(a - b) > tol
+
+
+def find_rivals(
+    unc: Uncertainty,
+    x_best: np.ndarray,
+    r_best: np.ndarray,
+    f_best: float,
+    candidates: Sequence[tuple[np.ndarray, float]],
+    residuals_batch: Callable[[np.ndarray], np.ndarray],
+) -> list[Rival]:
+    """The rivals among the candidates (see the module docstring)."""
+    x_best = np.asarray(x_best, dtype=float)
+    pool: list[tuple[np.ndarray, float]] = []
+    for x, f in sorted(candidates, key=lambda c: c[1]):
+        if not np.isfinite(f) or not _separated(x, x_best, unc.unit_std).any():
+            continue
+        if any(not _separated(x, y, unc.unit_std).any() for y, _ in pool):
+            continue  # the same end point as one taken (two runs into one basin)
+        pool.append((x, f))
+        if len(pool) == MAX_CANDIDATES:
+            break
+    if not pool:
+        return []
+    n = len(unc.names)
+    m = unc.n_residuals
+    s2 = max(float(unc.noise_std) ** 2, 1e-300)
+    beta = unc.n_effective / max(m, 1) / s2
+    limit = float(chi2.ppf(LEVEL, n))
+    ssr_best = float(r_best @ r_best)
+    R = np.atleast_2d(residuals_batch(np.array([x for x, _ in pool])))
+    out = []
+    for (x, f), r in zip(pool, R, strict=True):
+        if r.shape != r_best.shape or not np.all(np.isfinite(r)):
+            continue
+        stat = beta * (float(r @ r) - ssr_best)
+        if stat <= limit:
+            names = tuple(nm for nm, d in zip(unc.names, _separated(x, x_best, unc.unit_std),
+                                               strict=True) if d)  # fmt: skip
+            out.append(Rival(x, f, stat, names))
+    return out
+
+
+def cover(
+    unc: Uncertainty,
+    points: Sequence[np.ndarray],
+    from_unit: Callable[[np.ndarray], np.ndarray],
+    names: Sequence[Sequence[str]],
+    *,
+    undetermined: bool,
+) -> Uncertainty:
+    """unc with each listed parameter's interval widened to cover its value at the matching
+    point (unit cube); undetermined: flag those parameters as not determined (std NaN)."""
+    lower, upper, std = unc.lower.copy(), unc.upper.copy(), unc.std.copy()
+    und = list(unc.undetermined)
+    for x, which in zip(points, names, strict=True):
+        v = np.asarray(from_unit(np.asarray(x, dtype=float)), dtype=float).reshape(-1)
+        for nm in which:
+            j = unc.names.index(nm)
+            lower[j], upper[j] = min(lower[j], v[j]), max(upper[j], v[j])
+            if undetermined:
+                und[j], std[j] = True, np.nan
+    return unc.replace(lower=lower, upper=upper, std=std, undetermined=tuple(und))
+
+
+def rival_reasons(
+    rivals: Sequence[Rival],
+    names: Sequence[str],
+    from_unit: Callable[[np.ndarray], np.ndarray],
+    x_best: np.ndarray,
+    f_best: float,
+) -> list[str]:
+    """The verdict's reason for each rival: the parameters it moves, best vs rival."""
+    vb = np.asarray(from_unit(np.asarray(x_best, dtype=float)), dtype=float).reshape(-1)
+    out = []
+    for rv in rivals:
+        v = np.asarray(from_unit(rv.x), dtype=float).reshape(-1)
+        diffs = ", ".join(
+            f"{nm} {v[names.index(nm)]:.4g} against {vb[names.index(nm)]:.4g}" for nm in rv.differs
+        )
+        out.append(
+            f"another basin fits as well (objective {rv.objective:.4g} against {f_best:.4g}, "
+            f"within what the noise allows): {diffs}; {', '.join(rv.differs)} "
+            f"{'is' if len(rv.differs) == 1 else 'are'} not determined by these data"
+        )
+    return out
+
+
+def model_form_gap(unc: Uncertainty, x_best: np.ndarray, x_modal: np.ndarray) -> tuple[str, ...]:
+    """The determined parameters whose estimate on the identified modes alone (x_modal) lies
+    outside their local interval around x_best: their model-form error shows."""
+    out = []
+    for j, nm in enumerate(unc.names):
+        if unc.undetermined[j]:
+            continue
+        half = 1.96 * float(np.nan_to_num(unc.unit_std[j], nan=0.0))
+        if abs(float(x_modal[j]) - float(x_best[j])) > max(half, 1e-9):
+            out.append(nm)
+    return tuple(out)

@@ -1,0 +1,76 @@
+"""Global confidence (tbmcal.calibration.basins): a second basin within the noise leaves the
+parameters it moves undetermined, with intervals covering both; one outside the noise does
+not. Residuals here are analytic: two minima in x0, one in x1."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tbmcal.calibration import basins
+from tbmcal.calibration.identifiability import jacobian
+from tbmcal.calibration.uncertainty import laplace
+
+RNG = np.random.default_rng(5)
+NOISE = 0.05 * RNG.standard_normal(200)
+T = np.linspace(0.0, 1.0, 200)
+
+
+def _residuals(depth: float):
+    """r(x) (200,): a double well in x0 (minima at 0.25 and 0.75; the second one ``depth``
+    higher), a single well in x1, plus fixed noise."""
+
+    def r(X: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(X)
+        a = (X[:, :1] - 0.25) * (X[:, :1] - 0.75) * 8.0
+        lift = depth * np.clip((X[:, :1] - 0.5) * 4.0, 0.0, 1.0)
+        return a * np.sin(7 * T) + (X[:, 1:2] - 0.5) * np.cos(3 * T) + lift + NOISE
+
+    return r
+
+
+def _setup(depth: float):
+    r = _residuals(depth)
+    best = np.array([0.25, 0.5])
+    J = jacobian(r, best, step=1e-4)
+    unc = laplace(("a", "b"), best, J, r(best)[0], lambda x: np.asarray(x) * 10.0)
+    return r, best, unc
+
+
+def test_a_rival_within_the_noise_makes_what_it_moves_undetermined():
+    r, best, unc = _setup(depth=0.0)
+    rival_x = np.array([0.75, 0.5])
+    cands = [(best + 1e-4, 0.0), (rival_x, 0.0)]  # the first: the best basin again
+    found = basins.find_rivals(unc, best, r(best)[0], 0.0, cands, r)
+    assert len(found) == 1 and found[0].differs == ("a",)
+    u = basins.cover(unc, [found[0].x], lambda x: np.asarray(x) * 10.0, [found[0].differs],
+                     undetermined=True)  # fmt: skip
+    assert u.undetermined == (True, False)
+    assert u.lower[0] <= 2.5 and u.upper[0] >= 7.5  # covers both basins (SI: × 10)
+    assert u.lower[1] == unc.lower[1] and u.upper[1] == unc.upper[1]
+    why = basins.rival_reasons(found, ["a", "b"], lambda x: np.asarray(x) * 10.0, best, 0.0)
+    assert "a is not determined" in why[0] and "7.5 against 2.5" in why[0]
+
+
+def test_a_basin_far_above_the_noise_is_no_rival():
+    r, best, unc = _setup(depth=0.5)
+    found = basins.find_rivals(unc, best, r(best)[0], 0.0, [(np.array([0.75, 0.5]), 1.0)], r)
+    assert found == []
+
+
+@pytest.mark.parametrize("phases, stand_in, n", [
+    ([{"phase": "hooke-jeeves[0]", "x": [0.1], "fun": 1.0}, {"phase": "sobol", "fun": 2.0}],
+     None, 1),
+    ([{"phase": "modal", "x": [0.1], "fun": 1.0, "objective": "modal"}], None, 0),
+    ([{"phase": "modal", "x": [0.1], "fun": 1.0, "objective": "modal"}], "modal", 1),
+])  # fmt: skip
+def test_end_points_are_read_from_the_phases(phases, stand_in, n):
+    assert len(basins.end_points(phases, stand_in)) == n
+
+
+def test_laplace_leaves_constant_residuals_out_of_the_noise():
+    """An unpaired mode's fixed residual (zero Jacobian row) does not inflate the noise."""
+    J = np.vstack([np.eye(2), np.eye(2), np.zeros((1, 2))])
+    r = np.array([0.01, -0.01, 0.01, -0.01, 0.69])
+    u = laplace(("a", "b"), np.array([0.5, 0.5]), J, r, lambda x: np.asarray(x))
+    assert u.noise_std == pytest.approx(np.sqrt(4e-4 / 2))
