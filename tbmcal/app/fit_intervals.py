@@ -171,11 +171,13 @@ def global_confidence(
     f_best: float,
     phases: list[dict[str, Any]],
     residuals_batch: Callable[[np.ndarray], np.ndarray],
+    modal: Any = None,
 ) -> tuple[Uncertainty, list[str]]:
     """The local intervals ``unc`` made global (calibration.basins): parameters tied to an
     undetermined one, or moved by another basin that fits within the noise, are not determined
-    (their intervals cover both); a modal estimate outside the local interval widens it (model
-    form). Returns the intervals and the verdict's reasons."""
+    (their intervals cover both); the estimate on the identified modes alone (``modal``: the
+    staged strategy's modal stand-in problem), where it lies outside the local interval, widens
+    it (model form). Returns the intervals and the verdict's reasons."""
     space = problem.space
     names = list(unc.names)
     warns = list(unc.warnings)
@@ -205,9 +207,8 @@ def global_confidence(
     if rivals:
         unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
                            [rv.differs for rv in rivals], undetermined=True)  # fmt: skip
-    modal = basins.end_points(phases, stand_in="modal")
-    if modal:
-        xm = np.clip(modal[0][0], 0.0, 1.0)
+    if modal is not None:
+        xm = _modal_estimate(modal, x)
         gap = [nm for nm in basins.model_form_gap(unc, x, xm) if _moves_modes(problem, x, xm, nm)]
         if gap:
             unc = basins.cover(unc, [xm], space.from_unit, [gap], undetermined=False)
@@ -225,6 +226,20 @@ def global_confidence(
              "parameters": dict(zip(names, map(float, space.from_unit(rv.x)), strict=True)),
              "differs": list(rv.differs)} for rv in rivals]})  # fmt: skip
     return unc.replace(warnings=tuple(warns)), reasons
+
+
+#: least-squares evaluations of the modal stand-in from the best point (cheap: no simulation)
+MODAL_POLISH_EVALS = 40
+
+
+def _modal_estimate(modal: Any, x: np.ndarray) -> np.ndarray:
+    """The optimum of the identified modes alone in the best point's basin: bounded least
+    squares on the modal stand-in started at x (unit cube)."""
+    from ..calibration.optimizers.least_squares import LeastSquares
+
+    n = int(np.size(x))
+    r = LeastSquares(max_evals=MODAL_POLISH_EVALS * (n + 1)).minimize(modal, x0=np.asarray(x))
+    return np.clip(np.asarray(r.x, dtype=float), 0.0, 1.0)
 
 
 def _moves_modes(problem: Problem, x: np.ndarray, xm: np.ndarray, name: str) -> bool:

@@ -386,9 +386,11 @@ def _summarise(
         unc = intervals(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
                         run_dir, finished=status == "ok")  # fmt: skip
         phases = (result.info.get("phases") or []) if result is not None else []
+        modal = opt.smooth.get("modal") if isinstance(opt, Staged) else None
         unc, rival_reasons = global_confidence(
-            problem, unc, ident, x_best, after.residuals, after.objective, phases, residuals_batch
-        )
+            problem, unc, ident, x_best, after.residuals, after.objective, phases,
+            residuals_batch, modal,
+        )  # fmt: skip
     values = space.values(x_best)
     params: dict[str, ParameterRecord] = {}
     for p in space.names:

@@ -7,7 +7,10 @@ local run from a stand-in's candidate), and their end points are kept in the res
 A candidate end point c is a **rival** of the best point b when
 
 - it lies in another basin: some free parameter differs from b by more than
-  max(``SEPARATION_SIGMAS`` × its local standard error, ``MIN_SEPARATION``) in the unit cube;
+  max(``MARGIN`` × sqrt(χ²_{n, 0.95}) × its local standard error, ``MIN_SEPARATION``) in the
+  unit cube. Inside one quadratic basin no point of the 95 % region below lies that far (the
+  region's extent along parameter j is sqrt(χ²_{n, 0.95}) σ_j), so a point both that far and
+  that good is in another basin (or on a valley the local interval does not describe);
 - it fits within what the noise allows: β (‖r_c‖² − ‖r_b‖²) ≤ χ²_{n, 0.95}, β = m_eff / (m s²)
   the precision of the Laplace noise model (uncertainty.laplace; s² = ‖r_b‖²/(m − n)), n the
   number of free parameters: c lies inside b's 95 % likelihood-ratio region (Wilks, "The
@@ -18,11 +21,13 @@ their intervals are widened to cover every rival's value and flagged ``basins``,
 is suspect, naming them. Only where no rival exists is the basin unique and the local interval
 the answer.
 
-**Model form.** The staged strategy also ends on the *identified modes* alone (the ``modal``
-stand-in, which weighs the data by its resonances, not by its phase). Where the model's form is
-right both estimates agree within the local interval. Where they do not, the difference is the
-model-form error of the parameter, and its interval is widened to cover the modal estimate and
-flagged ``model_form`` (conditional on the model: another model may move it further).
+**Model form.** The staged strategy also fits the *identified modes* alone (the ``modal``
+stand-in, which weighs the data by its resonances, not by its phase); polished from the best
+point, it gives that basin's modal estimate. Where the model's form is right both estimates
+agree within the local interval. Where they do not, the difference is the model-form error of
+the parameter, and its interval is widened to cover the modal estimate and flagged
+``model_form`` (conditional on the model: another model may move it further). Only parameters
+that move the model's modes take part (a load scale or a damping ratio does not).
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from scipy.stats import chi2
 
 from .uncertainty import Uncertainty
 
-SEPARATION_SIGMAS = 3.0
+MARGIN = 1.2
 MIN_SEPARATION = 0.02
 #: at most this many candidates get their residuals evaluated (the lowest objectives first)
 MAX_CANDIDATES = 6
@@ -53,19 +58,19 @@ class Rival:
     differs: tuple[str, ...]
 
 
-def end_points(phases: Sequence[Mapping[str, Any]], stand_in: str | None = None) -> list:
-    """(x, objective) of each search phase that records its end point on the target
-    (stand_in None) or on the named smooth stand-in."""
+def end_points(phases: Sequence[Mapping[str, Any]]) -> list:
+    """(x, objective) of each search phase that records its end point on the target."""
     out = []
     for p in phases:
-        if "x" not in p or p.get("objective", "target") != (stand_in or "target"):
+        if "x" not in p or p.get("objective", "target") != "target":
             continue
         out.append((np.asarray(p["x"], dtype=float), float(p.get("fun", np.inf))))
     return out
 
 
 def _separated(a: np.ndarray, b: np.ndarray, unit_std: np.ndarray) -> np.ndarray:
-    tol = np.maximum(SEPARATION_SIGMAS * np.nan_to_num(unit_std, nan=0.0), MIN_SEPARATION)
+    sigmas = MARGIN * np.sqrt(chi2.ppf(LEVEL, unit_std.size))
+    tol = np.maximum(sigmas * np.nan_to_num(unit_std, nan=0.0), MIN_SEPARATION)
     return np.abs(a - b) > tol
 
 

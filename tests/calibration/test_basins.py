@@ -58,14 +58,12 @@ def test_a_basin_far_above_the_noise_is_no_rival():
     assert found == []
 
 
-@pytest.mark.parametrize("phases, stand_in, n", [
-    ([{"phase": "hooke-jeeves[0]", "x": [0.1], "fun": 1.0}, {"phase": "sobol", "fun": 2.0}],
-     None, 1),
-    ([{"phase": "modal", "x": [0.1], "fun": 1.0, "objective": "modal"}], None, 0),
-    ([{"phase": "modal", "x": [0.1], "fun": 1.0, "objective": "modal"}], "modal", 1),
+@pytest.mark.parametrize("phases, n", [
+    ([{"phase": "hooke-jeeves[0]", "x": [0.1], "fun": 1.0}, {"phase": "sobol", "fun": 2.0}], 1),
+    ([{"phase": "modal", "x": [0.1], "fun": 1.0, "objective": "modal"}], 0),
 ])  # fmt: skip
-def test_end_points_are_read_from_the_phases(phases, stand_in, n):
-    assert len(basins.end_points(phases, stand_in)) == n
+def test_end_points_are_read_from_the_phases(phases, n):
+    assert len(basins.end_points(phases)) == n
 
 
 def test_laplace_leaves_constant_residuals_out_of_the_noise():
