@@ -164,6 +164,7 @@ def mode_checks(ev: ModeEvidence) -> tuple[list[dict[str, Any]], list[str], list
     unseen = [r for r in rows if r["pairing"] == "not measured"]
     visible_unseen = [r for r in unseen if r["visible"]]
     seen: list[float] = []  # clear measured modes judged so far, best quality first
+    cited: set[int] = set()  # model modes a reason names already
     measured = [(j, r) for j, r in enumerate(rows) if r["pairing"] != "not measured"]
     for j, r in sorted(measured, key=lambda jr: -jr[1]["quality"]):
         if r["quality"] < CLEAR_QUALITY or any(
@@ -185,6 +186,7 @@ def mode_checks(ev: ModeEvidence) -> tuple[list[dict[str, Any]], list[str], list
                            "misses a mode that carries much of the response")  # fmt: skip
         elif visible_unseen:
             o = min(visible_unseen, key=lambda u: abs(np.log(u["model_hz"] / r["measured_hz"])))
+            cited.add(o["model_mode"])
             reasons.append(f"{what} has no partner in the model ({near}) while model mode "
                            f"{o['model_mode']} at {o['model_hz']:.4g} Hz, predicted visible, was "
                            "not measured: a mode is probably misplaced")  # fmt: skip
@@ -195,10 +197,10 @@ def mode_checks(ev: ModeEvidence) -> tuple[list[dict[str, Any]], list[str], list
     for o in unseen:
         share = o["predicted_share"]
         amount = "" if share is None else f" ({100 * share:.3g} % of the simulated response)"
-        if o["visible"]:
+        if o["visible"] and o["model_mode"] not in cited:
             reasons.append(f"model mode {o['model_mode']} at {o['model_hz']:.4g} Hz is predicted "
                            f"visible at these sensors{amount} but was not measured")  # fmt: skip
-        else:
+        elif not o["visible"]:
             notes.append(f"model mode {o['model_mode']} at {o['model_hz']:.4g} Hz was not "
                          f"measured; the model predicts it invisible here{amount}")  # fmt: skip
     return rows, reasons, notes
