@@ -13,6 +13,7 @@ tbmcal._lock). An interruption (Ctrl-C, SIGTERM on the command line) writes fit.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 import warnings
@@ -391,6 +392,12 @@ def _summarise(
             problem, unc, ident, x_best, after.residuals, after.objective, phases,
             residuals_batch, modal,
         )  # fmt: skip
+        und = [n for n, u in zip(unc.names, unc.undetermined, strict=True) if u]
+        ident = dataclasses.replace(  # what the data determine, globally
+            ident,
+            determined=tuple(n for n in ident.names if n not in und),
+            undetermined=tuple(n for n in ident.names if n in und),
+        )
     values = space.values(x_best)
     params: dict[str, ParameterRecord] = {}
     for p in space.names:
@@ -405,9 +412,7 @@ def _summarise(
         }
         if ident is not None and p in ident.names:
             params[p]["at_bound"] = p in ident.at_bound
-            params[p]["determined"] = p in ident.determined and not (
-                unc is not None and unc.undetermined[unc.names.index(p)]
-            )
+            params[p]["determined"] = p in ident.determined
         if unc is not None and p in unc.names:
             params[p].update(cast(ParameterRecord, unc.parameter(p)))
     errors = error_table(problem, before, after)
