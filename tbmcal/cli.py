@@ -8,7 +8,8 @@ import json
 import os
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from . import __version__
 from ._io import json_default
@@ -171,7 +172,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILED if exc.errno in _RUN_ERRNOS else EXIT_INPUT
     except Exception as exc:  # noqa: BLE001 - one place turns errors into exit codes
         from .app.commands import SimulationFailed
-        from .exceptions import TbmcalError
+        from .exceptions import ConfigError, TbmcalError
 
         if args.debug:
             raise
@@ -179,8 +180,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"tbmcal: {exc}", file=sys.stderr)
             return EXIT_FAILED
         if isinstance(exc, TbmcalError):
-            if getattr(exc, "key", None) == "--params" and getattr(args, "params", None):
-                exc = type(exc)(exc.message, key="--params", file=str(args.params))  # type: ignore[attr-defined]
+            if (
+                isinstance(exc, ConfigError)
+                and exc.key == "--params"
+                and getattr(args, "params", None)
+            ):
+                exc = ConfigError(exc.message, key="--params", file=str(args.params))
             print(f"tbmcal: error: {exc}", file=sys.stderr)
             return EXIT_INPUT
         if type(exc).__module__.split(".")[0] in ("sqlalchemy", "optuna"):
@@ -340,7 +345,7 @@ def _params(args) -> dict | None:
     return read_params(args.params) if getattr(args, "params", None) else None
 
 
-def _emit(args, payload: dict, text: str) -> None:
+def _emit(args, payload: Mapping[str, Any], text: str) -> None:
     if args.json:
         print(json.dumps(payload, indent=2, default=json_default))
     elif not args.quiet:
