@@ -574,7 +574,6 @@ class Seen:
         text = re.sub(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\+00:00", "<time>", text)
         for p in sorted({str(tmp), os.path.realpath(tmp)}, key=len, reverse=True):
             text = text.replace(p, "<tmp>")
-        text = re.sub(r"\d+(\.\d+)? s\b", "N s", text)
         return text if len(text) <= 200 else text[:197] + "..."
 
 
