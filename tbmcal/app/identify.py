@@ -69,11 +69,14 @@ def identify(
         )
     seg = slice(m.segment.start - m.simulation.start, m.segment.stop - m.simulation.start)
     y = m.bandpass(y, fs)[:, seg]
-    inputs = None
-    if u.size and not output_only:
-        inputs = m.bandpass(u, fs)[:, seg]  # the same filter keeps the input-output relation
+    # the same filter keeps the input-output relation; output-only, the measured excitation
+    # still tells forced lines and channel lags
+    excitation = m.bandpass(u, fs)[:, seg] if u.size else None
+    inputs = None if output_only else excitation
     try:
-        modes = identify_modes(y, fs, sensors=names, inputs=inputs, fmin=lo, fmax=hi)
+        modes = identify_modes(
+            y, fs, sensors=names, inputs=inputs, excitation=excitation, fmin=lo, fmax=hi
+        )
     except DataError as exc:
         raise exc.located(file=c.file) from None
     if write:

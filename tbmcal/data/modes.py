@@ -48,6 +48,7 @@ from scipy import linalg, signal
 from scipy.linalg import blas
 
 from ..exceptions import DataError
+from .signal import FilterSpec, estimate_lag
 
 MAX_SAMPLES = 200_000  # after decimation
 MAX_ROWS = 360  # rows of the block Hankel matrix (s × n_outputs; IO: 2s × (n_in + n_out))
@@ -55,6 +56,13 @@ MAX_ZETA = 0.2
 STAB_FREQ, STAB_ZETA, STAB_MAC = 0.01, 0.10, 0.95
 CLUSTER_TOL = 0.01
 DUP_FREQ, DUP_MAC = 0.05, 0.9
+ZETA_LINE = 0.002  # a forced line's damping: a sinusoid's correlation does not decay
+#: over the local median of the spectrum: the dominant line of an excitation (25 dB) or of the
+#: outputs (30 dB: a lightly damped mode's peak reaches 25 dB in a long record), a harmonic (20 dB)
+DOMINANT_RATIO, DOMINANT_RATIO_OUTPUTS, LINE_RATIO = 10**2.5, 1e3, 1e2
+COHERENCE_MIN = 0.5
+HARMONIC_TOL = 0.0025  # relative: a drive's harmonics wander by ~0.2 % from k × its line
+LAG_PHASE_DEG, LAG_MIN_CORR = 20.0, 0.5
 
 
 @dataclass(frozen=True)
@@ -67,6 +75,10 @@ class MeasuredModes:
     shapes: np.ndarray  # (m, n_sensors) real, max |value| = 1, largest component positive
     quality: np.ndarray  # (m,) in [0, 1]
     method: str  # "ssi-cov" or "po-moesp"
+    #: forced lines (not modes): {"frequency_hz", "damping_ratio", "quality", "reason"}
+    forced: tuple[dict, ...] = ()
+    #: what the caller should hear: channels not aligned, close pairs of poles
+    warnings: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return int(self.frequency_hz.size)
@@ -91,6 +103,7 @@ def identify_modes(
     *,
     sensors: Sequence[str],
     inputs: np.ndarray | None = None,
+    excitation: np.ndarray | None = None,
     fmin: float = 0.0,
     fmax: float | None = None,
     max_order: int | None = None,
@@ -99,8 +112,11 @@ def identify_modes(
     """Identify the modes in ``outputs`` (n_sensors, n) sampled at ``fs`` Hz.
 
     inputs: measured excitation (n_inputs, n) on the same time base, or None for output-only.
-    fmin/fmax: the band (Hz) of modes to report (default fmax 0.8 × Nyquist). max_order: the
-    largest state dimension tried (default: 2 × (n_sensors … ) enough for ~15 modes, see code).
+    excitation: a measured excitation that only serves to recognise forced lines and channel
+    lags (an output-only identification of a log that records its table or force; default:
+    ``inputs``). fmin/fmax: the band (Hz) of modes to report (default fmax 0.8 × Nyquist).
+    max_order: the largest state dimension tried (default: 2 × (n_sensors … ) enough for ~15
+    modes, see code).
     """
     y = np.atleast_2d(np.asarray(outputs, dtype=float))
     sensors = tuple(str(s) for s in sensors)
@@ -115,35 +131,59 @@ def identify_modes(
     if not 0 <= fmin < fmax:
         raise DataError(f"the band needs 0 <= fmin < fmax, got {fmin:g} .. {fmax:g} Hz", key="fmin")
     fmax = min(fmax, 0.999 * nyq)
-    u = None
-    if inputs is not None and np.size(inputs):
-        u = np.atleast_2d(np.asarray(inputs, dtype=float))
-        if u.shape[1] != y.shape[1]:
-            raise DataError(
-                f"inputs have {u.shape[1]} samples, outputs {y.shape[1]}", key="excitation"
-            )
-    if not (np.all(np.isfinite(y)) and (u is None or np.all(np.isfinite(u)))):
+    u = _samples(inputs, y.shape[1], "inputs")
+    ref = _samples(excitation, y.shape[1], "excitation")
+    ref = u if ref is None else ref
+    if not all(x is None or np.all(np.isfinite(x)) for x in (y, u, ref)):
         raise DataError("signals contain NaN or inf", key="sensors")
 
     # decimate (zero-phase FIR) while fmax stays below 0.4 × the new rate
     q = max(1, int(np.floor(fs / (2.5 * fmax))))
-    if q > 1:
-        y = _decimate(y, q)
-        u = None if u is None else _decimate(u, q)
+    y, u, ref = (None if x is None else _decimate(x, q)[:, :MAX_SAMPLES] for x in (y, u, ref))
+    assert y is not None
     fsd = fs / q
-    y, u = y[:, :MAX_SAMPLES], None if u is None else u[:, :MAX_SAMPLES]
+    band = (fmin, fmax)
+    modes, forced, notes, cand = _identify(y, u, ref, fsd, band, max_order, min_quality, q)
+    method = "ssi-cov" if u is None else "po-moesp"
+    shifted = _realigned(y, u, ref, fsd, band, cand, sensors, min_quality)
+    if shifted is not None:
+        y_al, u_al, ref_al, note = shifted
+        again = _identify(y_al, u_al, ref_al, fsd, band, max_order, min_quality, q)
+        if len(again[0]) > len(modes):  # the lags cost modes: keep the aligned identification
+            modes, forced, notes = again[0], again[1], [note(len(modes), len(again[0])), *again[2]]
+    if not modes:
+        empty = np.zeros(0)
+        return MeasuredModes(sensors, empty, empty, np.zeros((0, len(sensors))), empty, method,
+                             tuple(forced), tuple(notes))  # fmt: skip
+    f, z, shapes, qual = (np.array(v) for v in zip(*modes, strict=True))
+    return MeasuredModes(sensors, f, z, shapes, np.clip(qual, 0.0, 1.0), method, tuple(forced),
+                         tuple(notes))  # fmt: skip
+
+
+def _samples(x: np.ndarray | None, n: int, key: str) -> np.ndarray | None:
+    if x is None or not np.size(x):
+        return None
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    if x.shape[1] != n:
+        raise DataError(f"{key} have {x.shape[1]} samples, outputs {n}", key="excitation")
+    return x
+
+
+def _identify(y, u, ref, fs, band, max_order, min_quality, q) -> tuple:
+    """(modes, forced lines, warnings, candidates) of decimated signals at ``fs``: modes are
+    (f, ζ, real shape in the outputs' units, quality), candidates every group of stable poles
+    in the band (f, ζ, complex shape of the unit-RMS channels, quality) whatever its quality."""
     y = y - y.mean(axis=1, keepdims=True)
     ys = _rms(y)
     y = y / ys[:, None]
     if u is not None:
         u = u - u.mean(axis=1, keepdims=True)
         u = u / _rms(u)[:, None]
-
     p, n = y.shape
     max_order = int(max_order) if max_order else int(min(80, max(30, 8 * p)))
     max_order += max_order % 2
-    f_ref = max(fmin, fsd / 200.0)
-    s = max(int(np.ceil(fsd / (2.0 * f_ref))), int(np.ceil(max_order / p)) + 2)
+    f_ref = max(band[0], fs / 200.0)
+    s = max(int(np.ceil(fs / (2.0 * f_ref))), int(np.ceil(max_order / p)) + 2)
     width = p if u is None else 2 * (p + u.shape[0])  # matrix rows per block row
     s = max(2, min(s, max(MAX_ROWS // width, int(np.ceil(max_order / p)) + 2)))
     if n < 4 * s + 10:
@@ -151,22 +191,20 @@ def identify_modes(
             f"{n} samples (after decimation by {q}) are too few for a Hankel depth of {s}",
             key="measurement.segment",
         )
-    if u is None:
-        U, S = _ssi_cov(y, s)
-        method = "ssi-cov"
-    else:
-        U, S = _po_moesp(u, y, s)
-        method = "po-moesp"
+    U, S = _ssi_cov(y, s) if u is None else _po_moesp(u, y, s)
     max_order = min(max_order, U.shape[1] - p, S.size)
     orders = list(range(2, max_order + 1, 2))
-    poles = [_poles(U, S, p, nn, fsd) for nn in orders]
-    modes = _select(poles, orders, fmin, fmax, min_quality)
-    if not modes:
-        empty = np.zeros(0)
-        return MeasuredModes(sensors, empty, empty, np.zeros((0, p)), empty, method)
-    f, z, phi, qual = (np.array(v) for v in zip(*modes, strict=True))
-    shapes = np.array([_real_shape(ph * ys) for ph in phi])
-    return MeasuredModes(sensors, f, z, shapes, np.clip(qual, 0.0, 1.0), method)
+    poles = [_poles(U, S, p, nn, fs) for nn in orders]
+    cand = _candidates(poles, orders, band)
+    kept = [c for c in cand if c[3] >= min_quality]
+    lines = forced_lines(y, ref, fs, [(c[0], c[1]) for c in kept])
+    forced = [
+        {"frequency_hz": c[0], "damping_ratio": c[1], "quality": min(c[3], 1.0), "reason": why}
+        for c, why in zip(kept, lines, strict=True)
+        if why
+    ]
+    modes, notes = _distinct([c for c, why in zip(kept, lines, strict=True) if not why])
+    return [(f, z, _real_shape(ph * ys), qual) for f, z, ph, qual in modes], forced, notes, cand
 
 
 # -- realisations --------------------------------------------------------------------------------
@@ -179,7 +217,7 @@ def _rms(x: np.ndarray) -> np.ndarray:
 
 def _decimate(x: np.ndarray, q: int) -> np.ndarray:
     # one FIR stage (order 20·q, Hamming window), centred: no phase shift
-    return signal.decimate(x, q, ftype="fir", axis=1, zero_phase=True)
+    return signal.decimate(x, q, ftype="fir", axis=1, zero_phase=True) if q > 1 else x
 
 
 def _hankel(x: np.ndarray, start: int, rows: int, cols: int) -> np.ndarray:
@@ -257,9 +295,10 @@ def _mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return num / np.maximum(den, 1e-300)
 
 
-def _select(poles: list[dict], orders: list[int], fmin, fmax, min_quality) -> list[tuple]:
-    # stable poles: a match at the previous order
-    cand = []  # (f, z, order index, phi, mpc)
+def _candidates(poles: list[dict], orders: list[int], band: tuple[float, float]) -> list[tuple]:
+    """Groups of stable poles in the band as (f, ζ, complex shape, quality), ascending."""
+    fmin, fmax = band
+    cand = []  # stable poles, a match at the previous order: (f, z, order index, phi, mpc)
     for k in range(1, len(orders)):
         cur, prev = poles[k], poles[k - 1]
         ok = (cur["z"] > 0) & (cur["z"] < MAX_ZETA) & (cur["f"] >= fmin) & (cur["f"] <= fmax)
@@ -295,26 +334,220 @@ def _select(poles: list[dict], orders: list[int], fmin, fmax, min_quality) -> li
         z = float(np.median([c[1] for c in members]))
         stab = sum(1 for k in upper if k in by_order) / max(len(upper), 1)
         mpc = float(np.median([c[4] for c in members]))
-        quality = stab * mpc
-        if quality < min_quality:
-            continue
         best = max(members, key=lambda c: (-abs(c[0] - f), c[2]))
-        modes.append((f, z, best[3], quality))
-    # no duplicates: of two modes within DUP_FREQ whose shapes agree (MAC ≥ DUP_MAC), or within
-    # the cluster tolerance whatever their shapes, keep the better (a noise pole beside a mode)
+        modes.append((f, z, best[3], stab * mpc))
+    return modes
+
+
+def _distinct(modes: list[tuple]) -> tuple[list[tuple], list[str]]:
+    """No duplicates: of two modes within DUP_FREQ whose shapes agree (MAC ≥ DUP_MAC), or
+    within the cluster tolerance whatever their shapes, the better is kept (a noise pole beside
+    a mode, or two modes these sensors cannot tell apart) and a warning says so; two modes
+    within DUP_FREQ with different shapes are both kept, and a warning names the pair."""
     out: list[tuple] = []
+    notes: list[str] = []
     for m in sorted(modes, key=lambda m: -m[3]):
-        dup = any(
-            abs(m[0] - o[0]) <= CLUSTER_TOL * o[0]
-            or (
-                abs(m[0] - o[0]) <= DUP_FREQ * o[0]
-                and _mac(m[2][None], o[2][None])[0, 0] >= DUP_MAC
+        near = [o for o in out if abs(m[0] - o[0]) <= DUP_FREQ * o[0]]
+        macs = [float(_mac(m[2][None], o[2][None])[0, 0]) for o in near]
+        dup = [
+            (o, mac)
+            for o, mac in zip(near, macs, strict=True)
+            if abs(m[0] - o[0]) <= CLUSTER_TOL * o[0] or mac >= DUP_MAC
+        ]
+        if dup:
+            o, mac = dup[0]
+            notes.append(
+                f"close pair: poles at {o[0]:.4g} Hz (quality {o[3]:.2f}) and {m[0]:.4g} Hz "
+                f"(quality {m[3]:.2f}), {_apart(m[0], o[0])} apart, shapes at these sensors "
+                f"MAC {mac:.2f}: kept {o[0]:.4g} Hz only (one mode with a noise pole beside "
+                "it, or two modes these sensors cannot tell apart)"
             )
-            for o in out
+            continue
+        notes += [
+            f"close pair: modes at {min(o[0], m[0]):.4g} and {max(o[0], m[0]):.4g} Hz, "
+            f"{_apart(m[0], o[0])} apart, with different shapes at these sensors (MAC "
+            f"{mac:.2f}): both kept"
+            for o, mac in zip(near, macs, strict=True)
+        ]
+        out.append(m)
+    return sorted(out, key=lambda m: m[0]), notes
+
+
+def _apart(a: float, b: float) -> str:
+    return f"{100 * abs(a - b) / min(a, b):.1f} %"
+
+
+# -- hygiene: forced lines, channel lags --------------------------------------------------------
+def forced_lines(
+    y: np.ndarray, excitation: np.ndarray | None, fs: float, poles: Sequence[tuple[float, float]]
+) -> list[str]:
+    """Why each pole (f Hz, ζ) is a forced line rather than a mode ("" for a mode).
+
+    The forcing is the dominant spectral line of the excitation (or, without one, of the
+    outputs): the highest peak of the Hann-windowed periodogram (zero-padded ×4), a line when
+    it stands DOMINANT_RATIO (25 dB; outputs DOMINANT_RATIO_OUTPUTS, 30 dB) above the median of
+    the spectrum within ±0.5 Hz (at most ±f/2, at least ±20/T); its frequency f0 is refined by least squares over its harmonics k·f0
+    that stand LINE_RATIO (20 dB) above their own floor (f0 = Σk·f_k / Σk²). A pole within 1/T
+    (the record's resolution) or HARMONIC_TOL of a harmonic k·f0 is forced when it behaves as a line and not as a
+    resonance: damping at most ZETA_LINE (0.2 %; a sinusoid's correlation does not decay), or,
+    with a measured excitation, k = 1 or the excitation itself has a line at the pole (20 dB);
+    with a measured excitation the outputs must also be coherent with it there (magnitude-squared
+    coherence ≥ COHERENCE_MIN = 0.5, Welch, Bendat & Piersol, "Random Data", 4th ed., §9.2). A mode
+    that sits on a harmonic with its own damping stays a mode; a lightly damped mode on a
+    harmonic cannot be told from the line and is reported forced (its reason says so).
+    """
+    if not poles:
+        return []
+    excited = excitation is not None
+    r = excitation if excitation is not None else y
+    n = r.shape[1]
+    T = n / fs
+    fr, P = _periodogram(r, fs)
+    f0 = _fundamental(fr, P, T, DOMINANT_RATIO if excited else DOMINANT_RATIO_OUTPUTS)
+    src = "excitation's" if excited else "outputs'"
+    if f0 is None:
+        return [""] * len(poles)
+    coh = _coherence(excitation, y, fs, f0) if excitation is not None else None
+    out = []
+    for f, z in poles:
+        k = int(round(f / f0))
+        if k < 1 or abs(f - k * f0) > max(1.0 / T, HARMONIC_TOL * f):
+            out.append("")
+            continue
+        what = f"the {src} dominant line" if k == 1 else f"harmonic {k} of the {src} line"
+        why = [f"{what} at {f0:.5g} Hz", f"damping {100 * z:.3f} %"]
+        line = z <= ZETA_LINE
+        if coh is not None:
+            ratio = _line_ratio(fr, P, f, 1.0 / T)
+            gamma = float(max(np.interp(f, c[0], c[1]) for c in coh))
+            line = gamma >= COHERENCE_MIN and (line or k == 1 or ratio >= LINE_RATIO)
+            why += [f"{10 * np.log10(ratio):.0f} dB above the excitation's floor",
+                    f"coherence {gamma:.2f} with the excitation"]  # fmt: skip
+        out.append(", ".join(why) if line else "")
+    return out
+
+
+def _periodogram(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies and the sum over rows of unit-RMS, Hann-windowed periodograms (×4 padding)."""
+    n = x.shape[1]
+    nfft = 1 << int(np.ceil(np.log2(4 * n)))
+    x = x - x.mean(axis=1, keepdims=True)
+    x = x / np.maximum(x.std(axis=1, keepdims=True), 1e-300)
+    X = np.fft.rfft(x * np.hanning(n), nfft, axis=1)
+    return np.fft.rfftfreq(nfft, 1.0 / fs), np.sum(np.abs(X) ** 2, axis=0)
+
+
+def _line_ratio(fr: np.ndarray, P: np.ndarray, f: float, half: float) -> float:
+    """The peak of P within f ± half over the median of P within f ± the floor's half-width."""
+    T = 1.0 / half
+    width = max(min(0.5, 0.5 * f), 20.0 / T)
+    peak = P[(fr >= f - half) & (fr <= f + half)]
+    floor = P[(fr >= f - width) & (fr <= f + width)]
+    if not peak.size:
+        return 0.0
+    return float(peak.max() / max(float(np.median(floor)), 1e-300))
+
+
+def _fundamental(fr: np.ndarray, P: np.ndarray, T: float, dominant: float) -> float | None:
+    """The dominant line's frequency refined over its harmonics, or None without a line."""
+    sel = np.flatnonzero(fr >= 3.0 / T)
+    i = int(sel[np.argmax(P[sel])])
+    if _line_ratio(fr, P, fr[i], 1.0 / T) < dominant:
+        return None
+    if 0 < i < P.size - 1:  # parabola through the log-spectrum's three bins at the peak
+        a, b, c = np.log(np.maximum(P[i - 1 : i + 2], 1e-300))
+        den = a - 2 * b + c
+        f0 = float(fr[i] + (0.5 * (a - c) / den if den != 0 else 0.0) * (fr[1] - fr[0]))
+    else:
+        f0 = float(fr[i])
+    ks, fk = [1], [f0]
+    for k in range(2, int(fr[-1] / f0) + 1):
+        near = np.flatnonzero(np.abs(fr - k * f0) <= 2.0 / T)
+        if not near.size:
+            break
+        j = int(near[np.argmax(P[near])])
+        if _line_ratio(fr, P, fr[j], 1.0 / T) >= LINE_RATIO:
+            ks.append(k)
+            fk.append(float(fr[j]))
+            f0 = float(np.dot(ks, fk) / np.dot(ks, ks))
+    return f0
+
+
+def _coherence(u: np.ndarray, y: np.ndarray, fs: float, f0: float) -> list[tuple]:
+    """(frequencies, γ²) of each excitation row with each output; segments resolve f0 / 8
+    (at most n / 8 samples, half overlap)."""
+    n = y.shape[1]
+    nper = int(min(max(n // 8, 16), 1 << int(np.ceil(np.log2(8.0 * fs / f0)))))
+    return [signal.coherence(a, b, fs, nperseg=nper) for a in u for b in y]
+
+
+def _realigned(y, u, ref, fs, band, cand, sensors, min_quality):
+    """Where channels lag each other enough to matter at the band's modes: (outputs moved
+    onto the reference's clock, inputs and excitation cropped alike, the warning as a function
+    of the mode counts unaligned and aligned); else None.
+
+    The lags are estimated as ``measurement.align`` does (:func:`~.signal.estimate_lag`, the
+    peak of the normalised cross-correlation) in a band below the lowest candidate pole that
+    leaves room for one (0.06 to 0.6 × its frequency, an octave at least, within the band; without
+    candidates, below the outputs' highest spectral peak), where a structure moves as one with its base or
+    quasi-statically under a force, so that the peak is the clock offset and not a resonance's
+    phase; the filter's transients (a period of the band's low edge at each end) are left out. They matter when the spread of the trusted lags (correlation ≥ LAG_MIN_CORR) turns
+    the phase at the highest candidate by LAG_PHASE_DEG or more.
+    """
+    r = ref[0] if ref is not None else y[0]
+    if ref is None and y.shape[0] < 2:
+        return None
+    n = y.shape[1]
+    floor = max(band[0], 4.0 * fs / n)  # the correlation band's lowest edge
+    freqs = sorted(c[0] for c in cand if 0.6 * c[0] >= 2.0 * floor)
+    if not freqs:
+        fr, Pyy = signal.welch(y, fs, nperseg=min(n, 1024), axis=1)
+        inb = (fr >= 10.0 * floor / 3.0) & (fr <= band[1])
+        if not np.any(inb):
+            return None
+        freqs = [float(fr[inb][np.argmax(Pyy.sum(axis=0)[inb])])]
+    hi = 0.6 * freqs[0]
+    lo = max(floor, 0.1 * hi)
+    ftop = max([freqs[-1], *(c[0] for c in cand)])
+    flt = FilterSpec(lo, hi, key="measurement.align.filter")
+    edge = min(n // 8, int(fs / lo))
+    cut = slice(edge, n - edge)
+    rb = flt.apply(r, fs)[cut]  # without the filter's start and end transients
+    max_lag = min(0.5, 1.0 / hi, 0.1 * n / fs)
+    est = [estimate_lag(flt.apply(x, fs)[cut], rb, fs, max_lag) for x in y]
+    lags = np.array([lag if abs(c) >= LAG_MIN_CORR else 0.0 for lag, c in est])
+    spread = np.ptp(np.append(lags, 0.0) if ref is not None else lags)
+    if 360.0 * ftop * spread < LAG_PHASE_DEG:
+        return None
+    edge = int(np.ceil(np.max(np.abs(lags)) * fs)) + 1
+    keep = slice(edge, n - edge)
+    y_al = np.array([_advance(x, lag, fs) for x, lag in zip(y, lags, strict=True)])[:, keep]
+    crop = (None if x is None else x[:, keep] for x in (u, ref))
+    who = "the excitation" if ref is not None else f"'{sensors[0]}'"
+    said = ", ".join(f"'{s}' by {1e3 * lag:.1f} ms" for s, lag in zip(sensors, lags, strict=True)
+                     if lag)  # fmt: skip
+
+    def note(n0: int, n1: int) -> str:
+        return (
+            f"channels are not aligned: {said} behind {who} (cross-correlation in "
+            f"{lo:.3g}-{hi:.3g} Hz, below the first mode); unaligned {n0} mode(s) pass the "
+            f"quality cut-off {min_quality:g}, aligned {n1}: the modes are identified with "
+            "these lags removed. Set measurement.align (reference: the base or force channel, "
+            f"filter: {{highpass_hz: {lo:.3g}, lowpass_hz: {hi:.3g}}}) so that fits compare "
+            "aligned signals too"
         )
-        if not dup:
-            out.append(m)
-    return sorted(out, key=lambda m: m[0])
+
+    return (y_al, *crop, note)
+
+
+def _advance(x: np.ndarray, lag: float, fs: float) -> np.ndarray:
+    """x moved earlier by ``lag`` seconds, x(t + lag), as a band-limited (Fourier) delay: a
+    phase exp(+i 2π f lag) per frequency (circular: the caller drops the wrapped ends)."""
+    if lag == 0:
+        return x.copy()
+    n = x.size
+    X = np.fft.rfft(x)
+    return np.fft.irfft(X * np.exp(2j * np.pi * np.fft.rfftfreq(n, 1.0 / fs) * lag), n)
 
 
 def _real_shape(phi: np.ndarray) -> np.ndarray:
