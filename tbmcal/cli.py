@@ -336,15 +336,19 @@ def cmd_identify(args) -> int:
     )
     table = modes.table()
     lines = [f"{modes.method}: {len(table)} modes"]
-    head = f"{'mode':>4} {'f [Hz]':>10} {'zeta [%]':>9} {'quality':>8}"
-    lines.append(f"{head}  shape ({', '.join(modes.sensors)})")
-    for r in table:
-        shape = " ".join(f"{v:+.3f}" for v in r["shape"].values())
+    head = f"{'mode':>6} {'f [Hz]':>10} {'zeta [%]':>9} {'quality':>8}"
+    lines.append(f"{head}  shape ({', '.join(modes.sensors)}), or why a line is forced")
+    for r in [*table, *modes.forced]:
+        shape = " ".join(f"{v:+.3f}" for v in r["shape"].values()) if "shape" in r else ""
         lines.append(
-            f"{r['index']:>4} {r['frequency_hz']:>10.4g} {100 * r['damping_ratio']:>9.3f} "
-            f"{r['quality']:>8.2f}  {shape}"
+            f"{r.get('index', 'forced'):>6} {r['frequency_hz']:>10.4g} "
+            f"{100 * r['damping_ratio']:>9.3f} {r['quality']:>8.2f}  {shape or r['reason']}"
         )
-    _emit(args, {"method": modes.method, "modes": table}, "\n".join(lines))
+    for w in modes.warnings:
+        print(f"tbmcal: warning: {w}", file=sys.stderr)
+    payload = {"method": modes.method, "modes": table, "forced": list(modes.forced),
+               "warnings": list(modes.warnings)}  # fmt: skip
+    _emit(args, payload, "\n".join(lines))
     return EXIT_OK
 
 

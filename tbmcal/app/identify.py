@@ -5,6 +5,9 @@ window, the configured filter, then the segment). With an excitation read from t
 force or base-acceleration channel) and not ``output_only`` the identification is input-output
 (PO-MOESP), else output-only (SSI-cov); see :mod:`tbmcal.data.modes`. A config whose
 ``measurement`` is a list identifies one condition (``condition``, 1-based, default 1).
+A measured excitation also serves an output-only identification: it tells forced lines (the
+drive's line and its harmonics, listed apart from the modes) and channel lags; see
+:func:`tbmcal.data.modes.identify_modes` for these rules and the warnings.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import io
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -88,14 +92,19 @@ def identify(
 
 
 def measured_modes_frame(modes: MeasuredModes) -> pd.DataFrame:
-    """index, frequency_hz, damping_ratio, quality, method, then shape_<sensor> per sensor."""
-    cols = {
-        "index": np.arange(1, len(modes) + 1),
-        "frequency_hz": modes.frequency_hz,
-        "damping_ratio": modes.damping_ratio,
-        "quality": modes.quality,
-        "method": [modes.method] * len(modes),
+    """index, kind, frequency_hz, damping_ratio, quality, method, then shape_<sensor> per
+    sensor: one row per mode (kind ``mode``, index 1 … m) and per forced line (kind
+    ``forced``, no index, no shape), ascending in frequency."""
+    n, nf = len(modes), len(modes.forced)
+    cols: dict[str, Any] = {
+        "index": pd.array([*range(1, n + 1), *[None] * nf], dtype="Int64"),
+        "kind": ["mode"] * n + ["forced"] * nf,
+        "frequency_hz": [*modes.frequency_hz, *(f["frequency_hz"] for f in modes.forced)],
+        "damping_ratio": [*modes.damping_ratio, *(f["damping_ratio"] for f in modes.forced)],
+        "quality": [*modes.quality, *(f["quality"] for f in modes.forced)],
+        "method": [modes.method] * (n + nf),
     }
     for j, s in enumerate(modes.sensors):
-        cols[f"shape_{s}"] = modes.shapes[:, j]
-    return pd.DataFrame(cols)
+        cols[f"shape_{s}"] = [*modes.shapes[:, j], *[np.nan] * nf]
+    frame = pd.DataFrame(cols)
+    return frame.sort_values("frequency_hz", kind="stable").reset_index(drop=True)

@@ -25,7 +25,23 @@ A pole is *stable* at order n when order n-2 has one within 1 % in frequency, 10
 median frequency and damping, shape of its member nearest the median frequency. The quality is
 (share of the upper half of the model orders where the mode is stable) × (median MPC, the modal
 phase collinearity |Σφ²|²/(Σ|φ|²)², 1 for a real mode) and lies in [0, 1]; modes below
-``min_quality`` are dropped, and of two within 1 % the better one is kept.
+``min_quality`` are dropped.
+
+Hygiene (every rule says what it did, in ``MeasuredModes.forced`` or ``.warnings``):
+
+- *Forced lines.* A pole at the dominant line of the excitation (a sine-driven table, a
+  rotating machine) or at one of its harmonics that behaves as a line (near-zero damping, or a
+  line of the excitation itself there, coherent with the outputs) is a forced line, not a mode;
+  see :func:`forced_lines`. A measured excitation serves even an output-only identification.
+- *Channels not aligned.* Sensors on separate clocks turn a mode's shape complex, its MPC and
+  quality fall under the cut-off and modes vanish. The lags are estimated by cross-correlation
+  below the first mode (as ``measurement.align`` does); where removing them finds more modes,
+  the modes are identified with them removed and a warning names each lag and
+  ``measurement.align`` (see :func:`_realigned`).
+- *Close pairs.* Of two modes within 5 % whose shapes agree (MAC ≥ 0.9), or within 1 % whatever
+  their shapes, the better is kept (a noise pole beside a mode, or two modes these sensors cannot
+  tell apart) and a warning names both; two modes within 5 % with different shapes are both
+  kept, and a warning names the pair.
 
 Complex shapes become real by the rotation that maximises the real part (the principal axis of
 the components in the complex plane: θ = ½·arg Σφ_j²), then scaled to max |value| = 1, with
@@ -385,16 +401,17 @@ def forced_lines(
 
     The forcing is the dominant spectral line of the excitation (or, without one, of the
     outputs): the highest peak of the Hann-windowed periodogram (zero-padded ×4), a line when
-    it stands DOMINANT_RATIO (25 dB; outputs DOMINANT_RATIO_OUTPUTS, 30 dB) above the median of
-    the spectrum within ±0.5 Hz (at most ±f/2, at least ±20/T); its frequency f0 is refined by least squares over its harmonics k·f0
-    that stand LINE_RATIO (20 dB) above their own floor (f0 = Σk·f_k / Σk²). A pole within 1/T
-    (the record's resolution) or HARMONIC_TOL of a harmonic k·f0 is forced when it behaves as a line and not as a
-    resonance: damping at most ZETA_LINE (0.2 %; a sinusoid's correlation does not decay), or,
-    with a measured excitation, k = 1 or the excitation itself has a line at the pole (20 dB);
-    with a measured excitation the outputs must also be coherent with it there (magnitude-squared
-    coherence ≥ COHERENCE_MIN = 0.5, Welch, Bendat & Piersol, "Random Data", 4th ed., §9.2). A mode
-    that sits on a harmonic with its own damping stays a mode; a lightly damped mode on a
-    harmonic cannot be told from the line and is reported forced (its reason says so).
+    it stands DOMINANT_RATIO (25 dB; outputs: DOMINANT_RATIO_OUTPUTS, 30 dB) above the median
+    of the spectrum within ±0.5 Hz (at most ±f/2, at least ±20/T). Its frequency f0 is refined
+    by least squares over the harmonics k·f0 that stand LINE_RATIO (20 dB) above their own
+    floor (f0 = Σk·f_k / Σk²). A pole within 1/T (the record's resolution) or HARMONIC_TOL of a
+    harmonic k·f0 is forced when it behaves as a line and not as a resonance: damping at most
+    ZETA_LINE (0.2 %: a sinusoid's correlation does not decay), or, with a measured excitation,
+    k = 1 or a line of the excitation itself at the pole (20 dB). With a measured excitation
+    the outputs must also be coherent with it there (magnitude-squared coherence of any output
+    with it ≥ COHERENCE_MIN, Welch; Bendat & Piersol, "Random Data", 4th ed., §9.2). A mode on a
+    harmonic with a damping of its own stays a mode; a lightly damped mode on a harmonic cannot
+    be told from the line and is reported forced (the reason gives the harmonic and the damping).
     """
     if not poles:
         return []
@@ -487,12 +504,15 @@ def _realigned(y, u, ref, fs, band, cand, sensors, min_quality):
     of the mode counts unaligned and aligned); else None.
 
     The lags are estimated as ``measurement.align`` does (:func:`~.signal.estimate_lag`, the
-    peak of the normalised cross-correlation) in a band below the lowest candidate pole that
-    leaves room for one (0.06 to 0.6 × its frequency, an octave at least, within the band; without
-    candidates, below the outputs' highest spectral peak), where a structure moves as one with its base or
-    quasi-statically under a force, so that the peak is the clock offset and not a resonance's
-    phase; the filter's transients (a period of the band's low edge at each end) are left out. They matter when the spread of the trusted lags (correlation ≥ LAG_MIN_CORR) turns
-    the phase at the highest candidate by LAG_PHASE_DEG or more.
+    peak of the normalised cross-correlation, against the excitation or else the first sensor)
+    in a band below the lowest candidate pole that leaves room for one (0.06 to 0.6 × its
+    frequency, an octave at least, within the band; without candidates, below the outputs'
+    highest spectral peak). There a structure moves as one with its base, or quasi-statically
+    under a force, so that the peak is the clock offset and not a resonance's phase; the
+    filter's transients (a period of the band's low edge at each end) are left out. The lags
+    matter when the spread of the trusted ones (correlation ≥ LAG_MIN_CORR) turns the phase at
+    the highest candidate by LAG_PHASE_DEG or more; the caller keeps the aligned identification
+    only where it finds more modes.
     """
     r = ref[0] if ref is not None else y[0]
     if ref is None and y.shape[0] < 2:

@@ -70,7 +70,7 @@ def _broadband(rng, n: int, fs: float, lo: float = 0.3) -> np.ndarray:
     return x / x.std()
 
 
-#: a 3-story shear chain on a base (modes about 3.2, 8.9, 12.9 Hz)
+#: a 3-story shear chain on a base (modes 6.54, 9.10, 12.37 Hz)
 MASSES = (1.0, 1.0, 0.8)
 STIFF = (2.0e3, 1.6e3, 1.2e3)
 
@@ -111,15 +111,23 @@ def lagged(lags_s=(0.007, 0.042, 0.021), *, seed: int = 0, fs: float = 1000.0) -
     return Log(fs, shifted, u[None, pad:], f, phi.T)
 
 
-def close_pair(*, seed: int = 0, fs: float = 100.0, duration_s: float = 600.0) -> Log:
+#: the close pair's shapes (rows, orthogonal): at sensors on DOFs 1 and 2 (0-based 0, 1) the
+#: first two are the same to MAC 0.997, at all three they differ (MAC 0)
+DIFFERENT = ((1.0, 1.0, 1.0), (1.0, 0.0, -1.0), (1.0, -2.0, 1.0))
+ALIKE = ((1.0, 1.0, 1.0), (1.0, 0.9, -1.9), (-2.8, 2.9, -0.1))
+
+
+def close_pair(
+    *, shapes=DIFFERENT, seed: int = 0, fs: float = 100.0, duration_s: float = 600.0
+) -> Log:
     """Three DOFs, unit masses, modes at 7.71, 7.84 (1.7 % apart) and 16 Hz with orthogonal
-    shapes (the first two differ at the sensors: MAC 0), ζ = 1 %, random forces on the three DOFs in fixed proportions (all three modes driven);
+    shapes, ζ = 1 %, random forces on the three DOFs in fixed proportions (every mode driven);
     output-only, 2 % noise."""
     rng = np.random.default_rng(seed)
-    phi = np.array([[1.0, 1.0, 1.0], [1.0, 0.0, -1.0], [1.0, -2.0, 1.0]])
+    phi = np.array(shapes, float)
     phi /= np.linalg.norm(phi, axis=1, keepdims=True)
     w = 2 * np.pi * np.array([7.71, 7.84, 16.0])
-    K = phi.T @ np.diag(w**2) @ phi  # M = I: K = Φ Ω² Φᵀ with Φ orthonormal (rows = shapes)
+    K = phi.T @ np.diag(w**2) @ phi  # M = I: K = Φᵀ Ω² Φ with Φ orthonormal (rows = shapes)
     n = int(duration_s * fs)
     u = _broadband(rng, n, fs)
     y, f = modal_response(np.eye(3), K, 0.01, fs, u, b=np.array([1.0, -0.3, 0.2]))

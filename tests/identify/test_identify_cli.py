@@ -38,7 +38,7 @@ def test_config_layer_input_output_and_output_only(chain, tmp_path):
     df, dz = match(log.frequencies_hz, modes)
     assert np.all(np.abs(df) < FREQ_TOL) and np.all(np.abs(dz) < ZETA_TOL)
     text = (tmp_path / "measured_modes.csv").read_text().splitlines()
-    cols = "index,frequency_hz,damping_ratio,quality,method,shape_a1,shape_a3,shape_a4"
+    cols = "index,kind,frequency_hz,damping_ratio,quality,method,shape_a1,shape_a3,shape_a4"
     assert text[0] == cols
     assert len(text) == 1 + len(modes)
     oo = identify(cfg, out=tmp_path, output_only=True, fmax=60.0, write=False)

@@ -7,11 +7,13 @@ and ``output_only`` (identify without the measured excitation; default false).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from ..._spec import option
+from ...exceptions import FitWarning
 from .base import Band, MeasuredIO, Metric, Targets, band
 
 if TYPE_CHECKING:
@@ -45,18 +47,33 @@ class ModalTargets(Targets):
 
 def condition_modes(io: MeasuredIO, *, output_only: bool = False) -> MeasuredModes:
     """The modes identified in a condition's logs within its band (input-output when the
-    excitation is measured, unless output_only)."""
+    excitation is measured, unless output_only). Forced lines are not among them (the measured
+    excitation tells them even output-only); what the identification warns of (channels not
+    aligned, close pairs, the forced lines left out) is a FitWarning."""
     from ...data.modes import identify_modes
 
-    use_inputs = io.u.shape[0] > 0 and not output_only
-    return identify_modes(
+    excitation = io.u if io.u.shape[0] > 0 else None
+    modes = identify_modes(
         io.y,
         io.fs,
         sensors=[s.name for s in io.sensors],
-        inputs=io.u if use_inputs else None,
+        inputs=None if output_only else excitation,
+        excitation=excitation,
         fmin=io.band_hz[0],
         fmax=io.band_hz[1],
     )
+    notes = list(modes.warnings)
+    if modes.forced:
+        notes.append(forced_note(modes))
+    for note in notes:  # one place: the same note from the objective and the verdict shows once
+        warnings.warn(f"measured modes: {note}", FitWarning, stacklevel=1)
+    return modes
+
+
+def forced_note(modes: MeasuredModes) -> str:
+    """One line naming the forced lines that are not modes."""
+    lines = "; ".join(f"{f['frequency_hz']:.4g} Hz ({f['reason']})" for f in modes.forced)
+    return f"forced lines, not modes: {lines}"
 
 
 def build(
