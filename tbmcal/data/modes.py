@@ -544,12 +544,12 @@ def _realigned(y, u, ref, fs, band, cand, sensors, min_quality):
     y_al = np.array([_advance(x, lag, fs) for x, lag in zip(y, lags, strict=True)])[:, keep]
     crop = (None if x is None else x[:, keep] for x in (u, ref))
     who = "the excitation" if ref is not None else f"'{sensors[0]}'"
-    said = ", ".join(f"'{s}' by {1e3 * lag:.1f} ms" for s, lag in zip(sensors, lags, strict=True)
-                     if lag)  # fmt: skip
+    said = ", ".join(f"'{s}' {1e3 * abs(lag):.1f} ms {'late' if lag > 0 else 'early'}"
+                     for s, lag in zip(sensors, lags, strict=True) if lag)  # fmt: skip
 
     def note(n0: int, n1: int) -> str:
         return (
-            f"channels are not aligned: {said} behind {who} (cross-correlation in "
+            f"channels are not aligned with {who}: {said} (cross-correlation in "
             f"{lo:.3g}-{hi:.3g} Hz, below the first mode); unaligned {n0} mode(s) pass the "
             f"quality cut-off {min_quality:g}, aligned {n1}: the modes are identified with "
             "these lags removed. Set measurement.align (reference: the base or force channel, "

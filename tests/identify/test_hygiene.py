@@ -36,6 +36,12 @@ def _near(freqs, f, rtol) -> bool:
     return bool(np.any(np.abs(np.asarray(freqs, float) / f - 1.0) <= rtol))
 
 
+def _lag_ms(note: str, sensor: str) -> float:
+    """The lag (ms, positive: late) the alignment warning gives for ``sensor``."""
+    ms, when = note.split(f"'{sensor}' ")[1].split(" ms ")
+    return float(ms) * (1.0 if when.startswith("late") else -1.0)
+
+
 def _forced_hz(modes) -> list[float]:
     return [f["frequency_hz"] for f in modes.forced]
 
@@ -125,8 +131,7 @@ def test_lagged_channels_are_named_and_realigned_input_output():
     (note,) = modes.warnings
     assert "measurement.align" in note and "unaligned 0 mode(s)" in note, note
     for s, lag_ms in zip(SENSORS, (7, 42, 21), strict=True):
-        said = float(note.split(f"'{s}' by ")[1].split(" ms")[0])
-        assert abs(said - lag_ms) < 1.0, note
+        assert abs(_lag_ms(note, s) - lag_ms) < 1.0, note
     assert len(modes) == 3
     assert np.allclose(modes.frequency_hz, log.frequencies_hz, rtol=0.005)
 
@@ -136,9 +141,8 @@ def test_lagged_channels_output_only():
     log = lagged((0.007, 0.042, 0.021))
     modes = identify_modes(log.outputs, log.fs, sensors=SENSORS, fmax=30.0)
     (note,) = modes.warnings
-    assert "behind 'a1'" in note and "measurement.align" in note, note
-    said = float(note.split("'a2' by ")[1].split(" ms")[0])
-    assert abs(said - 35.0) < 2.0, note
+    assert "not aligned with 'a1'" in note and "measurement.align" in note, note
+    assert abs(_lag_ms(note, "a2") - 35.0) < 2.0, note
     assert _near(modes.frequency_hz, log.frequencies_hz[0], 0.01), modes.frequency_hz
 
 
@@ -176,8 +180,7 @@ def test_real_three_story_without_align_warns_and_finds_the_modes():
     (note,) = modes.warnings
     assert "measurement.align" in note and "unaligned 0 mode(s)" in note, note
     for s, lag_ms in (("floor1_x", 7.0), ("floor2_x", 34.0), ("roof_x", 12.0)):
-        said = float(note.split(f"'{s}' by ")[1].split(" ms")[0])
-        assert abs(said - lag_ms) < 2.0, note
+        assert abs(_lag_ms(note, s) - lag_ms) < 2.0, note
     assert aligned.warnings == () and len(aligned) == len(modes) == 4
     assert np.allclose(modes.frequency_hz, aligned.frequency_hz, rtol=0.005)
 
@@ -272,7 +275,7 @@ def test_cli_warns_of_channels_not_aligned(tmp_path):
     cfg.write_text(yaml.safe_dump(data))
     r = run_cli("identify", cfg, "--output-only", "--json", "--out", tmp_path)
     assert r.returncode == 0, r.stderr
-    assert "tbmcal: warning: channels are not aligned: 'floor1_x' by " in r.stderr
+    assert "tbmcal: warning: channels are not aligned with the excitation: 'floor1_x' " in r.stderr
     assert any("measurement.align" in w for w in json.loads(r.stdout)["warnings"])
 
 
