@@ -38,7 +38,7 @@ def _near(freqs, f, rtol) -> bool:
 
 def _lag_ms(note: str, sensor: str) -> float:
     """The lag (ms, positive: late) the alignment warning gives for ``sensor``."""
-    ms, when = note.split(f"'{sensor}' ")[1].split(" ms ")
+    ms, when = note.split(f"'{sensor}' ")[1].split(" ms ", 1)
     return float(ms) * (1.0 if when.startswith("late") else -1.0)
 
 
