@@ -77,6 +77,7 @@ ZETA_LINE = 0.002  # a forced line's damping: a sinusoid's correlation does not 
 #: outputs (30 dB: a lightly damped mode's peak reaches 25 dB in a long record), a harmonic (20 dB)
 DOMINANT_RATIO, DOMINANT_RATIO_OUTPUTS, LINE_RATIO = 10**2.5, 1e3, 1e2
 COHERENCE_MIN = 0.5
+KURTOSIS_LINE = 2.0  # a sinusoid with in-band SNR ≥ ~4.5 (1.5 alone; Gaussian 3)
 HARMONIC_TOL = 0.0025  # relative: a drive's harmonics wander by ~0.2 % from k × its line
 LAG_PHASE_DEG, LAG_MIN_CORR = 20.0, 0.5
 
@@ -164,7 +165,10 @@ def identify_modes(
     shifted = _realigned(y, u, ref, fsd, band, cand, sensors, min_quality)
     if shifted is not None:
         y_al, u_al, ref_al, note = shifted
-        again = _identify(y_al, u_al, ref_al, fsd, band, max_order, min_quality, q)
+        try:
+            again = _identify(y_al, u_al, ref_al, fsd, band, max_order, min_quality, q)
+        except DataError:  # (too short once cropped: the unaligned answer stands)
+            again = ([],)
         if len(again[0]) > len(modes):  # the lags cost modes: keep the aligned identification
             modes, forced, notes = again[0], again[1], [note(len(modes), len(again[0])), *again[2]]
     if not modes:
@@ -407,8 +411,12 @@ def forced_lines(
     floor (f0 = Σk·f_k / Σk²). A pole within 1/T (the record's resolution) or HARMONIC_TOL of a
     harmonic k·f0 is forced when it behaves as a line and not as a resonance: damping at most
     ZETA_LINE (0.2 %: a sinusoid's correlation does not decay), or, with a measured excitation,
-    k = 1 or a line of the excitation itself at the pole (20 dB). With a measured excitation
-    the outputs must also be coherent with it there (magnitude-squared coherence of any output
+    k = 1 or a line of the excitation itself at the pole (20 dB). Without one, the pole's band
+    of the outputs must also look like a sinusoid: kurtosis at most KURTOSIS_LINE (a sinusoid's
+    is 1.5, a randomly driven mode's 3; Brincker, Andersen & Møller, "An indicator for
+    separation of structural and harmonic modes in output-only modal testing", IMAC XVIII,
+    2000), or a lightly damped mode would pass for a line. With a measured excitation the
+    outputs must be coherent with it there (magnitude-squared coherence of any output
     with it ≥ COHERENCE_MIN, Welch; Bendat & Piersol, "Random Data", 4th ed., §9.2). A mode on a
     harmonic with a damping of its own stays a mode; a lightly damped mode on a harmonic cannot
     be told from the line and is reported forced (the reason gives the harmonic and the damping).
@@ -434,6 +442,10 @@ def forced_lines(
         what = f"the {src} dominant line" if k == 1 else f"harmonic {k} of the {src} line"
         why = [f"{what} at {f0:.5g} Hz", f"damping {100 * z:.3f} %"]
         line = z <= ZETA_LINE
+        if coh is None and line:  # no excitation: a lightly damped mode also has ζ ≈ 0
+            kurt = _band_kurtosis(y, fs, f)
+            line = kurt <= KURTOSIS_LINE
+            why.append(f"kurtosis {kurt:.2f} in its band (a sinusoid's is 1.5)")
         if coh is not None:
             ratio = _line_ratio(fr, P, f, 1.0 / T)
             gamma = float(max(np.interp(f, c[0], c[1]) for c in coh))
@@ -442,6 +454,21 @@ def forced_lines(
                     f"coherence {gamma:.2f} with the excitation"]  # fmt: skip
         out.append(", ".join(why) if line else "")
     return out
+
+
+def _band_kurtosis(y: np.ndarray, fs: float, f: float) -> float:
+    """Kurtosis E[x⁴]/E[x²]² of the output strongest at f, band-passed to f ± max(2/T,
+    0.5 %·f) (Butterworth, zero-phase; a period of the half-width dropped at each end): 1.5 for
+    a sinusoid, 3 for the Gaussian response of a mode to random forces."""
+    n = y.shape[1]
+    hw = max(2.0 * fs / n, 0.005 * f)
+    sos = signal.butter(2, [max(f - hw, 1e-3 * fs), min(f + hw, 0.499 * fs)], "bandpass",
+                        fs=fs, output="sos")  # fmt: skip
+    x = signal.sosfiltfilt(sos, y, axis=1)
+    edge = min(n // 4, int(fs / hw))
+    x = x[:, edge : n - edge]
+    x = x[int(np.argmax(np.var(x, axis=1)))]
+    return float(np.mean(x**4) / max(np.mean(x**2) ** 2, 1e-300))
 
 
 def _periodogram(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:

@@ -132,3 +132,14 @@ def close_pair(
     u = _broadband(rng, n, fs)
     y, f = modal_response(np.eye(3), K, 0.01, fs, u, b=np.array([1.0, -0.3, 0.2]))
     return Log(fs, _noisy(y, 0.02, rng), u[None, :], f, phi)
+
+
+def lightly_damped(*, zeta: float = 0.001, seed: int = 3, fs: float = 100.0) -> Log:
+    """The chain with ζ = 0.1 %, a broadband force on the first mass, 600 s, 2 % noise,
+    output-only: modes as sharp as lines, but driven at random."""
+    rng = np.random.default_rng(seed)
+    u = _broadband(rng, int(600 * fs), fs)
+    M, K = chain(MASSES, STIFF)
+    y, f = modal_response(M, K, zeta, fs, u, b=np.array([1.0, 0.0, 0.0]))
+    _, phi = linalg.eigh(K, M)
+    return Log(fs, _noisy(y, 0.02, rng), u[None, :], f, phi.T)

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import yaml
 from _helpers import CONFIGS, ROOT, run_cli
-from hygiene_cases import MASSES, STIFF, close_pair, lagged, sine_driven
+from hygiene_cases import MASSES, STIFF, close_pair, lagged, lightly_damped, sine_driven
 
 from tbmcal.app.identify import identify
 from tbmcal.calibration.metric_kinds.base import MeasuredIO
@@ -101,6 +101,17 @@ def test_broadband_record_has_no_forced_line_and_no_warning():
         )  # fmt: skip
         assert modes.forced == () and modes.warnings == (), (modes.forced, modes.warnings)
     assert np.allclose(modes.frequency_hz, log.frequencies_hz, rtol=0.005)
+
+
+@pytest.mark.slow
+def test_lightly_damped_modes_are_not_forced_lines():
+    """ζ = 0.1 %, no excitation channel: the poles have a line's damping and the strongest
+    stands 30 dB above its floor, but their bands are random (kurtosis ≈ 3): modes."""
+    log = lightly_damped()
+    modes = identify_modes(log.outputs, log.fs, sensors=SENSORS, fmax=30.0)
+    assert modes.forced == ()
+    assert np.allclose(modes.frequency_hz, log.frequencies_hz, rtol=0.002)
+    assert np.all(modes.damping_ratio < 0.002)
 
 
 def test_condition_modes_leaves_forced_lines_out_and_warns():
