@@ -73,9 +73,8 @@ STAB_FREQ, STAB_ZETA, STAB_MAC = 0.01, 0.10, 0.95
 CLUSTER_TOL = 0.01
 DUP_FREQ, DUP_MAC = 0.05, 0.9
 ZETA_LINE = 0.002  # a forced line's damping: a sinusoid's correlation does not decay
-#: over the local median of the spectrum: the dominant line of an excitation (25 dB) or of the
-#: outputs (30 dB: a lightly damped mode's peak reaches 25 dB in a long record), a harmonic (20 dB)
-DOMINANT_RATIO, DOMINANT_RATIO_OUTPUTS, LINE_RATIO = 10**2.5, 1e3, 1e2
+#: over the local median of the spectrum: the dominant line (25 dB), a harmonic (20 dB)
+DOMINANT_RATIO, LINE_RATIO = 10**2.5, 1e2
 COHERENCE_MIN = 0.5
 KURTOSIS_LINE = 2.0  # a sinusoid with in-band SNR ≥ ~4.5 (1.5 alone; Gaussian 3)
 HARMONIC_TOL = 0.0025  # relative: a drive's harmonics wander by ~0.2 % from k × its line
@@ -405,19 +404,21 @@ def forced_lines(
 
     The forcing is the dominant spectral line of the excitation (or, without one, of the
     outputs): the highest peak of the Hann-windowed periodogram (zero-padded ×4), a line when
-    it stands DOMINANT_RATIO (25 dB; outputs: DOMINANT_RATIO_OUTPUTS, 30 dB) above the median
-    of the spectrum within ±0.5 Hz (at most ±f/2, at least ±20/T). Its frequency f0 is refined
-    by least squares over the harmonics k·f0 that stand LINE_RATIO (20 dB) above their own
-    floor (f0 = Σk·f_k / Σk²). A pole within 1/T (the record's resolution) or HARMONIC_TOL of a
-    harmonic k·f0 is forced when it behaves as a line and not as a resonance: damping at most
-    ZETA_LINE (0.2 %: a sinusoid's correlation does not decay), or, with a measured excitation,
-    k = 1 or a line of the excitation itself at the pole (20 dB). Without one, the pole's band
+    it stands DOMINANT_RATIO (25 dB) above the median of the spectrum within ±0.5 Hz (at most
+    ±f/2, at least ±20/T; measured: an earthquake table's highest peak 9–18 dB, a sine table's
+    28–40 dB, a mode's in the outputs of a 100 s record up to 25 dB, which the damping and
+    kurtosis rules below keep a mode). Its frequency f0 is refined by least squares over the
+    harmonics k·f0 that stand LINE_RATIO (20 dB) above their own floor (f0 = Σk·f_k / Σk²).
+    A pole within 1/T (the record's resolution) or HARMONIC_TOL of a harmonic k·f0 is forced
+    when it behaves as a line and not as a resonance: damping at most ZETA_LINE (0.2 %: a
+    sinusoid's correlation does not decay), or, with a measured excitation, k = 1 or a line of
+    the excitation itself at the pole (20 dB). Without one, the pole's band
     of the outputs must also look like a sinusoid: kurtosis at most KURTOSIS_LINE (a sinusoid's
     is 1.5, a randomly driven mode's 3; Brincker, Andersen & Møller, "An indicator for
     separation of structural and harmonic modes in output-only modal testing", IMAC XVIII,
     2000), or a lightly damped mode would pass for a line. With a measured excitation the
-    outputs must be coherent with it there (magnitude-squared coherence of any output
-    with it ≥ COHERENCE_MIN, Welch; Bendat & Piersol, "Random Data", 4th ed., §9.2). A mode on a
+    outputs must be coherent with it there (magnitude-squared coherence of any output with it
+    ≥ COHERENCE_MIN, Welch; Bendat & Piersol, "Random Data", 4th ed., §9.2). A mode on a
     harmonic with a damping of its own stays a mode; a lightly damped mode on a harmonic cannot
     be told from the line and is reported forced (the reason gives the harmonic and the damping).
     """
@@ -428,7 +429,7 @@ def forced_lines(
     n = r.shape[1]
     T = n / fs
     fr, P = _periodogram(r, fs)
-    f0 = _fundamental(fr, P, T, DOMINANT_RATIO if excited else DOMINANT_RATIO_OUTPUTS)
+    f0 = _fundamental(fr, P, T)
     src = "excitation's" if excited else "outputs'"
     if f0 is None:
         return [""] * len(poles)
@@ -458,8 +459,10 @@ def forced_lines(
 
 def _band_kurtosis(y: np.ndarray, fs: float, f: float) -> float:
     """Kurtosis E[x⁴]/E[x²]² of the output strongest at f, band-passed to f ± max(2/T,
-    0.5 %·f) (Butterworth, zero-phase; a period of the half-width dropped at each end): 1.5 for
-    a sinusoid, 3 for the Gaussian response of a mode to random forces."""
+    0.5 %·f) (Butterworth, zero-phase; a period of the half-width dropped at each end), over
+    the samples whose envelope (Hilbert) reaches a tenth of its 99th percentile, where a drive
+    that starts or stops within the record runs: 1.5 for a sinusoid, 3 for the Gaussian response
+    of a mode to random forces (2.8 once its low-envelope samples are left out)."""
     n = y.shape[1]
     hw = max(2.0 * fs / n, 0.005 * f)
     sos = signal.butter(2, [max(f - hw, 1e-3 * fs), min(f + hw, 0.499 * fs)], "bandpass",
@@ -468,6 +471,8 @@ def _band_kurtosis(y: np.ndarray, fs: float, f: float) -> float:
     edge = min(n // 4, int(fs / hw))
     x = x[:, edge : n - edge]
     x = x[int(np.argmax(np.var(x, axis=1)))]
+    env = np.abs(signal.hilbert(x))
+    x = x[env >= 0.1 * np.percentile(env, 99)]  # a drive that runs for part of the record
     return float(np.mean(x**4) / max(np.mean(x**2) ** 2, 1e-300))
 
 
@@ -492,11 +497,11 @@ def _line_ratio(fr: np.ndarray, P: np.ndarray, f: float, half: float) -> float:
     return float(peak.max() / max(float(np.median(floor)), 1e-300))
 
 
-def _fundamental(fr: np.ndarray, P: np.ndarray, T: float, dominant: float) -> float | None:
+def _fundamental(fr: np.ndarray, P: np.ndarray, T: float) -> float | None:
     """The dominant line's frequency refined over its harmonics, or None without a line."""
     sel = np.flatnonzero(fr >= 3.0 / T)
     i = int(sel[np.argmax(P[sel])])
-    if _line_ratio(fr, P, fr[i], 1.0 / T) < dominant:
+    if _line_ratio(fr, P, fr[i], 1.0 / T) < DOMINANT_RATIO:
         return None
     if 0 < i < P.size - 1:  # parabola through the log-spectrum's three bins at the peak
         a, b, c = np.log(np.maximum(P[i - 1 : i + 2], 1e-300))
