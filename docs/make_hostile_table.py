@@ -154,6 +154,15 @@ def _fit_own_calibrated(tmp):
     return ["fit", "reports/x/calibrated.yaml", "--quiet"]
 
 
+def _simulate_own_calibrated(tmp):
+    quiet(["fit", str(config(tmp, put("name", "x"))), "--out", str(tmp / "reports" / "x")])
+    return ["simulate", "reports/x/calibrated.yaml", "--quiet"]
+
+
+def _simulated_beside(tmp, stdout):
+    return None if (tmp / "reports" / "x" / "simulated.csv").exists() else "no simulated.csv"
+
+
 def _stale_report(tmp):
     cfg, run = config(tmp), tmp / "run"
     quiet(["fit", str(cfg), "--out", str(run)])
@@ -450,6 +459,9 @@ CASES: list[Case] = [
          _log_named("signals.csv"), words=("--out", "input", "signals.csv"), cwd="DIR"),
     Case("the same with the log named history.csv", "exit 1 naming --out and the log",
          _log_named("history.csv"), words=("--out", "history.csv"), cwd="DIR"),
+    Case("the same with the log named log.csv", "exit 1: the folder of the inputs",
+         _log_named("log.csv"), words=("--out", "folder of this run's inputs", "--overwrite"),
+         cwd="DIR"),
     Case("the same with errors.csv and --overwrite", "exit 1: never over an input",
          _log_named("errors.csv", "--overwrite"), words=("--out", "errors.csv", "input"),
          cwd="DIR"),
@@ -459,6 +471,9 @@ CASES: list[Case] = [
     Case("fit reports/x/calibrated.yaml (the run directory holds the config)",
          "exit 1 naming the config's folder; the config unchanged",
          _fit_own_calibrated, words=("reports/x/calibrated.yaml", "name", "input"), slow=True),
+    Case("simulate reports/x/calibrated.yaml (its own run directory)",
+         "exit 0: simulated.csv beside it, the config unchanged", _simulate_own_calibrated,
+         code=0, errors=0, after=_simulated_beside, slow=True),
     Case("a fresh fit into a run directory with another run's report.html",
          "exit 0; the earlier report removed", _stale_report, code=0, errors=0,
          outputs=("run",), after=_no_stale_report, slow=True),

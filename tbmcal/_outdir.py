@@ -32,13 +32,16 @@ MARKER = ".tbmcal"
 #: files a folder may hold and still count as empty (editors', file managers' and tbmcal's lock)
 _IGNORED = {".lock", ".DS_Store", "Thumbs.db", "desktop.ini"}
 
-#: every file name tbmcal writes into an output folder
-OUTPUTS = frozenset({
+#: what a fit writes into its run directory
+FIT_OUTPUTS = frozenset({
     "fit.json", "errors.csv", "errors.md", "history.csv", "history_residuals.bin", "signals.csv",
-    "calibrated.yaml", "optimizer_state.json", "study.db", "mcmc_state.npz", "simulated.csv",
-    "rms.csv", "loads.csv", "modes.csv", "measured_modes.csv", "sweep.csv", "sweep.png",
-    "report.html", "report.md", "summary.csv", "drift.csv", "drift.png",
+    "calibrated.yaml", "optimizer_state.json", "study.db", "mcmc_state.npz",
 })  # fmt: skip
+#: every file name tbmcal writes into an output folder (the other commands', reports, batches)
+OUTPUTS = FIT_OUTPUTS | {
+    "simulated.csv", "rms.csv", "loads.csv", "modes.csv", "measured_modes.csv", "sweep.csv",
+    "sweep.png", "report.html", "report.md", "summary.csv", "drift.csv", "drift.png",
+}  # fmt: skip
 
 _overwrite: ContextVar[bool] = ContextVar("tbmcal_overwrite", default=False)
 
@@ -95,12 +98,15 @@ def claim(
     input_dirs: Iterable[str | os.PathLike] = (),
     command: str = "tbmcal",
     create: bool = True,
+    writes: Iterable[str] = OUTPUTS,
 ) -> Path:
     """Make ``path`` tbmcal's folder (created, marker written) or raise ConfigError naming
     ``key`` (``--out``, ``output.dir``, ``name``) and the config ``file``; see the module
-    docstring. inputs: the files the command reads (one named as a file tbmcal writes is
-    refused even with ``--overwrite``); input_dirs: folders the command reads as a whole (a
-    batch's DATA_DIR); create=False only checks."""
+    docstring. inputs: the files the command reads (one named as a file the command writes,
+    ``writes``, is refused even with ``--overwrite``; the folder of an input is refused unless
+    it is tbmcal's own: ``tbmcal simulate reports/x/calibrated.yaml`` may write beside it);
+    input_dirs: folders the command reads as a whole (a batch's DATA_DIR); create=False only
+    checks."""
     p = Path(path)
     inputs = [Path(i) for i in inputs]
     hint = "give another folder (a new or empty one), or --overwrite to write there anyway"
@@ -114,15 +120,16 @@ def claim(
                 key=key,
                 file=file,
             )
+    writes = set(writes)
     for i in in_dir:
-        if i.name in OUTPUTS:
+        if i.name in writes:
             raise ConfigError(
                 f"{p}: refusing to write {i.name} there: it is an input of this run ({i}); "
                 "give another folder",
                 key=key,
                 file=file,
             )
-    if p.exists() and not overwrite_allowed():
+    if p.exists() and not overwrite_allowed() and not is_tbmcal_dir(p):
         if in_dir:
             names = ", ".join(sorted({i.name for i in in_dir}))
             raise ConfigError(
@@ -131,16 +138,15 @@ def claim(
                 key=key,
                 file=file,
             )
-        if not is_tbmcal_dir(p):
-            foreign = _foreign(p)
-            if foreign:
-                shown = ", ".join(foreign[:4]) + (", ..." if len(foreign) > 4 else "")
-                raise ConfigError(
-                    f"{p}: expected a new, empty or tbmcal run folder, found {len(foreign)} "
-                    f"entries tbmcal did not write ({shown}); {hint}",
-                    key=key,
-                    file=file,
-                )
+        foreign = _foreign(p)
+        if foreign:
+            shown = ", ".join(foreign[:4]) + (", ..." if len(foreign) > 4 else "")
+            raise ConfigError(
+                f"{p}: expected a new, empty or tbmcal run folder, found {len(foreign)} "
+                f"entries tbmcal did not write ({shown}); {hint}",
+                key=key,
+                file=file,
+            )
     if not create:
         return p
     try:

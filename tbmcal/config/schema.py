@@ -105,8 +105,10 @@ class Config:
         else:
             key, file = "name", self.file
             d = check_out_dir(Path("reports") / self.name, key, file=file)
-        if claim:
-            self.claim(d, out)
+        if claim:  # (a fit claims its run directory itself, with what it writes)
+            from .._outdir import FIT_OUTPUTS, OUTPUTS
+
+            self.claim(d, out, writes=OUTPUTS - FIT_OUTPUTS)
         return d
 
     def _inside_base(self, d: Path) -> None:
@@ -123,15 +125,15 @@ class Config:
                 file=self.file,
             )
 
-    def claim(self, d: Path, out: str | None = None) -> Path:
+    def claim(self, d: Path, out: str | None = None, writes=None) -> Path:
         """Claim the run directory ``d`` (from ``out``, see run_dir) for the outputs (see
-        tbmcal._outdir.claim), this config's files as the inputs."""
-        from .._outdir import claim
+        tbmcal._outdir.claim), this config's files as the inputs; writes: the file names the
+        command writes there (default: every name tbmcal writes)."""
+        from .._outdir import OUTPUTS, claim
 
-        if out:
-            return claim(d, key="--out", inputs=self.input_files())
-        key = "output.dir" if self.output.dir else "name"
-        return claim(d, key=key, file=self.file, inputs=self.input_files())
+        key = "--out" if out else ("output.dir" if self.output.dir else "name")
+        return claim(d, key=key, file=None if out else self.file, inputs=self.input_files(),
+                     writes=OUTPUTS if writes is None else writes)  # fmt: skip
 
     def input_files(self) -> list[Path]:
         """The config file and the data files it names (those that exist)."""
