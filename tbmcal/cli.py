@@ -13,7 +13,7 @@ from typing import Any
 
 from . import __version__
 from ._io import json_default
-from .calibration.optimizers import NAMES
+from .calibration.optimizers import NAMES, REGISTRY
 
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_FAILED = 0, 1, 2, 3
 
@@ -267,7 +267,7 @@ def _check_args(args) -> None:
         raise ConfigError(
             f"expected an evaluation budget >= 1, found {args.max_evals}", key="--max-evals"
         )
-    if getattr(args, "optimizer", None) and args.optimizer not in NAMES:
+    if getattr(args, "optimizer", None) and args.optimizer not in REGISTRY:  # (or an alias)
         from ._validate import suggestion
 
         raise ConfigError(
