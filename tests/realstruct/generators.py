@@ -300,7 +300,7 @@ def write_template_field_log(
     *,
     load_seed: int,
     noise_seed: int = 0,
-    fs: float = 400.0,
+    fs: float = 200.0,
     duration_s: float = 60.0,
     noise: float = 0.05,
 ) -> TemplateLog:
