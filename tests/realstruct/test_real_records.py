@@ -1,0 +1,169 @@
+"""Every Berkeley shake-table record of the stiff 3-story (Bonus, Northridge, Sine 1.0) and of
+the 1-story (six records), fitted with the repository's configs (configs/berkeley_*.yaml: the
+same sensor mapping, signs, alignment, filter, model and search; the segment cut to each
+record's length).
+
+Per record: (a) seeds 1-5 agree within their intervals: each seed's estimate lies inside every
+other seed's 95 % interval, unless that seed says it does not know (``determined: false``);
+(b) every mode of each fitted model within the compared band lies within 1 % of a mode that
+``tbmcal identify`` finds on that record.
+
+Only three of these records travel with the repository (measurements/real/); the others are
+read from the shared data folder beside the repository and the tests skip where it is absent.
+"""
+
+from __future__ import annotations
+
+import copy
+import warnings
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from _helpers import CONFIGS, ROOT
+
+import tbmcal
+from tbmcal.app.identify import identify
+
+pytestmark = pytest.mark.slow
+
+SHARED_LOGS = ROOT.parent / "shared" / "data" / "real" / "berkeley_shake_table"
+THREE = ("Bonus_Event", "Northridge", "Sine_1.0")
+ONE = (
+    "El_Centro_Trial_1",
+    "El_Centro_Trial_2",
+    "Northridge_Trial_1",
+    "Northridge_Trial_2",
+    "Sine_Wave_Trial_1_2cm_2Hz",
+    "Sine_Wave_Trial_2_2cm_2Hz",
+)
+SEEDS = (1, 2, 3, 4, 5)
+START_S, END_MARGIN_S, MAX_SEGMENT_S = 2.0, 1.5, 30.0
+MODE_TOL = 0.01
+UNCERTAINTY = {"method": "laplace"}
+
+
+def _need_logs() -> None:
+    if not SHARED_LOGS.is_dir():
+        pytest.skip(
+            f"the shared Berkeley records are not at {SHARED_LOGS} (the folder beside the "
+            "repository): only a full checkout with the shared data has all nine"
+        )
+
+
+def _length_s(path: Path) -> float:
+    """Seconds of samples in an Xsens CSV (120.0048 Hz; metadata and the zero row left out)."""
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        rows = sum(1 for line in fh if line[:1].isdigit())
+    return (rows - 1) / 120.0048
+
+
+def _config(kind: str, record: str) -> tbmcal.Config:
+    """The repository's config for ``kind`` (three / one) on ``record``'s files."""
+    path = CONFIGS / ("berkeley_three_story.yaml" if kind == "three" else "berkeley_one_story.yaml")
+    data = copy.deepcopy(yaml.safe_load(path.read_text(encoding="utf-8")))
+    prefix = f"Stiff_{'3' if kind == 'three' else '1'}_story__{record}__"
+    files = data["measurement"]["file"]
+    floors = {"table": "Ground", "f1": "1st", "f2": "2nd", "f3": "3rd", "top": "Top"}
+    for key in files:
+        files[key] = str(SHARED_LOGS / f"{prefix}{floors[key]}_Floor.csv")
+    shortest = min(_length_s(Path(f)) for f in files.values())
+    duration = min(MAX_SEGMENT_S, shortest - START_S - END_MARGIN_S)
+    data["measurement"]["segment"] = {"start_s": START_S, "duration_s": round(duration, 3)}
+    data["calibrate"]["uncertainty"] = UNCERTAINTY
+    return tbmcal.Config.from_dict(data, base_dir=path.parent)
+
+
+@cache
+def _fits(kind: str, record: str):
+    """The config, the fits of seeds 1-5 and the identified modes of one record (cached:
+    the two tests of a record share them)."""
+    cfg = _config(kind, record)
+    fits = {}
+    for seed in SEEDS:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fits[seed] = tbmcal.fit(cfg, seed=seed, write=False, progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        modes = identify(cfg, write=False)
+    return cfg, fits, modes
+
+
+def _estimates(fits) -> dict:
+    return {
+        seed: {
+            k: {"value": e.value, "interval": e.interval, "determined": e.determined}
+            for k, e in r.parameters.items()
+        }
+        for seed, r in fits.items()
+    }
+
+
+def _check_seeds_agree(fits) -> None:
+    est = _estimates(fits)
+    for seed, r in fits.items():
+        assert r.status == "ok", (seed, r.summary["verdict"])
+    bad = []
+    for name in fits[SEEDS[0]].parameters:
+        for i in SEEDS:
+            for j in SEEDS:
+                if i == j:
+                    continue
+                ej = fits[j].parameters[name]
+                if ej.determined is False:
+                    continue  # seed j's interval does not claim the value
+                vi = fits[i].parameters[name].value
+                if ej.interval is None or not ej.interval[0] <= vi <= ej.interval[1]:
+                    bad.append((name, i, vi, j, ej.interval))
+    assert not bad, {"outside": bad[:6], "n_outside": len(bad), "estimates": est}
+
+
+def _check_modes(fits, modes, band) -> None:
+    measured = np.asarray(modes.frequency_hz, dtype=float)
+    lo, hi = band
+    for seed, r in fits.items():
+        f = np.array([x for x in r.summary["natural_frequencies_hz"] if lo <= x <= hi])
+        assert f.size, (seed, r.summary["natural_frequencies_hz"])
+        err = [float(np.min(np.abs(measured / x - 1.0))) if measured.size else np.inf for x in f]
+        assert max(err) < MODE_TOL, {
+            "seed": seed,
+            "model_hz": f.round(3).tolist(),
+            "identified_hz": measured.round(3).tolist(),
+            "worst_pct": round(100 * max(err), 2),
+        }
+
+
+def _band(cfg) -> tuple[float, float]:
+    flt = cfg.data["measurement"]["filter"]
+    return float(flt["highpass_hz"]), float(flt["lowpass_hz"])
+
+
+@pytest.mark.parametrize("record", THREE)
+def test_three_story_seeds_agree_within_intervals(record):
+    _need_logs()
+    _, fits, _ = _fits("three", record)
+    _check_seeds_agree(fits)
+
+
+@pytest.mark.parametrize("record", THREE)
+def test_three_story_modes_match_identify(record):
+    _need_logs()
+    cfg, fits, modes = _fits("three", record)
+    _check_modes(fits, modes, _band(cfg))
+
+
+@pytest.mark.parametrize("record", ONE)
+def test_one_story_seeds_agree_within_intervals(record):
+    _need_logs()
+    _, fits, _ = _fits("one", record)
+    _check_seeds_agree(fits)
+
+
+@pytest.mark.parametrize("record", ONE)
+def test_one_story_modes_match_identify(record):
+    _need_logs()
+    cfg, fits, modes = _fits("one", record)
+    _check_modes(fits, modes, _band(cfg))
