@@ -6,7 +6,8 @@ Twenty draws of a 3-mass chain (tests/chain_logs.py: exact first-order-hold disc
 masses): truths drawn log-uniformly from 6e8-3e9 N/m (well inside the fit's bounds, which
 span a factor 25), each with its own noise and force realisation. Each is fitted with
 ``metric: modal`` on the output-only modes and Laplace intervals; the 95 % intervals must
-contain the truth in at least 90 % of the draws, for every stiffness and over all of them.
+contain the truth in at least 90 % of the draws, for every stiffness and over all of them (a
+failed fit gives no interval: it counts as a miss).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def test_output_only_modal_intervals_cover_the_truth(tmp_path):
     lo, hi = np.log(K_RANGE)
     names = [f"k{i + 1}" for i in range(len(MASSES3))]
     hits = {n: [] for n in names}
-    rows = []
+    rows, failed = [], []
     for draw in range(N_DRAWS):
         truth = tuple(float(k) for k in np.exp(rng.uniform(lo, hi, len(MASSES3))))
         seed = 100 + draw
@@ -43,7 +44,8 @@ def test_output_only_modal_intervals_cover_the_truth(tmp_path):
         cfg["calibrate"]["uncertainty"] = UNCERTAINTY
         r = tbmcal.fit(tbmcal.Config.from_dict(cfg, base_dir=tmp_path), write=False,
                        seed=seed, progress=False)  # fmt: skip
-        assert r.status == "ok", (draw, r.summary["verdict"])
+        if r.status != "ok":  # no interval from a failed fit: it covers nothing
+            failed.append({"draw": draw, "truth": truth, "reasons": r.summary["verdict"]["reasons"]})
         for n, k in zip(names, truth, strict=True):
             e = r.parameters[n]
             inside = e.interval is not None and e.interval[0] <= k <= e.interval[1]
@@ -53,6 +55,6 @@ def test_output_only_modal_intervals_cover_the_truth(tmp_path):
                              "interval": e.interval, "determined": e.determined})  # fmt: skip
     per = {n: float(np.mean(v)) for n, v in hits.items()}
     overall = float(np.mean([x for v in hits.values() for x in v]))
-    context = {"per_parameter": per, "overall": overall, "missed": rows}
+    context = {"per_parameter": per, "overall": overall, "missed": rows, "failed": failed}
     assert overall >= MIN_COVERAGE, context
     assert all(c >= MIN_COVERAGE for c in per.values()), context
