@@ -45,7 +45,7 @@ def test_output_only_modal_intervals_cover_the_truth(tmp_path):
         r = tbmcal.fit(tbmcal.Config.from_dict(cfg, base_dir=tmp_path), write=False,
                        seed=seed, progress=False)  # fmt: skip
         if r.status != "ok":  # no interval from a failed fit: it covers nothing
-            failed.append({"draw": draw, "truth": truth, "reasons": r.summary["verdict"]["reasons"]})
+            failed.append({"draw": draw, "truth": truth, "verdict": r.summary["verdict"]})
         for n, k in zip(names, truth, strict=True):
             e = r.parameters[n]
             inside = e.interval is not None and e.interval[0] <= k <= e.interval[1]
