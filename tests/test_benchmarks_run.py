@@ -75,3 +75,12 @@ def test_bench_data():
 def test_bench_uncertainty_small():
     d = _run("bench_uncertainty.py", "--steps", "40", "--budget-s", "10")
     assert d["mcmc"]["evaluations"] > 0 and d["laplace_s"] > 0
+
+
+def test_bench_field_quick():
+    d = _run("bench_field.py", "--quick")
+    assert d["status"] == "ok" and d["nfev"] > 0, d
+    assert d["phases"] and all(p["evaluations"] > 0 for p in d["phases"]), d["phases"]
+    assert {"identify", "fit", "report"} <= set(d["steps_s"]), d["steps_s"]
+    assert "report.html" in d["report_files"] and d["identified_modes_hz"], d
+    assert set(d["parameters"]) == {"k_adl1", "k_hdl1", "k_al1l2", "k_hl1l2"}
