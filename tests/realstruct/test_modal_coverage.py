@@ -45,16 +45,17 @@ def test_output_only_modal_intervals_cover_the_truth(tmp_path):
         r = tbmcal.fit(tbmcal.Config.from_dict(cfg, base_dir=tmp_path), write=False,
                        seed=seed, progress=False)  # fmt: skip
         if r.status != "ok":  # no interval from a failed fit: it covers nothing
-            failed.append({"draw": draw, "truth": truth, "verdict": r.summary["verdict"]})
+            failed.append(f"draw {draw}: {r.summary['verdict']['reasons'][:2]}")
         for n, k in zip(names, truth, strict=True):
             e = r.parameters[n]
             inside = e.interval is not None and e.interval[0] <= k <= e.interval[1]
             hits[n].append(inside)
             if not inside:
-                rows.append({"draw": draw, "name": n, "truth": k, "value": e.value,
-                             "interval": e.interval, "determined": e.determined})  # fmt: skip
+                iv = e.interval and [f"{100 * (b / k - 1):+.1f}%" for b in e.interval]
+                rows.append(f"draw {draw} {n}: {100 * (e.value / k - 1):+.1f}% interval {iv} "
+                            f"determined {e.determined}")  # fmt: skip
     per = {n: float(np.mean(v)) for n, v in hits.items()}
     overall = float(np.mean([x for v in hits.values() for x in v]))
-    context = {"per_parameter": per, "overall": overall, "missed": rows, "failed": failed}
+    context = "\n".join([f"per parameter {per}, overall {overall:.3f}", *rows, *failed])
     assert overall >= MIN_COVERAGE, context
     assert all(c >= MIN_COVERAGE for c in per.values()), context
