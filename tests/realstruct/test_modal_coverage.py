@@ -24,7 +24,7 @@ MASSES3 = (2.4e5, 1.2e5, 8.0e4)
 N_DRAWS = 20
 K_RANGE = (6.0e8, 3.0e9)
 MIN_COVERAGE = 0.9
-OPTIMIZER = {"name": "auto", "max_evals": 400, "smooth_evals": 400}
+OPTIMIZER = {"name": "auto", "max_evals": 1000, "smooth_evals": 1000}
 UNCERTAINTY = {"method": "laplace"}
 
 

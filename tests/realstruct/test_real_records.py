@@ -42,6 +42,12 @@ ONE = (
 SEEDS = (1, 2, 3, 4, 5)
 START_S, END_MARGIN_S, MAX_SEGMENT_S = 2.0, 1.5, 30.0
 MODE_TOL = 0.01
+#: the Xsens clock (README beside the logs); records whose own stamps are unusable are read at it
+XSENS_RATE_HZ = 120.0048
+#: records with a dropped packet: Northridge trial 2's top sensor skips one step at sample 2693
+#: and repeats that stamp on a row of NaN, which tbmcal rejects as a time column; their samples
+#: are placed at the rate and the NaN row filled (22.4 s, after the compared segment)
+STAMPS_UNUSABLE = ("Northridge_Trial_2",)
 UNCERTAINTY = {"method": "laplace"}
 
 
@@ -73,6 +79,9 @@ def _config(kind: str, record: str) -> tbmcal.Config:
     duration = min(MAX_SEGMENT_S, shortest - START_S - END_MARGIN_S)
     data["measurement"]["segment"] = {"start_s": START_S, "duration_s": round(duration, 3)}
     data["calibrate"]["uncertainty"] = UNCERTAINTY
+    if record in STAMPS_UNUSABLE:
+        data["measurement"]["sample_rate_hz"] = XSENS_RATE_HZ
+        data["measurement"]["gaps"] = "interpolate"
     return tbmcal.Config.from_dict(data, base_dir=path.parent)
 
 
