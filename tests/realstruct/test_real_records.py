@@ -142,6 +142,8 @@ def _check_modes(fits, modes, band) -> None:
             "model_hz": f.round(3).tolist(),
             "identified_hz": measured.round(3).tolist(),
             "worst_pct": round(100 * max(err), 2),
+            "values": {k: round(v, 4) for k, v in r.values.items()},
+            "verdict": r.summary["verdict"]["status"],
         }
 
 
