@@ -6,6 +6,15 @@ into ``<out>/<log stem>/`` (default ``out``: ``<output.dir or reports/<name>>/ba
 ``<out>/summary.csv`` has one row per log, ``<out>/drift.csv`` and ``<out>/drift.png`` the
 calibrated values over time.
 
+Multi-file logs (``files``)
+    A log of several files (``measurement.file: {prefix: path}``, e.g. one file per sensor)
+    is named by ``batch.files: {prefix: name with {log}}``, relative to DATA_DIR: every file
+    that matches a prefix's name gives a log, ``{log}`` its name (no '/': a sub-folder per log
+    is ``"{log}/table.csv"``), and the log's files are the names with ``{log}`` replaced (a
+    missing one makes that log fail, naming it). ``pattern`` is not used then. The log's time
+    is a date at the start of its name, else its newest file's modification time; its sha256
+    is the merged record's (of its files' sha256s); its run directory ``<out>/<log name>/``.
+
 Order and log time
     Logs are processed in time order. The time of a log is a date at the start of its file
     name (``2026-12-01T0800_*``, ``2026-12-01T08:00:00*``, ``2026-12-01_080000*``,
@@ -28,28 +37,44 @@ Incremental
     instead of restarting it.
 
 Warm start (``warm_start``: reference | previous | none; default reference)
-    ``reference``: the reference log (``reference``, else the first log in time order; if it
-    fails, the next one) is fitted cold with the config's optimizer; every other log starts
-    from the reference's calibrated values (``initial``, clipped into the bounds) with a
+    ``reference``: the reference log (``reference``, else the first log in time order) is
+    fitted cold with the config's optimizer. If it fails or its verdict is suspect, it is not
+    used: the next log in time order is fitted cold in its place, and so on until a fit is ok
+    and not suspect (after MAX_REFERENCE_TRIES = 3 suspect ones, the best of them by
+    :func:`~tbmcal.app.batch_worker.reference_rank`: lowest objective relative to its noise
+    floor); summary.csv ``role`` names this warm-start reference. Every other log starts
+    from its calibrated values (``initial``, clipped into the bounds) with a
     reduced search, ``warm_optimizer`` (default: least squares when ``targets.error`` is
     relative_rms, else Hooke-Jeeves with step 0.05 of the unit range; a quarter of the full
     budget, at least 60 evaluations). The start point depends only on the
     reference, so all other logs run in parallel and the results do not depend on the
     workers or the scheduler. ``previous``: each log starts from the previous ok log in time
-    order (tracks gradual drift best, but the logs run one after the other). ``none``: every
-    log is fitted cold. A warm fit whose status is not ok, or whose objective exceeds
-    ``fallback_ratio`` (default 2) times its start log's objective, is refitted cold with the
-    full strategy (its warm attempt is kept as ``warm_attempt.json``); summary.csv's
-    ``start`` column says cold, warm or cold-fallback.
+    order whose verdict is not suspect (tracks gradual drift best, but the logs run one after
+    the other). ``none``: every log is fitted cold. A warm fit whose status is not ok, whose
+    verdict is suspect, or whose objective exceeds ``fallback_ratio`` (default 2) times its
+    start log's objective, is refitted cold with the full strategy (the warm attempt's fit.json
+    is kept as ``warm_attempt.json``). The better fit is kept
+    (:func:`~tbmcal.app.batch_worker.attempt_rank`: status ok, then a verdict that is not
+    suspect, then the lower objective; a tie keeps the cold fit); when that is the warm one it
+    is fitted again (same seed and start: the same fit) so that the run directory is all its
+    own, and the cold refit's fit.json is kept as ``cold_attempt.json``. summary.csv's
+    ``start`` column says how the kept fit started (cold, warm or cold-fallback),
+    ``start_reason`` why, and for a refit which attempt was kept and why.
 
 Drift
+    The drift reference is the configured ``reference`` (else the first ok log in time order)
+    unless its verdict is suspect; then the best-verdict ok log (not suspect, then the lowest
+    objective relative to its noise floor, ``verdict.noise_floor``). BatchResult.reference and
+    .reference_reason, the console and summary.csv ``role`` say which and why.
     drift.csv, per parameter and ok log: the value, its 95 % interval (``lower``, ``upper``;
     ``reference_lower``, ``reference_upper`` the reference's), ``change_pct`` relative to the
-    reference log (``reference``, else the first ok log) and ``z``, the change in units of the
+    drift reference and ``z``, the change in units of the
     combined uncertainty of the two estimates: z = (v − v_ref) / sqrt(σ² + σ_ref²), in log
     space (ln v − ln v_ref) for a log-scale parameter. σ comes from fit.json
-    ``parameters.NAME``: a log-scale parameter's ``interval_95`` (half its log width / 1.96),
-    else ``std``, else ``interval_95``'s half-width / 1.96; a summary with neither (an old run
+    ``parameters.NAME``: its two-sided ``interval_95`` as the fit wrote it (half its width, in
+    log space for a log-scale parameter, / 1.96: the interval covers the other basins that fit
+    as well), or ``std`` when that is wider; else ``std``, else a one-sided interval's
+    half-width / 1.96; a summary with neither (an old run
     directory) falls back to the Gauss-Newton ``identifiability.unit_std`` mapped through the
     bounds (:func:`physical_band`), which is far narrower than log-to-log scatter.
     ``interval_source`` says which. ``flagged`` is true when |z| > ``drift_z`` (default 3,
@@ -57,6 +82,10 @@ Drift
     in 0.27 % of comparisons, where 1.96 would flag 5 %, one in every 20 parameter-logs) AND
     |change_pct| ≥ ``drift_min_pct`` (default 0: the intervals alone decide); a parameter
     without an interval (z empty) is flagged only on ``drift_min_pct`` when that is set.
+    A parameter that this log's fit or the reference's does not determine (fit.json
+    ``determined`` false or ``undetermined`` true) is not judged: ``assessable`` false, z
+    empty, never flagged, ``note`` says which fit; its change is still in ``change_pct``.
+    ``verdict`` is the log's.
     ``threshold_pct`` is a deprecated alias of ``drift_min_pct`` (a FutureWarning). drift.png
     draws each estimate with its interval as an error bar.
 
@@ -79,7 +108,13 @@ Config section (optional; function arguments override it)::
 
     batch: {pattern: "*.csv", warm_start: reference, reference: 2026-12-01T0800_run.csv,
             drift_min_pct: 0, drift_z: 3, fallback_ratio: 2.0, poll_s: 30,
-            warm_optimizer: {name: hooke-jeeves, step: 0.05, max_evals: 200}}
+            warm_optimizer: {name: hooke-jeeves, step: 0.05, max_evals: 200},
+            files: {table: "{log}__Ground_Floor.csv", top: "{log}__Top_Floor.csv"}}
+
+Warnings
+    A fit's warnings (its verdict's reasons, ...) are recorded in the worker and issued again
+    in this process as BatchLogWarning, ``"<log>: <category>: <message>"``; summary.csv
+    ``warnings`` keeps them (`` | `` between them), batch.json too.
 
 Progress (logs done / total, ETA) goes to stderr on a terminal only. ``watch=True`` keeps
 polling DATA_DIR every ``poll_s`` seconds and calibrates new or changed logs once their size
@@ -92,6 +127,7 @@ import hashlib
 import io
 import json
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -104,7 +140,7 @@ from .._progress import Progress
 from .._validate import as_int
 from ..config import Config, load_config
 from ..data.files import file_sha256
-from ..exceptions import ConfigError, TbmcalError
+from ..exceptions import ConfigError, TbmcalError, TbmcalWarning
 from ..rundir_schema import DRIFT_CSV, FIT_JSON, SUMMARY_CSV
 from .batch_executors import _executor, _LiveProgress
 from .batch_tables import (
@@ -120,14 +156,26 @@ from .batch_worker import (
     _options,
     _read_json,
     _read_state,
+    group_sha256,
+    grouped_logs,
     log_time,
+    reference_rank,
+    verdict_of,
 )
 
 __all__ = ["BatchInterrupted", "BatchResult", "run_batch"]
 
+#: in warm_start reference, how many reference candidates come out suspect before the best of
+#: them is used as the start anyway (the warm fits from it are refitted cold when suspect)
+MAX_REFERENCE_TRIES = 3
+
 
 class BatchInterrupted(TbmcalError):
     """The batch was interrupted; finished logs are on disk and a rerun continues."""
+
+
+class BatchLogWarning(TbmcalWarning):
+    """A warning of one log's fit, issued again by the batch with the log's name first."""
 
 
 @dataclass
@@ -142,6 +190,9 @@ class BatchResult:
     wall_time_s: float = 0.0
     reference: str | None = None
     files: dict[str, Path] = field(default_factory=dict)
+    #: why ``reference`` is the drift reference (the configured or first log, or the
+    #: best-verdict log when that one is suspect)
+    reference_reason: str = ""
 
     @property
     def counts(self) -> dict[str, int]:
@@ -183,6 +234,7 @@ class BatchResult:
         if earlier:
             lines.append(f"{len(earlier)} unchanged log(s) had failed before and were not retried:")
             lines += [f"  {lg.name}: {lg.reason}" for lg in earlier]
+        lines += _reference_lines(self)
         lines.append(f"wrote {self.out}/summary.csv, drift.csv, drift.png")
         return "\n".join(lines)
 
@@ -194,12 +246,32 @@ class BatchResult:
             "data_failures": self.data_failures,
             "other_failures": self.other_failures,
             "reference": self.reference,
+            "reference_reason": self.reference_reason,
+            "not_assessable": int((~self.drift["assessable"]).sum()) if len(self.drift) else 0,
             "wall_time_s": round(self.wall_time_s, 3),
             "logs": json.loads(self.summary.to_json(orient="records")),
             "flagged": json.loads(self.drift[self.drift["flagged"]].to_json(orient="records"))
             if len(self.drift)
             else [],
         }
+
+
+def _reference_lines(res: BatchResult) -> list[str]:
+    """The console's lines on the drift reference, the starts that were refitted and the
+    changes drift cannot judge (undetermined parameters)."""
+    lines = []
+    if res.reference:
+        lines.append(f"drift reference: {res.reference} ({res.reference_reason})")
+    for lg in res.logs:
+        if lg.status == "ok" and lg.start_reason and "refitted cold" in lg.start_reason:
+            lines.append(f"  {lg.name}: {lg.start_reason}")
+    d = res.drift
+    if len(d) and not d["assessable"].all():
+        na = d[~d["assessable"]]
+        lines.append(f"{len(na)} change(s) not assessable (parameter not determined; see "
+                     "drift.csv note):")  # fmt: skip
+        lines += [f"  {r.log}: {r.parameter}: {r.note}" for r in na.itertuples()]
+    return lines
 
 
 # -- the batch ---------------------------------------------------------------------------------
@@ -283,6 +355,12 @@ def run_batch(
         "fallback_ratio": opts.fallback_ratio,
     }
     ctx = _Context(cfg, data_dir, out, opts, full_spec, warm_spec, settings, seed)
+    if not watch and not ctx.listing() and opts.files:
+        raise ConfigError(
+            f"no log in {data_dir} matches batch.files ({', '.join(opts.files.values())})",
+            key="batch.files",
+            file=cfg.file,
+        )
     if not watch and not ctx.listing():  # (watch waits for logs to arrive)
         there = sorted(p.name for p in data_dir.iterdir() if p.is_file())
         found = f"{len(there)} files there" + (f" ({', '.join(there[:5])}" + (
@@ -333,7 +411,9 @@ class _Context:
         )
         self.config_sha = _config_key(cfg)
 
-    def listing(self) -> dict[Path, tuple[int, int]]:
+    def listing(self) -> dict[Path, Any]:
+        if self.opts.files:
+            return self._grouped_listing()
         files = sorted(p for p in self.data_dir.glob(self.opts.pattern) if p.is_file())
         out = {}
         for p in files:
@@ -344,24 +424,53 @@ class _Context:
             out[p] = (st.st_size, st.st_mtime_ns)
         return out
 
+    def _grouped_listing(self) -> dict[Path, Any]:
+        """Multi-file logs (``batch.files``): DATA_DIR/<log name> -> the (size, mtime) of each
+        of its files (None for a missing one); the files themselves in ``self.groups``."""
+        self.groups = grouped_logs(self.data_dir, self.opts.files or {})
+        out: dict[Path, Any] = {}
+        for name, files in self.groups.items():
+            sig = []
+            for f in files.values():
+                try:
+                    st = f.stat()
+                    sig.append((st.st_size, st.st_mtime_ns))
+                except OSError:
+                    sig.append(None)
+            out[self.data_dir / name] = tuple(sig)
+        return out
+
     def plan(self, only: set[Path] | None) -> list[LogOutcome]:
         files = [p for p in self.listing() if only is None or p in only]
         logs, used = [], set()
         for p in files:
+            group = getattr(self, "groups", {}).get(p.name) if self.opts.files else None
+            if group is not None:  # a multi-file log: its name, newest file, merged sha256
+                there = [f for f in group.values() if f.is_file()]
+                newest = max(there, key=lambda f: f.stat().st_mtime_ns)
+                t, src = log_time(newest, name=p.name)
+                logs.append(LogOutcome(p, group_sha256(group), t, src, "", self.out / p.name,
+                                       files=group))  # fmt: skip
+                logs[-1].key = self._key(logs[-1].sha256)
+                continue
             t, src = log_time(p)
             sha = file_sha256(p)
-            key = hashlib.sha256(
-                json.dumps(
-                    {"config": self.config_sha, "log": sha, "settings": self.settings},
-                    sort_keys=True,
-                    default=str,
-                ).encode()
-            ).hexdigest()
+            key = self._key(sha)
             name = p.stem if p.stem not in used else p.name
             used.add(name)
             logs.append(LogOutcome(p, sha, t, src, key, self.out / name))
         logs.sort(key=lambda lg: (lg.log_time, lg.name))
         return logs
+
+    def _key(self, sha: str) -> str:
+        """A log's key: its sha256 with the config's and the settings' (batch.json)."""
+        return hashlib.sha256(
+            json.dumps(
+                {"config": self.config_sha, "log": sha, "settings": self.settings},
+                sort_keys=True,
+                default=str,
+            ).encode()
+        ).hexdigest()
 
     def run_pass(self, *args, **kwargs) -> BatchResult:
         """One pass, holding ``<out>/.lock``: a second batch on the same folder is refused
@@ -397,6 +506,8 @@ class _Context:
                 if st["result"] != "ok":
                     lg.reason += f" (failed: {st.get('reason', '')})"
                 lg.summary = summary if st["result"] == "ok" else None
+                lg.start_reason = str(st.get("start_reason") or "")
+                lg.warnings = list(st.get("warnings") or [])
             else:
                 todo.append(lg)
         if todo:
@@ -418,6 +529,7 @@ class _Context:
                     if start is False:
                         continue
                     job = self._job(lg, start, resume)
+                    job["start_reason"] = self._start_reason(lg, start, logs)
                     running[ex.submit(job)] = lg
                 if not running:  # nothing can start: should not happen; fail loudly
                     raise TbmcalError("batch scheduling deadlock (no log can start)")
@@ -434,6 +546,7 @@ class _Context:
                     lg.result, lg.reason = res["result"], res["reason"]
                     lg.failure_kind, lg.start = res["failure_kind"], res["start"]
                     lg.summary = res.get("summary")
+                    _took(lg, res)
                     lg.status = "ok" if lg.result == "ok" else "failed"
                     done, failed = done + 1, failed + (lg.status == "failed")
                     bar.finished(failed=lg.status == "failed")
@@ -465,6 +578,7 @@ class _Context:
             if any(o.status == "pending" for o in before):
                 return False
             ok = [o for o in before if o.result == "ok" and o.summary]
+            ok = [o for o in ok if verdict_of(o.summary) != "suspect"]  # not a suspect start
             return ok[-1] if ok else None
         anchor = self._anchor(logs)
         if anchor is None:
@@ -475,18 +589,54 @@ class _Context:
             return False
         return anchor
 
-    def _anchor(self, logs: list[LogOutcome]) -> LogOutcome | None:
-        """The reference log (finished ok) or the pending log that would become it."""
+    def _candidates(self, logs: list[LogOutcome]) -> list[LogOutcome]:
+        """The logs in the order they are tried as the reference: the configured one first,
+        then time order."""
         order = list(logs)
         ref = self.opts.reference
         if ref is not None:
             order.sort(key=lambda o: ref not in (o.name, o.file.stem))
-        for o in order:
+        return order
+
+    def _anchor(self, logs: list[LogOutcome]) -> LogOutcome | None:
+        """The log the others start warm from, or the pending log that is fitted cold to see
+        whether it can be: the first candidate whose fit is ok and not suspect; a candidate
+        that fails or comes out suspect passes to the next one (fitted cold). After
+        MAX_REFERENCE_TRIES suspect ones, the best of them (:func:`reference_rank`)."""
+        suspect: list[LogOutcome] = []
+        for o in self._candidates(logs):
             if o.status == "pending":
                 return o
             if o.result == "ok" and o.summary:
-                return o
-        return None
+                if verdict_of(o.summary) != "suspect":
+                    return o
+                suspect.append(o)
+                if len(suspect) == MAX_REFERENCE_TRIES:
+                    break
+        return min(suspect, key=lambda o: reference_rank(o.summary or {})) if suspect else None
+
+    def _start_reason(self, lg: LogOutcome, start: LogOutcome | None, logs) -> str:
+        """Why ``lg`` starts as it does (summary.csv ``start_reason``)."""
+        mode = self.opts.warm_start
+        if mode == "none":
+            return "warm_start none: every log is fitted cold"
+        if start is not None:
+            what = "the previous ok log" if mode == "previous" else "the warm-start reference"
+            note = "" if verdict_of(start.summary) != "suspect" else (
+                f"; it is suspect: the best of {MAX_REFERENCE_TRIES} suspect reference "
+                "candidates")  # fmt: skip
+            return f"warm from {start.name} ({what}{note})"
+        if mode == "previous":
+            return "fitted cold: no earlier ok log with a verdict that is not suspect"
+        ref = self.opts.reference
+        first = "the configured reference" if ref in (lg.name, lg.file.stem) else "a candidate"
+        earlier = [o for o in self._candidates(logs) if o is not lg and o.status != "pending"
+                   and o.result == "ok" and verdict_of(o.summary) == "suspect"]  # fmt: skip
+        if not earlier:
+            first = first if ref is not None else "the first log in time order"
+            return f"reference candidate ({first}), fitted cold"
+        names = ", ".join(o.name for o in earlier)
+        return f"reference candidate, fitted cold: the earlier candidate(s) {names} are suspect"
 
     def _job(self, lg: LogOutcome, start: LogOutcome | None, resume: bool) -> dict[str, Any]:
         initial, start_obj = None, None
@@ -500,7 +650,7 @@ class _Context:
             start_obj = start.summary.get("objective_after")
         return {
             "config": self.cfg,
-            "log": str(lg.file),
+            "log": {k: str(v) for k, v in lg.files.items()} if lg.files else str(lg.file),
             "log_sha256": lg.sha256,
             "config_key": self.config_sha,
             "config_sha256": self.cfg.sha256,
@@ -518,8 +668,8 @@ class _Context:
 
     # -- tables ----------------------------------------------------------------------------------
     def _write_tables(self, logs: list[LogOutcome], final: bool) -> BatchResult:
-        summary = summary_frame(logs)
-        ref = self._drift_reference(logs)
+        ref, why = self._drift_reference(logs)
+        summary = summary_frame(logs, self._roles(logs, ref))
         drift = drift_frame(logs, ref, self.opts.drift_min_pct, self.opts.drift_z)
         files = {"summary": self.out / SUMMARY_CSV, "drift": self.out / DRIFT_CSV}
         _write_if_changed(files["summary"], _csv(summary))
@@ -528,15 +678,53 @@ class _Context:
             files["plot"] = self.out / "drift.png"
             if drift_changed or not files["plot"].exists():
                 plot_drift(drift, files["plot"])
-        return BatchResult(self.out, logs, summary, drift, reference=ref, files=files)
+        return BatchResult(self.out, logs, summary, drift, reference=ref, files=files,
+                           reference_reason=why)  # fmt: skip
 
-    def _drift_reference(self, logs: list[LogOutcome]) -> str | None:
+    def _drift_reference(self, logs: list[LogOutcome]) -> tuple[str | None, str]:
+        """(the log drift is measured against, why): the configured reference (else the first
+        ok log in time order) unless its verdict is suspect; then the best-verdict ok log
+        (:func:`reference_rank`: not suspect, then the lowest objective relative to its noise
+        floor; time order breaks ties)."""
         ok = [lg for lg in logs if lg.result == "ok" and lg.summary]
+        if not ok:
+            return None, ""
         ref = self.opts.reference
-        for lg in ok:
-            if ref is not None and ref in (lg.name, lg.file.stem):
-                return lg.name
-        return ok[0].name if ok else None
+        given = next((lg for lg in ok if ref is not None and ref in (lg.name, lg.file.stem)), None)
+        first = given or ok[0]
+        what = "the configured reference" if given is not None else "the first ok log"
+        if verdict_of(first.summary) != "suspect":
+            return first.name, what
+        best = min(ok, key=lambda lg: reference_rank(lg.summary or {}))
+        if best is first:
+            return first.name, f"{what}; suspect, but no ok log has a verdict that is not"
+        s = best.summary or {}
+        floor = (s.get("verdict") or {}).get("noise_floor")
+        how = f"objective {float(s['objective_after']):.4g}"
+        how += f" = {float(s['objective_after']) / float(floor):.3g} x its noise floor" if (
+            floor) else ""  # fmt: skip
+        verdict = verdict_of(s) or "none"
+        return best.name, (f"{what}, {first.name}, is suspect: the best-verdict log instead "
+                           f"(verdict {verdict}, {how})")  # fmt: skip
+
+    def _roles(self, logs: list[LogOutcome], ref: str | None) -> dict[str, str]:
+        """summary.csv ``role``: the drift reference and the warm-start reference."""
+        roles: dict[str, list[str]] = {}
+        if ref is not None:
+            roles.setdefault(ref, []).append("drift reference")
+        anchor = self._anchor(logs) if self.opts.warm_start == "reference" else None
+        if anchor is not None and anchor.status != "pending":
+            roles.setdefault(anchor.name, []).append("warm-start reference")
+        return {k: ", ".join(v) for k, v in roles.items()}
+
+
+def _took(lg: LogOutcome, res: Mapping[str, Any]) -> None:
+    """A finished log's start reason and warnings; the warnings are issued again here, each
+    naming its log (a worker's own would not say which log they are about)."""
+    lg.start_reason = str(res.get("start_reason") or "")
+    lg.warnings = list(res.get("warnings") or [])
+    for w in lg.warnings:
+        warnings.warn(f"{lg.name}: {w}", BatchLogWarning, stacklevel=2)
 
 
 def _write_if_changed(path: Path, text: str) -> bool:

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .batch_worker import LogOutcome, _finite
+from .batch_worker import LogOutcome, _finite, verdict_of
 
 
 # -- tables and the plot -----------------------------------------------------------------------
@@ -33,8 +33,9 @@ _THIS_RUN = {
 }
 
 
-def summary_frame(logs: list[LogOutcome]) -> pd.DataFrame:
-    """summary.csv: one row per log (see the module docstring for the columns)."""
+def summary_frame(logs: list[LogOutcome], roles: Mapping[str, str] | None = None) -> pd.DataFrame:
+    """summary.csv: one row per log (see the module docstring for the columns); ``roles``:
+    log name -> its ``role`` (drift reference, warm-start reference)."""
     rows = []
     for lg in logs:
         s = lg.summary if lg.result == "ok" else None
@@ -57,6 +58,9 @@ def summary_frame(logs: list[LogOutcome]) -> pd.DataFrame:
                 "result": lg.result,
                 "failure_kind": lg.failure_kind,
                 "start": lg.start,
+                "start_reason": lg.start_reason,
+                "role": (roles or {}).get(lg.name, ""),
+                "warnings": " | ".join(lg.warnings),
                 "nfev": s.get("nfev") if s else np.nan,
                 "this_run": _THIS_RUN.get(lg.status, lg.status),
                 "log_time_source": lg.log_time_source,
@@ -95,11 +99,13 @@ def parameter_sigma(p: Mapping[str, Any], unit_std: Any = None) -> tuple[float, 
     its standard deviation in the space drift is judged in (natural log of the value for a
     log-scale parameter, SI otherwise).
 
-    Sources, first found: a log-scale parameter's two-sided ``interval_95`` (sigma = half its
-    width in log space / 1.96), ``std`` (SI; sigma = std / value on a log scale),
-    ``interval_95`` (half-width / 1.96), else the Gauss-Newton ``unit_std`` of the
-    identifiability analysis (:func:`physical_band`; the interval is ±1.96 of it). All NaN and
-    source "" when none is known (an undetermined parameter, an old run directory).
+    A two-sided ``interval_95`` is used as fit.json writes it (it carries the global
+    uncertainty: a second basin that fits as well widens it): sigma = half its width (in log
+    space on a log scale) / 1.96, or the sigma of ``std`` (SI; std / value on a log scale) when
+    that is wider; source ``interval_95`` or ``std``, whichever gave sigma. Else, first found:
+    ``std``, a one-sided ``interval_95`` (half-width / 1.96), the Gauss-Newton ``unit_std`` of
+    the identifiability analysis (:func:`physical_band`; the interval is ±1.96 of it). All NaN
+    and source "" when none is known (an old run directory).
     """
     v = float(p["value"])
     log = p.get("scale") == "log" and v > 0
@@ -109,8 +115,13 @@ def parameter_sigma(p: Mapping[str, Any], unit_std: Any = None) -> tuple[float, 
         lo, hi = sorted((float(iv[0]), float(iv[1])))
     has_iv = _finite(lo) and _finite(hi) and hi > lo
     std = float(p["std"]) if _finite(p.get("std")) and float(p["std"]) > 0 else math.nan
-    if log and has_iv and lo > 0 and not p.get("one_sided"):
-        return lo, hi, (math.log(hi) - math.log(lo)) / (2 * Z_95), "interval_95"
+    if has_iv and not p.get("one_sided") and (lo > 0 or not log):
+        width = math.log(hi) - math.log(lo) if log else hi - lo
+        sigma = width / (2 * Z_95)
+        by_std = (std / v if log else std) if _finite(std) else math.nan
+        if _finite(by_std) and by_std > sigma:
+            return lo, hi, by_std, "std"
+        return lo, hi, sigma, "interval_95"
     if _finite(std):
         sigma = std / v if log else std
         if not has_iv:
@@ -145,14 +156,19 @@ def drift_frame(
     drift_z: float = 3.0,
 ) -> pd.DataFrame:
     """drift.csv: per ok log and parameter the value, its 95 % interval, the change vs the
-    reference, the z-score of the change and the flag (see the module docstring)."""
+    reference, the z-score of the change and the flag (see the module docstring).
+
+    A change is judged (``assessable``) only where both this log's and the reference's fit
+    determine the parameter (fit.json ``determined`` not false, ``undetermined`` not true);
+    otherwise z is empty, the row is not flagged and ``note`` says which fit does not."""
     cols = ["log", "log_time", "parameter", "value", "lower", "upper", "reference",
             "reference_lower", "reference_upper", "change_pct", "z", "flagged",
-            "interval_source"]  # fmt: skip
+            "interval_source", "assessable", "note", "verdict"]  # fmt: skip
     ok = [lg for lg in logs if lg.result == "ok" and lg.summary]
     ref = next((lg for lg in ok if lg.name == reference), None)
     nan4 = (math.nan, math.nan, math.nan, math.nan)
     ref_est: dict[str, tuple[float, float, float, float]] = {}
+    ref_determined: dict[str, bool] = {}
     rows = []
     for lg in ([ref] if ref else []) + [lg for lg in ok if lg is not ref]:
         s = lg.summary or {}
@@ -165,17 +181,21 @@ def drift_frame(
             log = p.get("scale") == "log"
             if lg is ref:
                 ref_est[name] = (v, lower, upper, sigma)
+                ref_determined[name] = determined(p)
             rv, rlo, rhi, rsigma = ref_est.get(name, nan4)
             change = 100.0 * (v / rv - 1.0) if _finite(rv) and rv != 0 else math.nan
+            note = _not_assessable(p, ref_determined.get(name, True), lg is ref, reference)
             z = math.nan
-            if lg is not ref and _finite(rv) and _finite(sigma) and _finite(rsigma):
+            if note:
+                pass  # an undetermined parameter's change is not drift: not judged
+            elif lg is not ref and _finite(rv) and _finite(sigma) and _finite(rsigma):
                 scale = math.hypot(sigma, rsigma)
                 if log and v > 0 and rv > 0:
                     diff = math.log(v) - math.log(rv)
                 else:
                     diff = v - rv
                 z = diff / scale if scale > 0 else math.nan
-            big = _finite(change) and abs(change) >= drift_min_pct
+            big = _finite(change) and abs(change) >= drift_min_pct and not note
             if _finite(z):
                 flagged = big and abs(z) > drift_z
             else:  # no interval to judge by: only a minimum change, when one is set
@@ -195,14 +215,33 @@ def drift_frame(
                     "z": z,
                     "flagged": bool(lg is not ref and flagged),
                     "interval_source": source,
+                    "assessable": not note,
+                    "note": note or ("the drift reference" if lg is ref else ""),
+                    "verdict": verdict_of(s),
                     "_order": (lg.log_time, lg.name),
                 }
             )
     if not rows:
-        return pd.DataFrame(columns=cols).astype({"flagged": bool})
+        return pd.DataFrame(columns=cols).astype({"flagged": bool, "assessable": bool})
     df = pd.DataFrame(rows)
     df = df.sort_values(["parameter", "_order"], kind="stable").drop(columns="_order")
     return df[cols].reset_index(drop=True)
+
+
+def determined(p: Mapping[str, Any]) -> bool:
+    """Whether a fit.json parameter is determined by its log (``determined`` not false and
+    ``undetermined`` not true; an old run directory without either counts as determined)."""
+    return p.get("determined") is not False and not p.get("undetermined")
+
+
+def _not_assessable(p: Mapping[str, Any], ref_ok: bool, is_ref: bool, ref: str | None) -> str:
+    """Why a drift row's change cannot be judged ("" when it can)."""
+    if not determined(p):
+        what = "the reference's fit" if is_ref else "this log's fit"
+        return f"not assessable: {what} does not determine it"
+    if not ref_ok and not is_ref:
+        return f"not assessable: the reference's fit ({ref}) does not determine it"
+    return ""
 
 
 def plot_drift(drift: pd.DataFrame, path: str | Path) -> None:

@@ -4,6 +4,7 @@ calibrates it (run in a worker: inline, a process or a dask task)."""
 from __future__ import annotations
 
 import copy
+import glob
 import hashlib
 import json
 import math
@@ -11,16 +12,17 @@ import re
 import shutil
 import warnings
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from .._io import atomic_write_text
 from .._spec import from_mapping, option
-from .._validate import as_int
+from .._validate import as_int, as_str
 from ..config import Config
-from ..exceptions import ConfigError, DataError
+from ..data.files import file_sha256
+from ..exceptions import ConfigError, DataError, TbmcalWarning
 from ..rundir_schema import FIT_JSON
 
 WARM_MODES = ("reference", "previous", "none")
@@ -45,6 +47,11 @@ class LogOutcome:
     failure_kind: str = ""  # data | error | interrupted
     start: str = ""  # cold | warm | cold-fallback
     summary: dict[str, Any] | None = None
+    #: a multi-file log (``batch.files``): its files by prefix; ``file`` is then
+    #: DATA_DIR/<log name>, which need not exist
+    files: dict[str, Path] | None = None
+    start_reason: str = ""  # why this start, and which attempt was kept
+    warnings: list[str] = field(default_factory=list)  # the fit's warnings, in order
 
     @property
     def name(self) -> str:
@@ -65,11 +72,11 @@ _NAME_TIME = re.compile(
 )
 
 
-def log_time(path: str | Path) -> tuple[datetime, str]:
-    """The time of a log: (time, "name") from a date at the start of the file name, else
-    (modification time, "mtime"); naive datetimes in UTC."""
+def log_time(path: str | Path, name: str | None = None) -> tuple[datetime, str]:
+    """The time of a log: (time, "name") from a date at the start of ``name`` (default: the
+    file name), else (the file's modification time, "mtime"); naive datetimes in UTC."""
     path = Path(path)
-    m = _NAME_TIME.match(path.name)
+    m = _NAME_TIME.match(path.name if name is None else name)
     if m:
         try:
             return (
@@ -108,12 +115,59 @@ def _warm_optimizer(value: Any, key: str) -> Mapping[str, Any] | str:
     return dict(value) if isinstance(value, Mapping) else value
 
 
+def _file_templates(value: Any, key: str) -> dict[str, str]:
+    """``files``: {prefix: file name with ``{log}`` once}, relative to DATA_DIR."""
+    if not isinstance(value, Mapping) or not value:
+        raise ConfigError(
+            "expected a mapping prefix: file name with {log} where the log's name goes, e.g. "
+            "{table: '{log}_table.csv', top: '{log}_top.csv'}, found " + repr(value),
+            key=key,
+        )
+    out = {}
+    for prefix, name in value.items():
+        name = as_str(name, f"{key}.{prefix}")
+        if name.count("{log}") != 1 or name.startswith("/"):
+            raise ConfigError(
+                f"expected a file name relative to DATA_DIR with '{{log}}' once, found {name!r}",
+                key=f"{key}.{prefix}",
+            )
+        out[str(prefix)] = name
+    return out
+
+
+def grouped_logs(data_dir: Path, templates: Mapping[str, str]) -> dict[str, dict[str, Path]]:
+    """The multi-file logs in ``data_dir`` (``batch.files``): log name -> {prefix: path}. A
+    log's name is what ``{log}`` stands for (no '/') in a file that matches any prefix's
+    template; a prefix whose file is absent keeps the path it would have (its fit fails on it,
+    naming it)."""
+    names = set()
+    for name in templates.values():
+        head, tail = name.split("{log}")
+        rx = re.compile(re.escape(head) + r"([^/]+)" + re.escape(tail))
+        for p in data_dir.glob(glob.escape(head) + "*" + glob.escape(tail)):
+            m = rx.fullmatch(p.relative_to(data_dir).as_posix())
+            if m and p.is_file():
+                names.add(m[1])
+    return {
+        n: {prefix: data_dir / t.replace("{log}", n) for prefix, t in templates.items()}
+        for n in sorted(names)
+    }
+
+
+def group_sha256(files: Mapping[str, Path]) -> str:
+    """A multi-file log's sha256, as the merged record's (sha256 of its files' sorted
+    sha256s; a missing file counts by its path)."""
+    shas = [file_sha256(p) if p.is_file() else f"missing:{p}" for p in files.values()]
+    return hashlib.sha256("".join(sorted(shas)).encode()).hexdigest()
+
+
 @dataclass(frozen=True, kw_only=True)
 class BatchOptions:
     """The ``batch:`` section: which logs (``pattern``), how each starts (``warm_start``, the
     ``reference`` log, ``warm_optimizer``, ``fallback_ratio``: a warm fit whose objective is
     above this × the start's is redone cold), when a change is drift (``drift_z``, optional
-    ``drift_min_pct`` %) and how often ``--watch`` polls (``poll_s``, s)."""
+    ``drift_min_pct`` %), how often ``--watch`` polls (``poll_s``, s) and, for logs of several
+    files, which files make one log (``files``: {prefix: name with ``{log}``})."""
 
     pattern: str = option("*.csv", "str")
     warm_start: str = option("reference", WARM_MODES)
@@ -124,6 +178,7 @@ class BatchOptions:
     fallback_ratio: float = option(2.0, "float+")
     poll_s: float = option(30.0, "float+")
     warm_optimizer: Mapping[str, Any] | str | None = option(None, _warm_optimizer)
+    files: Mapping[str, str] | None = option(None, _file_templates)
 
 
 def batch_options(cfg: Config) -> BatchOptions:
@@ -155,9 +210,26 @@ def _options(cfg: Config, overrides: Mapping[str, Any]) -> BatchOptions:
                 stacklevel=3,
             )
             opts = replace(opts, drift_min_pct=opts.threshold_pct, threshold_pct=None)
+        _check_file_prefixes(cfg, opts.files)
     except ConfigError as exc:
         raise exc.located(file=cfg.file) from None
     return opts
+
+
+def _check_file_prefixes(cfg: Config, files: Mapping[str, str] | None) -> None:
+    """``batch.files`` names the prefixes of ``measurement.file`` (a mapping), all of them."""
+    if files is None:
+        return
+    m = cfg.data.get("measurement")
+    given = m.get("file") if isinstance(m, Mapping) else None
+    want = sorted(given) if isinstance(given, Mapping) else []
+    if sorted(files) != want:
+        raise ConfigError(
+            "batch.files must name the prefixes of measurement.file ("
+            + (", ".join(want) or "a single file: give measurement.file as {prefix: file}")
+            + f"), found {', '.join(files)}",
+            key="batch.files",
+        )
 
 
 def _optimizer_specs(
@@ -201,12 +273,14 @@ def _check_optimizer_specs(cfg: Config, full: Mapping[str, Any], warm: Mapping[s
         raise exc.located(file=cfg.file) from None
 
 
-def _log_config(cfg: Config, log: Path, initial: Mapping[str, float] | None,
+def _log_config(cfg: Config, log: Path | Mapping[str, str], initial: Mapping[str, float] | None,
                 optimizer: Mapping[str, Any]) -> Config:  # fmt: skip
-    """CONFIG with the log as measurement.file, the optimizer and (warm) initial values."""
+    """CONFIG with the log as measurement.file (a path, or {prefix: path} for a multi-file
+    log), the optimizer and (warm) initial values."""
     data = copy.deepcopy(dict(cfg.data))
     data.pop("batch", None)
-    data["measurement"] = {**data["measurement"], "file": str(log)}
+    file = {k: str(v) for k, v in log.items()} if isinstance(log, Mapping) else str(log)
+    data["measurement"] = {**data["measurement"], "file": file}
     cal = data.setdefault("calibrate", {})
     cal["optimizer"] = dict(optimizer)
     if initial:
@@ -236,7 +310,9 @@ def _read_state(run_dir: Path) -> dict[str, Any] | None:
 
 
 def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
-    """Calibrate one log (warm, falling back to cold); returns the outcome as a plain dict.
+    """Calibrate one log (warm, refitted cold when the warm fit is poor); returns the outcome
+    as a plain dict: result, reason, failure_kind, start, start_reason, the fit's warnings and
+    its summary.
 
     Never raises for a bad log or an interruption: the outcome says what happened.
     """
@@ -244,18 +320,21 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
     from .fitting import FitInterrupted, fit
 
     cfg: Config = job["config"]
-    log, run_dir = Path(job["log"]), Path(job["run_dir"])
+    log = job["log"] if isinstance(job["log"], Mapping) else Path(job["log"])
+    run_dir = Path(job["run_dir"])
     run_dir.mkdir(parents=True, exist_ok=True)
     old = _read_state(run_dir) or {}
     resume = bool(job["resume"] and old.get("key") == job["key"] and old.get("state") == "running")
     initial, attempt = job["initial"], "warm" if job["initial"] else "cold"
+    carried: dict[str, Any] = {}
     if resume:
         initial, attempt = old.get("initial"), old.get("attempt", attempt)
         resume = _fit_is_attempts(run_dir, job["log_sha256"], attempt)
+        carried = {k: old[k] for k in ("refit_reason", "kept_reason") if old.get(k)}
     state: dict[str, Any] = {
         "version": STATE_VERSION,
         "key": job["key"],
-        "log": str(log),
+        "log": str(log) if not isinstance(log, Mapping) else {k: str(v) for k, v in log.items()},
         "log_sha256": job["log_sha256"],
         "config_key": job["config_key"],
         "config_sha256": job["config_sha256"],
@@ -264,71 +343,163 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
         "initial": initial,
         "start_from": job.get("start_from") if not resume else old.get("start_from"),
         "start_objective": job.get("start_objective") if not resume else old.get("start_objective"),
+        **carried,
     }
 
-    def run(kind: str, resume_fit: bool):
+    def run(kind: str, resume_fit: bool) -> dict[str, Any]:
         state["attempt"] = kind
         _write_state(run_dir, state)
-        spec = job["warm_spec"] if kind == "warm" else job["full_spec"]
-        c = _log_config(cfg, log, initial if kind == "warm" else None, spec)
+        warm = kind in ("warm", "warm-kept")
+        spec = job["warm_spec"] if warm else job["full_spec"]
+        c = _log_config(cfg, log, initial if warm else None, spec)
         return fit(c, out=run_dir, seed=job["seed"], resume=resume_fit, workers=1,
-                   progress=False)  # fmt: skip
+                   progress=False).summary  # fmt: skip
 
-    out: dict[str, Any] = {"result": "failed", "reason": "", "failure_kind": "", "start": ""}
-    try:
-        if attempt == "warm":
-            res = run("warm", resume)
-            resume = False
-            s = res.summary
-            ref = state["start_objective"]
-            ratio = job["fallback_ratio"]
-            poor = s["status"] != "ok" or not _finite(s.get("objective_after"))
-            if not poor and ref is not None and _finite(ref):
-                poor = s["objective_after"] > ratio * max(float(ref), 1e-300)
-            if poor:
-                shutil.copyfile(run_dir / FIT_JSON, run_dir / "warm_attempt.json")
-                state["warm_objective"] = s.get("objective_after")
-                res = run("cold-fallback", False)
-                out["start"] = "cold-fallback"
+    out: dict[str, Any] = {"result": "failed", "reason": "", "failure_kind": "", "start": "",
+                           "start_reason": job.get("start_reason") or ""}  # fmt: skip
+    with warnings.catch_warnings(record=True) as caught:
+        # recorded per log (the batch re-issues them naming the log), every time they occur
+        warnings.simplefilter("always", TbmcalWarning)
+        try:
+            s = _attempts(run, attempt, resume, state, job, run_dir)
+            out["start"], out["start_reason"] = state["start"], state["start_reason"]
+            out["summary"] = s
+            if s["status"] == "ok":
+                out["result"] = "ok"
             else:
-                out["start"] = "warm"
-        else:
-            res = run(attempt, resume)
-            out["start"] = attempt
-        s = res.summary
-        out["summary"] = s
-        if s["status"] == "ok":
-            out["result"] = "ok"
-        else:
-            out["failure_kind"] = "data"
-            out["reason"] = f"fit {s['status']}: {s.get('message') or ''}".strip()
-    except (FitInterrupted, KeyboardInterrupt) as exc:
-        out.update(failure_kind="interrupted", reason=str(exc) or "interrupted")
-        return out  # state stays 'running': resume continues this fit
-    except RunLocked as exc:  # another live process fits in this run directory: not final
-        out.update(failure_kind="error", reason=str(exc))
-        return out
-    except (ConfigError, DataError) as exc:
-        out.update(failure_kind="data", reason=str(exc))
-    except Exception as exc:  # noqa: BLE001 - recorded per log; the batch goes on
-        out.update(failure_kind="error", reason=f"{type(exc).__name__}: {exc}")
+                out["failure_kind"] = "data"
+                out["reason"] = f"fit {s['status']}: {s.get('message') or ''}".strip()
+        except (FitInterrupted, KeyboardInterrupt) as exc:
+            out.update(failure_kind="interrupted", reason=str(exc) or "interrupted")
+            return out  # state stays 'running': resume continues this fit
+        except RunLocked as exc:  # another live process fits in this run directory: not final
+            out.update(failure_kind="error", reason=str(exc))
+            return out
+        except (ConfigError, DataError) as exc:
+            out.update(failure_kind="data", reason=str(exc))
+        except Exception as exc:  # noqa: BLE001 - recorded per log; the batch goes on
+            out.update(failure_kind="error", reason=f"{type(exc).__name__}: {exc}")
+    out["warnings"] = [f"{w.category.__name__}: {w.message}" for w in caught]
     state.update(
         state="done",
         result=out["result"],
         reason=out["reason"],
         failure_kind=out["failure_kind"],
         start=out["start"],
+        start_reason=out["start_reason"],
+        warnings=out["warnings"],
         finished_utc=datetime.now(UTC).isoformat(timespec="seconds"),
     )
     _write_state(run_dir, state)
     return out
 
 
+def _attempts(run, attempt: str, resume: bool, state: dict[str, Any], job: Mapping[str, Any],
+              run_dir: Path) -> dict[str, Any]:  # fmt: skip
+    """The fits of one log, from ``attempt`` on (cold; warm, then a cold refit if the warm fit
+    is poor, then the warm fit again if the cold one is no better); the kept fit's summary.
+    Sets state["start"] (how the kept fit started) and state["start_reason"] (why)."""
+    given = job.get("start_reason") or ""
+    if attempt == "cold":
+        state["start"], state["start_reason"] = "cold", given
+        return run("cold", resume)
+    if attempt == "warm":
+        s = run("warm", resume)
+        resume = False
+        why = refit_reason(s, state["start_objective"], job["fallback_ratio"])
+        if why is None:
+            state["start"], state["start_reason"] = "warm", given
+            return s
+        shutil.copyfile(run_dir / FIT_JSON, run_dir / WARM_ATTEMPT)
+        state["warm_objective"] = s.get("objective_after")
+        state["refit_reason"] = why
+        attempt = "cold-fallback"
+    refit = f"the warm fit from {state.get('start_from')} {state.get('refit_reason')}"
+    if attempt == "cold-fallback":
+        cold = run("cold-fallback", resume)
+        resume = False
+        warm = _read_json(run_dir / WARM_ATTEMPT)
+        if warm is None or attempt_rank(cold) <= attempt_rank(warm):
+            state["start"] = "cold-fallback"
+            why = _compared(cold, warm, "the warm")
+            state["start_reason"] = f"{refit}; refitted cold and kept the cold fit ({why})"
+            return cold
+        shutil.copyfile(run_dir / FIT_JSON, run_dir / COLD_ATTEMPT)
+        state["kept_reason"] = _compared(warm, cold, "the cold refit")
+    # the warm fit is the better one: fitted again (the same seed and start give the same fit)
+    # so that every file of the run directory is its
+    s = run("warm-kept", resume)
+    state["start"] = "warm"
+    state["start_reason"] = (f"{refit}; refitted cold ({COLD_ATTEMPT}) and kept the warm fit "
+                             f"({state.get('kept_reason')})")  # fmt: skip
+    return s
+
+
+#: a warm attempt that was refitted cold, and a cold refit that the warm attempt beat
+WARM_ATTEMPT = "warm_attempt.json"
+COLD_ATTEMPT = "cold_attempt.json"
+
+
+def verdict_of(s: Mapping[str, Any] | None) -> str:
+    """A fit summary's verdict status (good | suspect; "" when it has none)."""
+    return str(((s or {}).get("verdict") or {}).get("status") or "")
+
+
+def refit_reason(s: Mapping[str, Any], start_objective: Any, ratio: float) -> str | None:
+    """Why a warm fit is refitted cold (None: it is kept): its status is not ok, its objective
+    is not finite or above ``ratio`` × its start log's, or its verdict is suspect."""
+    obj = s.get("objective_after")
+    if s.get("status") != "ok":
+        return f"ended {s.get('status')}"
+    if not _finite(obj):
+        return "has no finite objective"
+    if _finite(start_objective) and float(obj) > ratio * max(float(start_objective), 1e-300):
+        return (f"reached objective {float(obj):.4g} > {ratio:g} x its start log's "
+                f"{float(start_objective):.4g}")  # fmt: skip
+    if verdict_of(s) == "suspect":
+        reasons = (s.get("verdict") or {}).get("reasons") or []
+        return "came out suspect" + (f" ({reasons[0]})" if reasons else "")
+    return None
+
+
+def attempt_rank(s: Mapping[str, Any]) -> tuple[bool, bool, float]:
+    """Sort key of two fits of the same log, the better first: status ok, then a verdict that
+    is not suspect, then the lower objective."""
+    obj = s.get("objective_after")
+    return (s.get("status") != "ok", verdict_of(s) == "suspect",
+            float(obj) if _finite(obj) else math.inf)  # fmt: skip
+
+
+def reference_rank(s: Mapping[str, Any]) -> tuple[bool, bool, bool, float]:
+    """Sort key of fits of different logs as a reference, the better first: status ok, a
+    verdict that is not suspect, then the lowest objective relative to the fit's noise floor
+    (verdict.noise_floor; a fit without one after those with one, by its objective)."""
+    obj = s.get("objective_after")
+    floor = (s.get("verdict") or {}).get("noise_floor")
+    has_floor = _finite(floor) and float(floor) > 0 and _finite(obj)
+    misfit = float(obj) / float(floor) if has_floor else float(obj) if _finite(obj) else math.inf
+    return (s.get("status") != "ok", verdict_of(s) == "suspect", not has_floor, misfit)
+
+
+def _compared(kept: Mapping[str, Any], other: Mapping[str, Any] | None, label: str) -> str:
+    """Why ``kept`` is the better fit of a log than ``other`` (the text after 'kept ...')."""
+    if other is None:
+        return f"{label} attempt's fit.json is missing"
+    if other.get("status") != "ok":
+        return f"{label} attempt ended {other.get('status')}"
+    v, w = verdict_of(kept) or "none", verdict_of(other) or "none"
+    if (v == "suspect") != (w == "suspect"):
+        return f"verdict {v}, {label} attempt's {w}"
+    return (f"verdict {v}, objective {float(kept['objective_after']):.4g} against {label} "
+            f"attempt's {float(other['objective_after']):.4g}")  # fmt: skip
+
+
 def _fit_is_attempts(run_dir: Path, log_sha256: str, attempt: str) -> bool:
     """Whether the fit files in run_dir belong to the attempt batch.json names (so that
     ``fit(resume=True)`` continues it). Not when a kill came after batch.json recorded the
     attempt and before its fit wrote its first fit.json: fit.json is then still an earlier
-    log's, or the finished warm attempt's (copied to warm_attempt.json) for a cold fallback."""
+    log's, or the attempt before it (copied to warm_attempt.json for a cold fallback, to
+    cold_attempt.json for a warm fit kept over its cold refit)."""
     fit_json = run_dir / FIT_JSON
     fit = _read_json(fit_json)
     if fit is None:
@@ -338,9 +509,10 @@ def _fit_is_attempts(run_dir: Path, log_sha256: str, attempt: str) -> bool:
         shas = [m.get("sha256") for m in fit.get("measurement") or [] if isinstance(m, dict)]
     if shas and log_sha256 not in shas:
         return False
-    if attempt == "cold-fallback":
+    before = {"cold-fallback": WARM_ATTEMPT, "warm-kept": COLD_ATTEMPT}.get(attempt)
+    if before is not None:
         try:
-            return (run_dir / "warm_attempt.json").read_bytes() != fit_json.read_bytes()
+            return (run_dir / before).read_bytes() != fit_json.read_bytes()
         except OSError:
             return True
     return True
