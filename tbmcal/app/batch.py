@@ -628,15 +628,16 @@ class _Context:
             return f"warm from {start.name} ({what}{note})"
         if mode == "previous":
             return "fitted cold: no earlier ok log with a verdict that is not suspect"
-        ref = self.opts.reference
-        first = "the configured reference" if ref in (lg.name, lg.file.stem) else "a candidate"
-        earlier = [o for o in self._candidates(logs) if o is not lg and o.status != "pending"
-                   and o.result == "ok" and verdict_of(o.summary) == "suspect"]  # fmt: skip
+        order = self._candidates(logs)
+        earlier = [o for o in order[: order.index(lg)] if o.status != "pending"]
         if not earlier:
-            first = first if ref is not None else "the first log in time order"
+            first = "the configured reference" if self.opts.reference else "the first log"
             return f"reference candidate ({first}), fitted cold"
-        names = ", ".join(o.name for o in earlier)
-        return f"reference candidate, fitted cold: the earlier candidate(s) {names} are suspect"
+        suspect = [o.name for o in earlier if o.result == "ok"]
+        failed = [o.name for o in earlier if o.result != "ok"]
+        why = [f"{', '.join(suspect)} are suspect"] if suspect else []
+        why += [f"{', '.join(failed)} failed"] if failed else []
+        return f"reference candidate, fitted cold: the earlier candidate(s) {'; '.join(why)}"
 
     def _job(self, lg: LogOutcome, start: LogOutcome | None, resume: bool) -> dict[str, Any]:
         initial, start_obj = None, None
@@ -669,7 +670,7 @@ class _Context:
     # -- tables ----------------------------------------------------------------------------------
     def _write_tables(self, logs: list[LogOutcome], final: bool) -> BatchResult:
         ref, why = self._drift_reference(logs)
-        summary = summary_frame(logs, self._roles(logs, ref))
+        summary = summary_frame(logs, self._roles(logs, ref, why))
         drift = drift_frame(logs, ref, self.opts.drift_min_pct, self.opts.drift_z)
         files = {"summary": self.out / SUMMARY_CSV, "drift": self.out / DRIFT_CSV}
         _write_if_changed(files["summary"], _csv(summary))
@@ -707,11 +708,11 @@ class _Context:
         return best.name, (f"{what}, {first.name}, is suspect: the best-verdict log instead "
                            f"(verdict {verdict}, {how})")  # fmt: skip
 
-    def _roles(self, logs: list[LogOutcome], ref: str | None) -> dict[str, str]:
-        """summary.csv ``role``: the drift reference and the warm-start reference."""
+    def _roles(self, logs: list[LogOutcome], ref: str | None, why: str = "") -> dict[str, str]:
+        """summary.csv ``role``: the drift reference (and why) and the warm-start reference."""
         roles: dict[str, list[str]] = {}
         if ref is not None:
-            roles.setdefault(ref, []).append("drift reference")
+            roles[ref] = [f"drift reference ({why})" if why else "drift reference"]
         anchor = self._anchor(logs) if self.opts.warm_start == "reference" else None
         if anchor is not None and anchor.status != "pending":
             roles.setdefault(anchor.name, []).append("warm-start reference")

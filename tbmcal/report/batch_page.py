@@ -19,6 +19,32 @@ from .rundir import RunData
 SUMMARY_HIDDEN = ("result", "log_time_source", "run_dir")
 
 
+def _reference_notices(b: Builder, d: pd.DataFrame, s: pd.DataFrame | None) -> None:
+    """Which log drift is measured against and why (summary.csv ``role``), and the changes
+    drift.csv could not judge (``assessable`` false: a parameter a fit does not determine)."""
+    if s is not None and "role" in s.columns:
+        for r in s.to_dict(orient="records"):
+            role = str(r.get("role") or "")
+            if role.startswith("drift reference"):
+                b.add(fm.Notice("info", f"Drift reference: {r.get('file')}.",
+                                " " + role[len("drift reference"):].strip(" ()")))  # fmt: skip
+    if "assessable" in d.columns:
+        na = d[~d["assessable"].astype(str).str.lower().isin(["1", "true", "yes"])]
+        if len(na):
+            b.add(
+                fm.Notice(
+                    "warning",
+                    f"{len(na)} change(s) not assessable.",
+                    " The parameter is not determined by one of the two fits, so its change "
+                    "is not judged as drift.",
+                    tuple(
+                        f"{r.get('log')}: {r.get('parameter')}: {r.get('note')}"
+                        for r in na.to_dict(orient="records")
+                    ),  # fmt: skip
+                )
+            )
+
+
 def add_batch(b: Builder, run: RunData, render_run: Callable[[Path], str] | None) -> None:
     """The batch page; render_run(run_dir) renders a run's own report and returns its status
     (None: the runs are listed with the status in their fit.json, not rendered or linked)."""
@@ -57,6 +83,7 @@ def add_batch(b: Builder, run: RunData, render_run: Callable[[Path], str] | None
                         ),
                     )
                 )
+        _reference_notices(b, d, run.summary)
     elif d is not None:
         b.warnings.append("drift.csv lacks parameter/value columns; drift plot skipped")
     s = run.summary

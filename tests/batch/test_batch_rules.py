@@ -122,11 +122,12 @@ def test_drift_reference_is_the_best_verdict_log():
     ref, why = ctx._drift_reference(logs)
     assert ref == logs[2].name
     assert "first ok log, 2026-12-01T0800_log.csv, is suspect" in why and "1.2 x" in why
-    roles = ctx._roles(logs, ref)
-    assert roles[logs[2].name] == "drift reference"
+    roles = ctx._roles(logs, ref, why)
+    assert roles[logs[2].name] == f"drift reference ({why})"
     assert roles[logs[1].name] == "warm-start reference"  # the first that is not suspect
     s = summary_frame(logs, roles).set_index("file")
-    assert s.loc[logs[2].name, "role"] == "drift reference" and s.loc[logs[0].name, "role"] == ""
+    assert s.loc[logs[2].name, "role"].startswith("drift reference (")
+    assert s.loc[logs[0].name, "role"] == ""
     # a good first log stays the reference, whatever the others score
     logs[0].summary = _summary(objective=0.5, floor=0.1)
     assert ctx._drift_reference(logs) == (logs[0].name, "the first ok log")
