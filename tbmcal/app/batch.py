@@ -15,6 +15,13 @@ Multi-file logs (``files``)
     is a date at the start of its name, else its newest file's modification time; its sha256
     is the merged record's (of its files' sha256s); its run directory ``<out>/<log name>/``.
 
+Per-log settings (``overrides``)
+    ``overrides: {log name: config changes}`` merges the changes into CONFIG for that log only
+    (mappings key by key, lists and values replaced), e.g. a sensor remounted between
+    sessions: its sign or which level it sat on. Not ``batch`` or ``measurement.file``. The
+    changes are part of that log's key (batch.json): editing them recalibrates it. A name that
+    matches no log is an error.
+
 Order and log time
     Logs are processed in time order. The time of a log is a date at the start of its file
     name (``2026-12-01T0800_*``, ``2026-12-01T08:00:00*``, ``2026-12-01_080000*``,
@@ -54,10 +61,11 @@ Warm start (``warm_start``: reference | previous | none; default reference)
     verdict is suspect, or whose objective exceeds ``fallback_ratio`` (default 2) times its
     start log's objective, is refitted cold with the full strategy (the warm attempt's fit.json
     is kept as ``warm_attempt.json``). The better fit is kept
-    (:func:`~tbmcal.app.batch_worker.attempt_rank`: status ok, then a verdict that is not
-    suspect, then the lower objective; a tie keeps the cold fit); when that is the warm one it
-    is fitted again (same seed and start: the same fit) so that the run directory is all its
-    own, and the cold refit's fit.json is kept as ``cold_attempt.json``. summary.csv's
+    (:func:`~tbmcal.app.batch_worker.keeps_cold`: status ok, then a verdict that is not
+    suspect; of two fits that are not suspect the cold one, which inherits nothing from the
+    reference; of two suspect ones the lower objective, a tie to the cold); when that is the
+    warm one it is fitted again (same seed and start: the same fit) so that the run directory
+    is all its own, and the cold refit's fit.json is kept as ``cold_attempt.json``. summary.csv's
     ``start`` column says how the kept fit started (cold, warm or cold-fallback),
     ``start_reason`` why, and for a refit which attempt was kept and why.
 
@@ -109,7 +117,8 @@ Config section (optional; function arguments override it)::
     batch: {pattern: "*.csv", warm_start: reference, reference: 2026-12-01T0800_run.csv,
             drift_min_pct: 0, drift_z: 3, fallback_ratio: 2.0, poll_s: 30,
             warm_optimizer: {name: hooke-jeeves, step: 0.05, max_evals: 200},
-            files: {table: "{log}__Ground_Floor.csv", top: "{log}__Top_Floor.csv"}}
+            files: {table: "{log}__Ground_Floor.csv", top: "{log}__Top_Floor.csv"},
+            overrides: {2026-12-03T0800_run.csv: {sensors: [...]}}}
 
 Warnings
     A fit's warnings (its verdict's reasons, ...) are recorded in the worker and issued again
@@ -460,17 +469,37 @@ class _Context:
             used.add(name)
             logs.append(LogOutcome(p, sha, t, src, key, self.out / name))
         logs.sort(key=lambda lg: (lg.log_time, lg.name))
-        return logs
+        return self._with_overrides(logs, only is None)
 
-    def _key(self, sha: str) -> str:
-        """A log's key: its sha256 with the config's and the settings' (batch.json)."""
-        return hashlib.sha256(
-            json.dumps(
-                {"config": self.config_sha, "log": sha, "settings": self.settings},
-                sort_keys=True,
-                default=str,
-            ).encode()
-        ).hexdigest()
+    def _key(self, sha: str, override: Mapping[str, Any] | None = None) -> str:
+        """A log's key: its sha256 with the config's and the settings' (batch.json), and its
+        ``batch.overrides`` entry when it has one."""
+        parts = {"config": self.config_sha, "log": sha, "settings": self.settings}
+        if override:
+            parts["override"] = override
+        return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
+
+    def _override(self, lg: LogOutcome) -> dict[str, Any] | None:
+        """The log's ``batch.overrides`` entry (by its name or file stem), if any."""
+        given = self.opts.overrides or {}
+        return next((dict(v) for k, v in given.items() if k in (lg.name, lg.file.stem)), None)
+
+    def _with_overrides(self, logs: list[LogOutcome], every: bool) -> list[LogOutcome]:
+        """The logs' keys with their overrides; ConfigError for an override naming no log
+        (checked when ``every`` log is planned)."""
+        for lg in logs:
+            if (ov := self._override(lg)) is not None:
+                lg.key = self._key(lg.sha256, ov)
+        names = {n for lg in logs for n in (lg.name, lg.file.stem)}
+        unknown = [k for k in self.opts.overrides or {} if k not in names]
+        if every and unknown:
+            raise ConfigError(
+                f"batch.overrides names no log in {self.data_dir}: {', '.join(unknown)} (logs: "
+                f"{', '.join(lg.name for lg in logs[:5])}{', ...' if len(logs) > 5 else ''})",
+                key="batch.overrides",
+                file=self.cfg.file,
+            )
+        return logs
 
     def run_pass(self, *args, **kwargs) -> BatchResult:
         """One pass, holding ``<out>/.lock``: a second batch on the same folder is refused
@@ -652,6 +681,7 @@ class _Context:
         return {
             "config": self.cfg,
             "log": {k: str(v) for k, v in lg.files.items()} if lg.files else str(lg.file),
+            "override": self._override(lg),
             "log_sha256": lg.sha256,
             "config_key": self.config_sha,
             "config_sha256": self.cfg.sha256,

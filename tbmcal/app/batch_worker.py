@@ -161,13 +161,34 @@ def group_sha256(files: Mapping[str, Path]) -> str:
     return hashlib.sha256("".join(sorted(shas)).encode()).hexdigest()
 
 
+def _overrides(value: Any, key: str) -> dict[str, dict[str, Any]]:
+    """``overrides``: {log name: config mapping merged into CONFIG for that log}; not
+    ``batch`` or ``measurement.file``, which the batch sets."""
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"expected a mapping log name: config changes, found {value!r}", key=key)
+    out = {}
+    for name, change in value.items():
+        sub = f"{key}.{name}"
+        if not isinstance(change, Mapping):
+            raise ConfigError(f"expected a mapping of config changes, found {change!r}", key=sub)
+        m = change.get("measurement")
+        if "batch" in change or (isinstance(m, Mapping) and "file" in m):
+            raise ConfigError(
+                "a log's overrides cannot set batch or measurement.file (the batch sets them)",
+                key=sub,
+            )
+        out[str(name)] = copy.deepcopy(dict(change))
+    return out
+
+
 @dataclass(frozen=True, kw_only=True)
 class BatchOptions:
     """The ``batch:`` section: which logs (``pattern``), how each starts (``warm_start``, the
     ``reference`` log, ``warm_optimizer``, ``fallback_ratio``: a warm fit whose objective is
     above this × the start's is redone cold), when a change is drift (``drift_z``, optional
     ``drift_min_pct`` %), how often ``--watch`` polls (``poll_s``, s) and, for logs of several
-    files, which files make one log (``files``: {prefix: name with ``{log}``})."""
+    files, which files make one log (``files``: {prefix: name with ``{log}``}) and what differs
+    for a given log (``overrides``: {log name: config changes})."""
 
     pattern: str = option("*.csv", "str")
     warm_start: str = option("reference", WARM_MODES)
@@ -179,6 +200,7 @@ class BatchOptions:
     poll_s: float = option(30.0, "float+")
     warm_optimizer: Mapping[str, Any] | str | None = option(None, _warm_optimizer)
     files: Mapping[str, str] | None = option(None, _file_templates)
+    overrides: Mapping[str, Mapping[str, Any]] | None = option(None, _overrides)
 
 
 def batch_options(cfg: Config) -> BatchOptions:
@@ -274,10 +296,12 @@ def _check_optimizer_specs(cfg: Config, full: Mapping[str, Any], warm: Mapping[s
 
 
 def _log_config(cfg: Config, log: Path | Mapping[str, str], initial: Mapping[str, float] | None,
-                optimizer: Mapping[str, Any]) -> Config:  # fmt: skip
-    """CONFIG with the log as measurement.file (a path, or {prefix: path} for a multi-file
-    log), the optimizer and (warm) initial values."""
-    data = copy.deepcopy(dict(cfg.data))
+                optimizer: Mapping[str, Any],
+                override: Mapping[str, Any] | None = None) -> Config:  # fmt: skip
+    """CONFIG with the log's ``batch.overrides`` entry merged in, the log as measurement.file
+    (a path, or {prefix: path} for a multi-file log), the optimizer and (warm) initial
+    values."""
+    data = _merged(dict(cfg.data), override or {})
     data.pop("batch", None)
     file = {k: str(v) for k, v in log.items()} if isinstance(log, Mapping) else str(log)
     data["measurement"] = {**data["measurement"], "file": file}
@@ -294,6 +318,17 @@ def _log_config(cfg: Config, log: Path | Mapping[str, str], initial: Mapping[str
             spec["initial"] = float(value)
             params[name] = spec
     return cfg.with_data(data)
+
+
+def _merged(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    """A deep copy of ``base`` with ``override`` merged in: mappings key by key, anything else
+    (a value, a list) replaced."""
+    out = copy.deepcopy(dict(base))
+    for k, v in override.items():
+        old = out.get(k)
+        out[k] = _merged(old, v) if isinstance(old, Mapping) and isinstance(v, Mapping) else (
+            copy.deepcopy(v))  # fmt: skip
+    return out
 
 
 # -- the work for one log (runs in a worker) -----------------------------------------------------
@@ -351,7 +386,7 @@ def _calibrate_log(job: dict[str, Any]) -> dict[str, Any]:
         _write_state(run_dir, state)
         warm = kind in ("warm", "warm-kept")
         spec = job["warm_spec"] if warm else job["full_spec"]
-        c = _log_config(cfg, log, initial if warm else None, spec)
+        c = _log_config(cfg, log, initial if warm else None, spec, job.get("override"))
         return fit(c, out=run_dir, seed=job["seed"], resume=resume_fit, workers=1,
                    progress=False).summary  # fmt: skip
 
@@ -419,7 +454,7 @@ def _attempts(run, attempt: str, resume: bool, state: dict[str, Any], job: Mappi
         cold = run("cold-fallback", resume)
         resume = False
         warm = _read_json(run_dir / WARM_ATTEMPT)
-        if warm is None or attempt_rank(cold) <= attempt_rank(warm):
+        if warm is None or keeps_cold(cold, warm):
             state["start"] = "cold-fallback"
             why = _compared(cold, warm, "the warm")
             state["start_reason"] = f"{refit}; refitted cold and kept the cold fit ({why})"
@@ -462,12 +497,21 @@ def refit_reason(s: Mapping[str, Any], start_objective: Any, ratio: float) -> st
     return None
 
 
-def attempt_rank(s: Mapping[str, Any]) -> tuple[bool, bool, float]:
-    """Sort key of two fits of the same log, the better first: status ok, then a verdict that
-    is not suspect, then the lower objective."""
-    obj = s.get("objective_after")
-    return (s.get("status") != "ok", verdict_of(s) == "suspect",
-            float(obj) if _finite(obj) else math.inf)  # fmt: skip
+def keeps_cold(cold: Mapping[str, Any], warm: Mapping[str, Any]) -> bool:
+    """Whether a log's cold refit is kept over its warm attempt: a fit that ended ok over one
+    that did not, then one whose verdict is not suspect over a suspect one; of two that are
+    not suspect, the cold one (it inherits nothing from the reference's basin); of two suspect
+    ones, the lower objective (a tie: the cold one)."""
+
+    def rank(s: Mapping[str, Any]) -> tuple[bool, bool, float]:
+        obj = s.get("objective_after")
+        return (s.get("status") != "ok", verdict_of(s) == "suspect",
+                float(obj) if _finite(obj) else math.inf)  # fmt: skip
+
+    c, w = rank(cold), rank(warm)
+    if c[:2] != w[:2]:
+        return c[:2] < w[:2]
+    return not c[1] or c[2] <= w[2]
 
 
 def reference_rank(s: Mapping[str, Any]) -> tuple[bool, bool, bool, float]:
@@ -490,6 +534,10 @@ def _compared(kept: Mapping[str, Any], other: Mapping[str, Any] | None, label: s
     v, w = verdict_of(kept) or "none", verdict_of(other) or "none"
     if (v == "suspect") != (w == "suspect"):
         return f"verdict {v}, {label} attempt's {w}"
+    if v != "suspect":  # of two fits that are not suspect, the cold one (keeps_cold)
+        return (f"neither is suspect, and the cold fit inherits nothing from the reference; "
+                f"objective {float(kept['objective_after']):.4g} against {label} attempt's "
+                f"{float(other['objective_after']):.4g}")  # fmt: skip
     return (f"verdict {v}, objective {float(kept['objective_after']):.4g} against {label} "
             f"attempt's {float(other['objective_after']):.4g}")  # fmt: skip
 

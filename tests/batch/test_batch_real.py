@@ -4,8 +4,17 @@ structure did not change between the records, so no stiffness drift may be flagg
 
 Each record is a set of files, one per sensor: ``batch.files`` groups them by the record's
 name (``Stiff_3_story__{log}__Ground_Floor.csv`` ...), with the repository's configs otherwise
-as they are. The records beyond the two the repository ships are in ``../shared`` beside the
-repository; the test skips, saying so, where that folder is absent.
+as they are, but for the sensors of the 3-story's second session. The config is written for
+the Bonus record, whose ``1st_Floor`` sensor reads reversed (correlation with the table below
+the first mode −0.98) and whose ``1st_Floor`` and ``2nd_Floor`` files sat on levels 2 and 1.
+In the Northridge and Sine 1.0 records (2025-03-06) the same files correlate +0.99, +0.98,
++0.97 with the table and their quasi-static gains rise as named (1.13, 1.25, 1.30): the
+sensors were mounted as named. ``batch.overrides`` says so for those two logs; with the Bonus
+mapping both fits are suspect (Northridge: k2 at its upper bound, k3 −88 %, objective 0.985;
+as mounted: verdict good, 0.40, modes 7.93, 25.07, 39.80 Hz).
+
+The records beyond the two the repository ships are in ``../shared`` beside the repository;
+the test skips, saying so, where that folder is absent.
 """
 
 from __future__ import annotations
@@ -53,6 +62,16 @@ def _config(tmp_path, building: str):
         k: str(SHARED / f.replace("{log}", rec)) for k, f in files.items()
     }
     data["batch"] = {"files": files}
+    if building == "three_story":
+        as_named = {
+            "measurement": {"channels": {"f1.Acc_X": {"sign": 1}}},
+            "sensors": [
+                {"name": "floor1_x", "channel": "f1.Acc_X", "dof": "floor1.x"},
+                {"name": "floor2_x", "channel": "f2.Acc_X", "dof": "floor2.x"},
+                {"name": "roof_x", "channel": "f3.Acc_X", "dof": "roof.x"},
+            ],
+        }
+        data["batch"]["overrides"] = {"Northridge": as_named, "Sine_1.0": as_named}
     path = tmp_path / name
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path

@@ -5,9 +5,9 @@ part 5), on the demo chain's synthetic logs (measurements/batch_demo/make_batch_
   comes out suspect. It is the first log in time order, so today's rule would make it the
   reference of every warm start and of the drift table;
 - 12-02, 12-03: the documented truth;
-- 12-04: k2 −25 %. Its warm fit is given too small a budget (Hooke-Jeeves, 8 evaluations) to
-  get there, so it comes out suspect; ``fallback_ratio`` is set out of reach, so the objective
-  alone would never refit it (today's fallback).
+- 12-04: k2 −25 %. Its warm fit is given too small a search to get there (Hooke-Jeeves, 8
+  evaluations, steps of 0.001 of the unit range), so it comes out suspect; ``fallback_ratio``
+  is set out of reach, so the objective alone would never refit it (today's fallback).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def batch(tmp_path_factory):
     doc = yaml.safe_load(cfg.read_text())
     doc["batch"] = {
         "fallback_ratio": 1e9,
-        "warm_optimizer": {"name": "hooke-jeeves", "step": 0.05, "max_evals": 8},
+        "warm_optimizer": {"name": "hooke-jeeves", "step": 0.001, "max_evals": 8},
     }
     cfg.write_text(yaml.safe_dump(doc, sort_keys=False))
     out = base / "out"

@@ -202,6 +202,19 @@ def test_a_worse_cold_refit_keeps_the_warm_fit(tmp_path):
     assert json.loads((tmp_path / "fit.json").read_text())["attempt"] == "warm-kept"
 
 
+def test_of_two_good_fits_the_cold_refit_is_kept(tmp_path):
+    # refitted for its objective (above fallback_ratio x the start's): both good, and the cold
+    # one is kept although its objective is higher: it inherits nothing from the reference
+    runs = _Runs(tmp_path, warm=_summary(objective=0.5),
+                 **{"cold-fallback": _summary(objective=0.6)})  # fmt: skip
+    state = _state()
+    s = _attempts(runs, "warm", False, state, JOB, tmp_path)
+    assert runs.kinds == ["warm", "cold-fallback"] and s["objective_after"] == 0.6
+    assert "reached objective 0.5 > 2 x its start log's 0.1" in state["start_reason"]
+    assert state["start"] == "cold-fallback"
+    assert "neither is suspect, and the cold fit inherits nothing" in state["start_reason"]
+
+
 def test_a_good_warm_fit_is_kept_without_a_refit(tmp_path):
     runs = _Runs(tmp_path, warm=_summary(objective=0.11))
     state = _state()
@@ -271,3 +284,41 @@ def test_batch_files_must_name_the_measurement_prefixes():
         _check_file_prefixes(cfg, {"table": "{log}_a.csv"})
     with pytest.raises(ConfigError, match="'\\{log\\}' once"):
         from_mapping(BatchOptions, {"files": {"table": "a.csv"}}, "batch")
+
+
+# -- per-log settings -------------------------------------------------------------------------
+def test_overrides_merge_into_one_logs_config_and_key(tmp_path):
+    from tbmcal.app.batch_worker import _log_config
+
+    data = {
+        "measurement": {"file": {"table": "t.csv", "f1": "a.csv"}, "units": "m/s2",
+                        "channels": {"f1.Acc_X": {"sign": -1}}},
+        "sensors": [{"name": "s1", "channel": "f1.Acc_X", "dof": "m.x"}],
+        "calibrate": {"parameters": {"k": {"bounds": [1, 2]}}},
+    }  # fmt: skip
+    cfg = Config(data, None, "")
+    change = {"measurement": {"channels": {"f1.Acc_X": {"sign": 1}}},
+              "sensors": [{"name": "s1", "channel": "f2.Acc_X", "dof": "m.x"}]}  # fmt: skip
+    files = {"table": tmp_path / "r_t.csv", "f1": tmp_path / "r_a.csv"}
+    c = _log_config(cfg, files, None, {"name": "least-squares"}, change).data
+    assert c["measurement"]["channels"] == {"f1.Acc_X": {"sign": 1}}  # merged key by key
+    assert c["measurement"]["units"] == "m/s2"  # the rest kept
+    assert c["sensors"][0]["channel"] == "f2.Acc_X"  # a list replaced
+    assert c["measurement"]["file"] == {k: str(v) for k, v in files.items()}
+    assert data["measurement"]["channels"]["f1.Acc_X"]["sign"] == -1  # CONFIG unchanged
+    ctx = _context(overrides={"2026-12-02T0800_log.csv": change})
+    logs = [_log(1, _summary()), _log(2, _summary())]
+    before = [lg.key for lg in logs]
+    ctx._with_overrides(logs, every=True)
+    assert logs[0].key == before[0] and logs[1].key != before[1]  # only that log's key
+    assert ctx._override(logs[1]) == change and ctx._override(logs[0]) is None
+    with pytest.raises(ConfigError, match="names no log .*: nope"):
+        _context(overrides={"nope": change})._with_overrides(logs, every=True)
+
+
+def test_overrides_cannot_set_what_the_batch_sets():
+    with pytest.raises(ConfigError, match="cannot set batch or measurement.file"):
+        from_mapping(BatchOptions, {"overrides": {"a.csv": {"measurement": {"file": "x"}}}},
+                     "batch")  # fmt: skip
+    with pytest.raises(ConfigError, match="expected a mapping of config changes"):
+        from_mapping(BatchOptions, {"overrides": {"a.csv": 3}}, "batch")
