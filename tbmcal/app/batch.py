@@ -739,13 +739,15 @@ class _Context:
                            f"(verdict {verdict}, {how})")  # fmt: skip
 
     def _roles(self, logs: list[LogOutcome], ref: str | None, why: str = "") -> dict[str, str]:
-        """summary.csv ``role``: the drift reference (and why) and the warm-start reference."""
+        """summary.csv ``role``: the warm-start reference and the drift reference (last, with
+        why: ``drift reference (WHY)``)."""
         roles: dict[str, list[str]] = {}
-        if ref is not None:
-            roles[ref] = [f"drift reference ({why})" if why else "drift reference"]
         anchor = self._anchor(logs) if self.opts.warm_start == "reference" else None
         if anchor is not None and anchor.status != "pending":
-            roles.setdefault(anchor.name, []).append("warm-start reference")
+            roles[anchor.name] = ["warm-start reference"]
+        if ref is not None:
+            role = f"drift reference ({why})" if why else "drift reference"
+            roles.setdefault(ref, []).append(role)
         return {k: ", ".join(v) for k, v in roles.items()}
 
 

@@ -25,9 +25,11 @@ def _reference_notices(b: Builder, d: pd.DataFrame, s: pd.DataFrame | None) -> N
     if s is not None and "role" in s.columns:
         for r in s.to_dict(orient="records"):
             role = str(r.get("role") or "")
-            if role.startswith("drift reference"):
-                b.add(fm.Notice("info", f"Drift reference: {r.get('file')}.",
-                                " " + role[len("drift reference"):].strip(" ()")))  # fmt: skip
+            at = role.find("drift reference")  # last in the role, with why in parentheses
+            if at >= 0:
+                why = role[at + len("drift reference") :].strip()
+                why = why[1:-1] if why.startswith("(") and why.endswith(")") else why
+                b.add(fm.Notice("info", f"Drift reference: {r.get('file')}.", f" {why}"))
     if "assessable" in d.columns:
         na = d[~d["assessable"].astype(str).str.lower().isin(["1", "true", "yes"])]
         if len(na):

@@ -322,3 +322,20 @@ def test_overrides_cannot_set_what_the_batch_sets():
                      "batch")  # fmt: skip
     with pytest.raises(ConfigError, match="expected a mapping of config changes"):
         from_mapping(BatchOptions, {"overrides": {"a.csv": 3}}, "batch")
+
+
+def test_the_batch_report_names_the_drift_reference_and_the_unjudged_changes():
+    from tbmcal.report.batch_page import _reference_notices
+    from tbmcal.report.builder import Builder
+
+    ctx = _context()
+    logs = [_log(1, _summary(verdict="suspect")), _log(2, _summary()),
+            _log(3, _summary(2000.0, determined=False))]  # fmt: skip
+    ref, why = ctx._drift_reference(logs)
+    b = Builder()
+    _reference_notices(b, drift_frame(logs, ref), summary_frame(logs, ctx._roles(logs, ref, why)))
+    texts = [(n.title, n.text, n.items) for n in b.blocks]
+    assert texts[0][0] == f"Drift reference: {logs[1].name}." and texts[0][1] == f" {why}"
+    assert texts[1][0] == "1 change(s) not assessable."
+    assert texts[1][2] == (f"{logs[2].name}: k: not assessable: this log's fit does not "
+                           "determine it",)  # fmt: skip
