@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import sys
+from datetime import datetime
 from pathlib import Path
 
 import yaml
@@ -39,3 +40,22 @@ def make_folder(folder: Path, *, drift: bool = True, corrupt: bool = True, n_tru
     if corrupt:
         (folder / CORRUPT_LOG).write_bytes(b"time_s,F2_N\n\x00\x01\xff garbage\n")
     return folder
+
+
+def day_log(day: int, summary: dict | None, status: str, result: str):
+    """A log of 2026-12-DD 08:00 with a hand-made fit summary (tests of the tables and the
+    reference rules: no file behind it)."""
+    from tbmcal.app.batch_worker import LogOutcome
+
+    name = f"2026-12-{day:02d}T0800_log.csv"
+    return LogOutcome(
+        file=Path(name),
+        sha256="0" * 64,
+        log_time=datetime(2026, 12, day, 8),
+        log_time_source="name",
+        key="k",
+        run_dir=Path(name).with_suffix(""),
+        status=status,
+        result=result,
+        summary=summary,
+    )

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import json
 import math
-from datetime import datetime
 from pathlib import Path
 
 import pytest
+from batch_logs import day_log
 
 from tbmcal._spec import from_mapping
 from tbmcal.app.batch import MAX_REFERENCE_TRIES, _Context
@@ -55,18 +55,8 @@ def _summary(k=1000.0, *, verdict="good", objective=0.1, floor=0.1, determined=T
 
 
 def _log(day: int, summary=None, status="ok") -> LogOutcome:
-    name = f"2026-12-{day:02d}T0800_log.csv"
-    return LogOutcome(
-        file=Path(name),
-        sha256="0" * 64,
-        log_time=datetime(2026, 12, day, 8),
-        log_time_source="name",
-        key="k",
-        run_dir=Path(name).with_suffix(""),
-        status=status,
-        result="ok" if summary is not None and status != "pending" else "",
-        summary=summary,
-    )
+    done = summary is not None and status != "pending"
+    return day_log(day, summary, status, "ok" if done else "")
 
 
 def _context(**opts) -> _Context:

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import math
-from datetime import datetime
-from pathlib import Path
 
 import numpy as np
 import pytest
+from batch_logs import day_log
 
 from tbmcal.app.batch_tables import Z_95, drift_frame, parameter_sigma, plot_drift
 from tbmcal.config import Config
@@ -28,23 +27,10 @@ def _param(value, *, std=None, interval=None, scale="log", one_sided=None, fixed
 
 
 def _log(day: int, params: dict, unit_std: dict | None = None, result: str = "ok"):
-    from tbmcal.app.batch_worker import LogOutcome
-
-    name = f"2026-12-{day:02d}T0800_log.csv"
-    summary = {"parameters": params}
+    summary: dict = {"parameters": params}
     if unit_std is not None:
         summary["identifiability"] = {"unit_std": unit_std}
-    return LogOutcome(
-        file=Path(name),
-        sha256="0" * 64,
-        log_time=datetime(2026, 12, day, 8),
-        log_time_source="name",
-        key="k",
-        run_dir=Path(name).with_suffix(""),
-        status=result,
-        result=result,
-        summary=summary,
-    )
+    return day_log(day, summary, result, result)
 
 
 def _row(df, log_day: int, name: str):
