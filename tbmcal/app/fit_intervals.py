@@ -26,6 +26,9 @@ from ..exceptions import TbmcalError
 from ..model import modal_analysis
 from .fit_problem import Problem, build_problem
 
+#: least-squares evaluations of a modal objective from the best point (cheap: no simulation)
+MODAL_POLISH_EVALS = 40
+
 #: auto samples with mcmc when walkers × steps × (model time steps × DOFs per evaluation) is at
 #: most this: about 10 s at the 1.8e7–3.3e7 DOF-steps/s measured on the chain and shake-table
 #: configs (a count, not a clock, so the choice is the same on every machine and every resume)
@@ -76,6 +79,9 @@ def intervals(
                 f"{pct[worst]:+.2g} % on {worst}, from a rerun at dt/2); the intervals include "
                 "it, a smaller model.dt removes it"
             )
+    if obj.targets.metric == "modal":
+        base, note = modal_jackknife(problem, x, base)
+        base = base.replace(extra={**base.extra, "jackknife": note})
     n_walkers = spec.n_walkers or mcmc.default_walkers(space.dim)
     # work of one evaluation: time steps × DOFs; the model metrics: residuals × DOFs
     size = r.size if obj.targets.kind.model else None
@@ -228,10 +234,6 @@ def global_confidence(
     return unc.replace(warnings=tuple(warns)), reasons
 
 
-#: least-squares evaluations of the modal stand-in from the best point (cheap: no simulation)
-MODAL_POLISH_EVALS = 40
-
-
 def _modal_estimate(modal: Any, x: np.ndarray) -> np.ndarray:
     """The optimum of the identified modes alone in the best point's basin: bounded least
     squares on the modal stand-in started at x (unit cube)."""
@@ -253,3 +255,67 @@ def _moves_modes(problem: Problem, x: np.ndarray, xm: np.ndarray, name: str) -> 
     f0 = modal_analysis(sc.model_for(space.targets(x))[0]).frequencies_hz
     f1 = modal_analysis(sc.model_for(space.targets(x2))[0]).frequencies_hz
     return f0.shape != f1.shape or bool(np.any(np.abs(f1 - f0) > 1e-9 * np.abs(f0).max()))
+
+
+#: the modal metric's record is cut into this many blocks for its jackknife intervals
+MODAL_BLOCKS = 8
+
+
+def modal_jackknife(
+    problem: Problem, x: np.ndarray, base: Uncertainty
+) -> tuple[Uncertainty, dict[str, Any]]:
+    """The ``modal`` metric's intervals by the block jackknife (Künsch, "The jackknife and the
+    bootstrap for general stationary observations", Ann. Stat. 17(3), 1989): the segment is cut
+    into K = MODAL_BLOCKS consecutive blocks, the modes identified on the record without each
+    block in turn give one estimate each (bounded least squares from x, cheap: no simulation),
+    and their spread gives the variance (K − 1)/K Σ (θ_i − θ̄)² of the full record's estimate;
+    each interval is at least x ± t_{K−1} × that standard error (Student's t). The misfit of a
+    few identified frequencies and shapes is a poor noise estimate (few residuals, biased
+    identification); the jackknife measures what the logs' noise and the identification do to
+    the estimate. Fewer than 3 usable blocks: the Laplace intervals alone."""
+    import dataclasses
+    import warnings
+
+    from scipy.stats import t as student
+
+    from ..calibration.evaluations import Evaluations
+    from ..calibration.metric_kinds.modal import condition_modes
+    from ..calibration.modal_objective import ModalObjective
+    from ..calibration.objective import PENALTY
+    from ..calibration.optimizers.least_squares import LeastSquares
+    from .model_metrics import measured_io
+
+    obj, space = problem.objective, problem.space
+    targets = obj.targets
+    ios = [measured_io(sc, targets.band_hz) for sc in problem.scenarios]
+    est = []
+    for k in range(MODAL_BLOCKS):
+        modes = []
+        for io in ios:
+            n = io.y.shape[1]
+            keep = np.ones(n, dtype=bool)  # the record without its k-th block
+            keep[k * n // MODAL_BLOCKS : (k + 1) * n // MODAL_BLOCKS] = False
+            block = dataclasses.replace(io, y=io.y[:, keep], u=io.u[:, keep])
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # the full record's notes are given once
+                    m = condition_modes(block, output_only=targets.output_only)
+            except (ValueError, np.linalg.LinAlgError):
+                m = None
+            if m is None or not len(m):
+                break
+            modes.append(m)
+        else:
+            mo = ModalObjective(obj.conditions, modes, [io.sensors for io in ios], targets)
+            ev = Evaluations(space, mo.batch_fn, residuals=True, penalty=PENALTY)
+            r = LeastSquares(max_evals=MODAL_POLISH_EVALS * (space.dim + 1)).minimize(ev, x0=x)
+            est.append(np.asarray(r.x, dtype=float))
+    if len(est) < 3:
+        return base, {"blocks": MODAL_BLOCKS, "used": len(est)}
+    E = np.array(est)
+    k = len(est)
+    sd = np.sqrt((k - 1) / k * np.sum((E - E.mean(axis=0)) ** 2, axis=0))
+    t = float(student.ppf(0.975, len(est) - 1))
+    out = uq.at_least(base, x, sd, space.from_unit, t)
+    return out, {"blocks": MODAL_BLOCKS, "used": len(est), "t": round(t, 4),
+                 "unit_std": dict(zip(space.free_names, map(float, sd), strict=True))}  # fmt: skip

@@ -310,3 +310,26 @@ def _si_std(from_unit, x: np.ndarray, j: int, sd: float, h: float = 1e-6) -> flo
         return math.nan
     dv = (_map(from_unit, _at(x, j, b), n)[j] - _map(from_unit, _at(x, j, a), n)[j]) / (b - a)
     return float(abs(dv) * sd)
+
+
+def at_least(
+    u: Uncertainty,
+    x: np.ndarray,
+    unit_sd: np.ndarray,
+    from_unit: Callable[[np.ndarray], np.ndarray],
+    z: float,
+) -> Uncertainty:
+    """u with each determined, two-sided parameter's interval at least x ± z × unit_sd (unit
+    cube, clipped to the bounds); unit_std and std take the larger of the two."""
+    n = len(u.names)
+    lower, upper = u.lower.copy(), u.upper.copy()
+    usd, std = u.unit_std.copy(), u.std.copy()
+    for j in range(n):
+        sd = float(unit_sd[j])
+        if u.undetermined[j] or u.one_sided[j] or not math.isfinite(sd) or sd <= usd[j]:
+            continue
+        lo = _map(from_unit, _at(x, j, max(x[j] - z * sd, 0.0)), n)[j]
+        hi = _map(from_unit, _at(x, j, min(x[j] + z * sd, 1.0)), n)[j]
+        lower[j], upper[j] = min(lower[j], lo), max(upper[j], hi)
+        usd[j], std[j] = sd, _si_std(from_unit, x, j, sd)
+    return u.replace(lower=lower, upper=upper, unit_std=usd, std=std)
