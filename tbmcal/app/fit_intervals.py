@@ -279,8 +279,7 @@ def modal_jackknife(
     from scipy.stats import t as student
 
     from ..calibration.evaluations import Evaluations
-    from ..calibration.metric_kinds.modal import condition_modes
-    from ..calibration.modal_objective import ModalObjective
+    from ..calibration.metric_kinds.modal import condition_modes, objective_on
     from ..calibration.objective import PENALTY
     from ..calibration.optimizers.least_squares import LeastSquares
     from .model_metrics import measured_io
@@ -306,7 +305,7 @@ def modal_jackknife(
                 break
             modes.append(m)
         else:
-            mo = ModalObjective(obj.conditions, modes, [io.sensors for io in ios], targets)
+            mo = objective_on(obj.conditions, ios, modes, targets)
             ev = Evaluations(space, mo.batch_fn, residuals=True, penalty=PENALTY)
             r = LeastSquares(max_evals=MODAL_POLISH_EVALS * (space.dim + 1)).minimize(ev, x0=x)
             est.append(np.asarray(r.x, dtype=float))

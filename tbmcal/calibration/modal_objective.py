@@ -5,15 +5,21 @@ unpaired (**partial pairing**): the pairing minimises Σ_j q_j e_j² over the me
 error of a measured mode j paired with model mode i being
 e_ij = sqrt(ln(f_i / f_j)² + MAC_WEIGHT² (1 − MAC_ij)) (MAC of the shapes at the sensors,
 Allemang & Brown 1982) and q_j = max(quality_j, 0.1); a measured mode may instead stay
-unpaired at the fixed error ``UNPAIRED`` (a linear assignment with one dummy column per
-measured mode, Kuhn-Munkres via scipy's linear_sum_assignment). So a measured mode the model
-does not have (torsion, an out-of-plane or a sensor-mount mode in a planar model) costs a
-bounded, constant amount and never makes an evaluation fail, and a model mode the logs do not
-show costs nothing. Every e_j is at most UNPAIRED, and the objective, a minimum over pairings
-of continuous terms, stays continuous where the pairing changes.
+unpaired at a fixed error u_j (a linear assignment with one dummy column per measured mode,
+Kuhn-Munkres via scipy's linear_sum_assignment). So a measured mode the model does not have
+(torsion, an out-of-plane or a sensor-mount mode in a planar model) costs a bounded, constant
+amount and never makes an evaluation fail, and a model mode the logs do not show costs
+nothing. Every e_j is at most u_j, and the objective, a minimum over pairings of continuous
+terms, stays continuous where the pairing changes.
+
+u_j = ``UNPAIRED`` × sqrt(p_j), p_j the mode's share of the measured power (mode_power) over
+the strongest mode's, at least ``MIN_PRESENCE``: leaving out a mode that carries the response
+costs more than leaving out a weak one. Without it a model with as many modes as parameters
+can trade which measured mode stays unpaired: a weak torsion mode paired in place of a sway
+mode costs the same as the truth.
 
 Residuals per measured mode: sqrt(q_j) × (ln(f_i/f_j), MAC_WEIGHT sqrt(1 − MAC)) when paired,
-sqrt(q_j) × (UNPAIRED, 0) when not (constant: no parameter moves it, so it adds nothing to the
+sqrt(q_j) × (u_j, 0) when not (constant: no parameter moves it, so it adds nothing to the
 Jacobian; the intervals leave such residuals out of the noise estimate). Only the linearised
 model's eigen problem is solved per evaluation: cheap.
 
@@ -51,6 +57,16 @@ MAC_WEIGHT = 0.1
 #: a start from defaults a factor 2–4 off in stiffness still pairs and feels a gradient, and
 #: bounded, so an unmodelled mode costs the same wherever the model's modes are
 UNPAIRED = float(np.log(2.0))
+#: the least presence (share over the strongest mode's) an unpaired measured mode costs
+MIN_PRESENCE = 0.05
+
+
+def unpaired_errors(shares: np.ndarray | None, n: int) -> np.ndarray:
+    """u_j (n,) for measured modes with power ``shares`` (None: UNPAIRED each)."""
+    if shares is None or np.size(shares) != n or not np.max(shares, initial=0.0) > 0:
+        return np.full(n, UNPAIRED)
+    p = np.asarray(shares, dtype=float) / float(np.max(shares))
+    return UNPAIRED * np.sqrt(np.clip(p, MIN_PRESENCE, 1.0))
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -82,14 +98,18 @@ class Pairing:
 
 
 def pair_modes(
-    measured: MeasuredModes, model_freq_hz: np.ndarray, model_shapes: np.ndarray
+    measured: MeasuredModes,
+    model_freq_hz: np.ndarray,
+    model_shapes: np.ndarray,
+    unpaired: np.ndarray | None = None,
 ) -> Pairing:
     """Partial one-to-one pairing of measured and model modes (model_shapes: (k, n_sensors));
-    see the module docstring."""
+    unpaired: u_j (default UNPAIRED each); see the module docstring."""
     f_meas = np.asarray(measured.frequency_hz, dtype=float)
     m, k = f_meas.size, int(np.size(model_freq_hz))
+    u = np.full(m, UNPAIRED) if unpaired is None else np.asarray(unpaired, dtype=float)
     if k == 0:
-        return Pairing(np.full(m, -1), np.full(m, np.nan), np.zeros(m), np.full(m, UNPAIRED))
+        return Pairing(np.full(m, -1), np.full(m, np.nan), np.zeros(m), u.copy())
     M = mac(measured.shapes, model_shapes)
     with np.errstate(divide="ignore"):
         df = np.log(np.maximum(model_freq_hz[None, :], 1e-12) / f_meas[:, None])
@@ -97,7 +117,7 @@ def pair_modes(
     q = np.maximum(np.asarray(measured.quality, dtype=float), 0.1)[:, None]
     big = 1e6 * (1.0 + float(np.max(e2[np.isfinite(e2)], initial=1.0)))
     dummy = np.full((m, m), big)
-    np.fill_diagonal(dummy, UNPAIRED**2)  # measured mode j alone: its own dummy column
+    np.fill_diagonal(dummy, u**2)  # measured mode j alone: its own dummy column
     cost = np.hstack([np.where(np.isfinite(e2), e2, big), dummy]) * q
     rows, cols = linear_sum_assignment(cost)
     idx = np.full(m, -1)
@@ -108,7 +128,7 @@ def pair_modes(
     i = np.maximum(idx, 0)
     f = np.where(paired, model_freq_hz[i], np.nan)
     mm = np.where(paired, M[j, i], 0.0)
-    err = np.where(paired, np.sqrt(e2[j, i]), UNPAIRED)
+    err = np.where(paired, np.sqrt(e2[j, i]), u)
     return Pairing(idx, f, mm, err)
 
 
@@ -131,6 +151,7 @@ class ModalObjective:
         modes: Sequence[MeasuredModes],
         sensors: Sequence[Sequence[Sensor]],
         targets: Targets,
+        shares: Sequence[np.ndarray] | None = None,
     ):
         if any(m.frequency_hz.size == 0 for m in modes):
             from ..exceptions import DataError
@@ -149,6 +170,9 @@ class ModalObjective:
                 measured.append(f)
         self.labels = labels
         self.weights = np.concatenate([np.maximum(m.quality, 0.1) for m in self.modes])
+        shares = shares if shares is not None else [None] * len(self.modes)
+        self.unpaired = [unpaired_errors(s, len(m)) for s, m in zip(shares, self.modes,
+                                                                     strict=True)]  # fmt: skip
         self.measured = np.array(measured)
 
     @property
@@ -163,7 +187,7 @@ class ModalObjective:
         for c, mm, sens in zip(self.conditions, self.modes, self.sensors, strict=True):
             model, _ = c.make_model(values)
             f, shapes = model_modes_at(model, sens)
-            out.append(pair_modes(mm, f, shapes))
+            out.append(pair_modes(mm, f, shapes, self.unpaired[len(out)]))
         return out
 
     def evaluate(self, values: Sequence[Mapping[str, float]]) -> list[Evaluation]:
@@ -178,7 +202,8 @@ class ModalObjective:
             macs = np.concatenate([p.mac for p in ps])
             paired = np.concatenate([p.paired for p in ps])
             with np.errstate(invalid="ignore"):
-                rel = np.where(paired, np.log(f_model / self.measured), UNPAIRED)
+                u = np.concatenate(self.unpaired)
+                rel = np.where(paired, np.log(f_model / self.measured), u)
             shape = np.where(paired, MAC_WEIGHT * np.sqrt(np.maximum(1.0 - macs, 0.0)), 0.0)
             e = np.sqrt(rel**2 + shape**2)  # one error per mode: frequency and shape
             sw = np.sqrt(self.weights)

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .modal_objective import pair_modes
+from .modal_objective import pair_modes, unpaired_errors
 
 if TYPE_CHECKING:
     from ..data.modes import MeasuredModes
@@ -99,7 +99,8 @@ def mode_table(ev: ModeEvidence) -> list[dict[str, Any]]:
     one per model mode in the band that matches no measured mode (``not measured``, with
     ``visible`` and ``predicted_share``)."""
     m = ev.measured
-    p = pair_modes(m, ev.model_freq_hz, ev.model_shapes)
+    u = unpaired_errors(ev.measured_share, len(m))
+    p = pair_modes(m, ev.model_freq_hz, ev.model_shapes, u)
     visible = _visible(ev)
     rows: list[dict[str, Any]] = []
     matched_model: set[int] = set()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from tbmcal.calibration.modal_objective import MAC_WEIGHT, UNPAIRED, pair_modes
+from tbmcal.calibration.modal_objective import MAC_WEIGHT, UNPAIRED, pair_modes, unpaired_errors
 from tbmcal.calibration.mode_power import mode_shares
 from tbmcal.calibration.verdict import ModeEvidence, judge
 from tbmcal.data.modes import MeasuredModes
@@ -145,3 +145,22 @@ def test_a_misplaced_mode_is_suspect():
     v = _verdict(ev)
     assert v.status == "suspect"
     assert any("misplaced" in r for r in v.reasons)
+
+
+def test_leaving_out_a_weak_mode_costs_less_than_leaving_out_a_strong_one():
+    """Three model modes, four measured (the 7.4 Hz torsion weak): a model that places its
+    modes on the three sways costs less than one that takes the torsion in place of the
+    strongest sway, because the unpaired cost follows the measured power share."""
+    meas = _measured([3.0, 7.4, 11.1, 16.6], [SWAY[0], SWAY[0], SWAY[1], SWAY[2]])
+    u = unpaired_errors(np.array([0.5, 0.02, 0.3, 0.2]), 4)
+    assert u[1] < u[0] and u.max() == pytest.approx(UNPAIRED)
+
+    def cost(model_f):
+        p = pair_modes(meas, np.array(model_f), SWAY, u)
+        return float(np.sum(meas.quality * p.error**2))
+
+    assert cost([3.0, 11.1, 16.6]) < cost([7.4, 11.1, 16.6])
+    plain = np.full(4, UNPAIRED)  # without the shares the two cost the same
+    p1 = pair_modes(meas, np.array([3.0, 11.1, 16.6]), SWAY, plain)
+    p2 = pair_modes(meas, np.array([7.4, 11.1, 16.6]), SWAY, plain)
+    assert np.sum(p1.error**2) == pytest.approx(np.sum(p2.error**2), rel=1e-6)

@@ -80,10 +80,24 @@ def build(
     conditions: Sequence[Condition], ios: Sequence[MeasuredIO], targets: Targets
 ) -> ModalObjective:
     """The modal objective on the modes identified in each condition's logs."""
-    from ..modal_objective import ModalObjective
-
     modes = [condition_modes(io, output_only=targets.output_only) for io in ios]
-    return ModalObjective(conditions, modes, [io.sensors for io in ios], targets)
+    return objective_on(conditions, ios, modes, targets)
+
+
+def objective_on(
+    conditions: Sequence[Condition],
+    ios: Sequence[MeasuredIO],
+    modes: Sequence[MeasuredModes],
+    targets: Targets,
+) -> ModalObjective:
+    """The modal objective on given measured modes of each condition's logs (their power
+    shares of the logs set what leaving one unpaired costs)."""
+    from ..modal_objective import ModalObjective
+    from ..mode_power import mode_shares
+
+    shares = [mode_shares(io.y, io.fs, m.frequency_hz, m.shapes, io.band_hz)
+              for io, m in zip(ios, modes, strict=True)]  # fmt: skip
+    return ModalObjective(conditions, modes, [io.sensors for io in ios], targets, shares)
 
 
 METRIC = Metric(name="modal", targets=ModalTargets, signal_units=False, needs_excitation=False,
