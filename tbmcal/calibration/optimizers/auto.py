@@ -3,7 +3,7 @@
 1. Screening: one batch of ``n_screen`` space-filling points over the whole unit cube
    (scrambled Sobol by default, or a Latin hypercube; seeded), plus the start point x0. With
    ``screen: tpe`` the global phase is an optuna TPE study of ``n_screen`` trials instead.
-   Default ``n_screen``: the power of two >= max(16, 10·n).
+   Default ``n_screen``: the power of two >= max(16, 10·n); never more than half the budget.
 2. Starts: the best screened point, then further points in the order of their objective that
    lie at least ``min_distance`` (unit cube, max-norm) from every start taken, up to
    ``n_starts``. Starting from several separated good points is what keeps a multimodal
@@ -110,7 +110,8 @@ class GlobalRefine(Optimizer):
         phases: list[dict[str, Any]] = []
         status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
         try:
-            m = min(self.screen_size(n), max(budget - 1, 0))
+            m = min(self.screen_size(n), max(budget // 2, 1))  # half the budget at most: the
+            # local searches need the rest (a 512-point dense screen took all of a 300 budget)
             pts, vals = self._screen(tr, x0, m, seed)
             phases.append({"phase": o.screen, "nfev": tr.nfev, "fun": tr.best_f})
             step = o.step if o.step is not None else 0.5 * max(m, 1) ** (-1.0 / n)
