@@ -208,7 +208,13 @@ def global_confidence(
         for nm, ties in tied.items():
             warns.append(f"{nm} is tied to the undetermined {', '.join(ties)} (|correlation| ≥ "
                          f"{TIED}): not determined either; its interval is its bounds")  # fmt: skip
-    rivals = basins.find_rivals(unc, x, r, f_best, basins.end_points(phases), residuals_batch)
+    cands = basins.end_points(phases)
+    jack = unc.extra.get("jackknife") or {}
+    local = None
+    if "estimates" in jack:  # the block estimates are candidates too, judged on the local std
+        cands += [(np.asarray(e, dtype=float), np.nan) for e in jack["estimates"]]
+        local = np.array([jack["local_unit_std"][n] for n in names])
+    rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local)
     reasons = basins.rival_reasons(rivals, names, space.from_unit, x, f_best)
     if rivals:
         unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
@@ -317,4 +323,7 @@ def modal_jackknife(
     t = float(student.ppf(0.975, len(est) - 1))
     out = uq.at_least(base, x, sd, space.from_unit, t)
     return out, {"blocks": MODAL_BLOCKS, "used": len(est), "t": round(t, 4),
+                 "local_unit_std": dict(zip(space.free_names, map(float, base.unit_std),
+                                            strict=True)),
+                 "estimates": E.tolist(),
                  "unit_std": dict(zip(space.free_names, map(float, sd), strict=True))}  # fmt: skip

@@ -2,7 +2,9 @@
 
 Laplace (and MCMC started there) intervals are local: they cannot see a second basin. But a
 multi-start search visits several (``auto``: each Hooke-Jeeves start; the staged strategy: each
-local run from a stand-in's candidate), and their end points are kept in the result's phases.
+local run from a stand-in's candidate), and their end points are kept in the result's phases;
+the modal metric's jackknife adds its block estimates (fits to the record without one block:
+where the data do not tell two basins apart, the blocks fall into both).
 
 A candidate end point c is a **rival** of the best point b when
 
@@ -44,7 +46,7 @@ from .uncertainty import Uncertainty
 MARGIN = 1.2
 MIN_SEPARATION = 0.02
 #: at most this many candidates get their residuals evaluated (the lowest objectives first)
-MAX_CANDIDATES = 6
+MAX_CANDIDATES = 8
 LEVEL = 0.95
 
 
@@ -81,14 +83,18 @@ def find_rivals(
     f_best: float,
     candidates: Sequence[tuple[np.ndarray, float]],
     residuals_batch: Callable[[np.ndarray], np.ndarray],
+    local_std: np.ndarray | None = None,
 ) -> list[Rival]:
-    """The rivals among the candidates (see the module docstring)."""
+    """The rivals among the candidates (see the module docstring); local_std: the local
+    (Laplace) standard errors in the unit cube, default unc.unit_std (an objective value of
+    NaN: not known, the residuals decide)."""
     x_best = np.asarray(x_best, dtype=float)
+    sd = unc.unit_std if local_std is None else np.asarray(local_std, dtype=float)
     pool: list[tuple[np.ndarray, float]] = []
-    for x, f in sorted(candidates, key=lambda c: c[1]):
-        if not np.isfinite(f) or not _separated(x, x_best, unc.unit_std).any():
+    for x, f in sorted(candidates, key=lambda c: c[1] if np.isfinite(c[1]) else np.inf):
+        if np.isinf(f) or not _separated(x, x_best, sd).any():
             continue
-        if any(not _separated(x, y, unc.unit_std).any() for y, _ in pool):
+        if any(not _separated(x, y, sd).any() for y, _ in pool):
             continue  # the same end point as one taken (two runs into one basin)
         pool.append((x, f))
         if len(pool) == MAX_CANDIDATES:
@@ -108,9 +114,10 @@ def find_rivals(
             continue
         stat = beta * (float(r @ r) - ssr_best)
         if stat <= limit:
-            names = tuple(nm for nm, d in zip(unc.names, _separated(x, x_best, unc.unit_std),
+            names = tuple(nm for nm, d in zip(unc.names, _separated(x, x_best, sd),
                                                strict=True) if d)  # fmt: skip
-            out.append(Rival(x, f, stat, names))
+            f_c = f if np.isfinite(f) else f_best * float(np.sqrt((r @ r) / max(ssr_best, 1e-300)))
+            out.append(Rival(x, f_c, stat, names))
     return out
 
 

@@ -49,6 +49,16 @@ XSENS_RATE_HZ = 120.0048
 #: are placed at the rate and the NaN row filled (22.4 s, after the compared segment)
 STAMPS_UNUSABLE = ("Northridge_Trial_2",)
 UNCERTAINTY = {"method": "laplace"}
+#: the 3-story's second session (2025-03-06): its sensors were mounted as the files are named
+#: (the 1st_Floor file correlates +0.99 with the table below the first mode, not −0.98 as in
+#: the Bonus record the config is written for; quasi-static gains 1.13, 1.25, 1.30 up the
+#: building): the config's sign and crossed mapping are the Bonus record's only
+AS_MOUNTED = ("Northridge", "Sine_1.0")
+AS_NAMED_SENSORS = [
+    {"name": "floor1_x", "channel": "f1.Acc_X", "dof": "floor1.x"},
+    {"name": "floor2_x", "channel": "f2.Acc_X", "dof": "floor2.x"},
+    {"name": "roof_x", "channel": "f3.Acc_X", "dof": "roof.x"},
+]
 
 
 def _need_logs() -> None:
@@ -79,6 +89,9 @@ def _config(kind: str, record: str) -> tbmcal.Config:
     duration = min(MAX_SEGMENT_S, shortest - START_S - END_MARGIN_S)
     data["measurement"]["segment"] = {"start_s": START_S, "duration_s": round(duration, 3)}
     data["calibrate"]["uncertainty"] = UNCERTAINTY
+    if kind == "three" and record in AS_MOUNTED:
+        data["measurement"]["channels"] = {"f1.Acc_X": {"sign": 1}}
+        data["sensors"] = copy.deepcopy(AS_NAMED_SENSORS)
     if record in STAMPS_UNUSABLE:
         data["measurement"]["sample_rate_hz"] = XSENS_RATE_HZ
         data["measurement"]["gaps"] = "interpolate"
