@@ -159,8 +159,9 @@ def drift_frame(
     reference, the z-score of the change and the flag (see the module docstring).
 
     A change is judged (``assessable``) only where both this log's and the reference's fit
-    determine the parameter (fit.json ``determined`` not false, ``undetermined`` not true);
-    otherwise z is empty, the row is not flagged and ``note`` says which fit does not."""
+    determine the parameter (fit.json ``determined`` not false, ``undetermined`` not true) and
+    this log's fit is not suspect; otherwise z is empty, the row is not flagged and ``note``
+    says why."""
     cols = ["log", "log_time", "parameter", "value", "lower", "upper", "reference",
             "reference_lower", "reference_upper", "change_pct", "z", "flagged",
             "interval_source", "assessable", "note", "verdict"]  # fmt: skip
@@ -185,6 +186,8 @@ def drift_frame(
             rv, rlo, rhi, rsigma = ref_est.get(name, nan4)
             change = 100.0 * (v / rv - 1.0) if _finite(rv) and rv != 0 else math.nan
             note = _not_assessable(p, ref_determined.get(name, True), lg is ref, reference)
+            if not note and lg is not ref and verdict_of(s) == "suspect":
+                note = "not assessable: this log's fit is suspect (see its verdict)"
             z = math.nan
             if note:
                 pass  # an undetermined parameter's change is not drift: not judged

@@ -14,7 +14,11 @@ frequency):
   when it carries at least ``UNMODELLED_SHARE`` of the measured power, or when a predicted
   visible model mode in the band is unmatched too (a misplaced mode); otherwise it is listed;
 - a predicted visible model mode inside the identification band that no measured mode matches
-  makes the fit suspect; an invisible one is listed as not measured.
+  makes the fit suspect; an invisible one is listed as not measured; a model mode just outside
+  the band (within a factor ``NEAR_BAND``) beside an unmatched measured mode is a misplaced
+  mode too;
+- a model mode in the band lies on a forced line (a harmonic of a sine drive, data.modes): the
+  record drives it there and does not show its own frequency.
 
 Further reasons for ``suspect``:
 
@@ -48,6 +52,8 @@ CLEAR_QUALITY = 0.5
 VISIBLE_SHARE = 0.02
 #: share of the measured power above which an unmodelled measured mode makes the fit suspect
 UNMODELLED_SHARE = 0.25
+#: a model mode this factor outside the band may be a measured mode pushed out of it
+NEAR_BAND = 1.5
 FAR = 1.5
 FLOOR_MARGIN = 0.01
 AT_BOUND_FAR = 1.25
@@ -124,14 +130,15 @@ def mode_table(ev: ModeEvidence) -> list[dict[str, Any]]:
         })  # fmt: skip
     lo, hi = _band(ev)
     for i, f in enumerate(ev.model_freq_hz):
-        if i in matched_model or not lo < f < hi:
+        if i in matched_model or not lo / NEAR_BAND < f < hi * NEAR_BAND:
             continue
         rows.append({
             "pairing": "not measured",
             "measured_hz": None,
             "model_mode": i + 1,
             "model_hz": float(f),
-            "visible": bool(visible[i]),
+            "visible": bool(visible[i]) and lo < f < hi,
+            "in_band": bool(lo < f < hi),
             "predicted_share": None if ev.model_share is None else float(ev.model_share[i]),
         })  # fmt: skip
     return rows
@@ -163,7 +170,9 @@ def mode_checks(ev: ModeEvidence) -> tuple[list[dict[str, Any]], list[str], list
     reasons: list[str] = []
     notes: list[str] = []
     unseen = [r for r in rows if r["pairing"] == "not measured"]
-    visible_unseen = [r for r in unseen if r["visible"]]
+    # what an unmatched measured mode may have been: a visible model mode in the band, or one
+    # pushed just outside it (the sensors would have seen it in the band)
+    visible_unseen = [r for r in unseen if r["visible"] or not r["in_band"]]
     seen: list[float] = []  # clear measured modes judged so far, best quality first
     cited: set[int] = set()  # model modes a reason names already
     measured = [(j, r) for j, r in enumerate(rows) if r["pairing"] != "not measured"]
@@ -188,14 +197,17 @@ def mode_checks(ev: ModeEvidence) -> tuple[list[dict[str, Any]], list[str], list
         elif visible_unseen:
             o = min(visible_unseen, key=lambda u: abs(np.log(u["model_hz"] / r["measured_hz"])))
             cited.add(o["model_mode"])
+            where = "predicted visible" if o["in_band"] else "just outside the band"
             reasons.append(f"{what} has no partner in the model ({near}) while model mode "
-                           f"{o['model_mode']} at {o['model_hz']:.4g} Hz, predicted visible, was "
+                           f"{o['model_mode']} at {o['model_hz']:.4g} Hz, {where}, was "
                            "not measured: a mode is probably misplaced")  # fmt: skip
         else:
             notes.append(f"{what} is unmodelled: no model mode matches it ({near}"
                          f"{_pct(share)}); the model has no such mode (torsion, out-of-plane, "
                          "a sensor's mount?)")  # fmt: skip
     for o in unseen:
+        if not o["in_band"]:
+            continue  # named above if a measured mode lacks it; otherwise beyond the logs
         share = o["predicted_share"]
         amount = "" if share is None else f" ({100 * share:.3g} % of the simulated response)"
         if o["visible"] and o["model_mode"] not in cited:
@@ -205,6 +217,22 @@ def mode_checks(ev: ModeEvidence) -> tuple[list[dict[str, Any]], list[str], list
             notes.append(f"model mode {o['model_mode']} at {o['model_hz']:.4g} Hz was not "
                          f"measured; the model predicts it invisible here{amount}")  # fmt: skip
     return rows, reasons, notes
+
+
+def forced_on_modes(ev: ModeEvidence) -> list[str]:
+    """A model mode in the band within FREQ_TOL of a forced line (a harmonic of a sine drive):
+    the record drives the structure at the line there, so its response near the mode says
+    little of the mode's own frequency, and a fit to it is pulled to the line."""
+    out = []
+    lo, hi = _band(ev)
+    for line in getattr(ev.measured, "forced", ()) or ():
+        fl = float(line["frequency_hz"])
+        for i, f in enumerate(ev.model_freq_hz):
+            if lo < f < hi and abs(f / fl - 1.0) <= FREQ_TOL:
+                out.append(f"model mode {i + 1} at {f:.4g} Hz lies on the forced line at "
+                           f"{fl:.4g} Hz ({line.get('reason', 'forced')}): the record drives it "
+                           "there, so it does not show the mode's own frequency")  # fmt: skip
+    return out
 
 
 def judge(
@@ -228,6 +256,8 @@ def judge(
     if modes is not None and modes.measured.frequency_hz.size:
         rows, why, notes = mode_checks(modes)
         reasons += why
+    if modes is not None:
+        reasons += forced_on_modes(modes)
     reasons += list(basins)
     floor = noise_floor
     if floor is not None and waveform and objective > FAR * floor + FLOOR_MARGIN:

@@ -326,6 +326,8 @@ def test_the_batch_report_names_the_drift_reference_and_the_unjudged_changes():
     _reference_notices(b, drift_frame(logs, ref), summary_frame(logs, ctx._roles(logs, ref, why)))
     texts = [(n.title, n.text, n.items) for n in b.blocks]
     assert texts[0][0] == f"Drift reference: {logs[1].name}." and texts[0][1] == f" {why}"
-    assert texts[1][0] == "1 change(s) not assessable."
-    assert texts[1][2] == (f"{logs[2].name}: k: not assessable: this log's fit does not "
-                           "determine it",)  # fmt: skip
+    assert texts[1][0] == "2 change(s) not assessable."  # the suspect log's and log 3's
+    assert set(texts[1][2]) == {
+        f"{logs[0].name}: k: not assessable: this log's fit is suspect (see its verdict)",
+        f"{logs[2].name}: k: not assessable: this log's fit does not determine it",
+    }

@@ -164,3 +164,27 @@ def test_leaving_out_a_weak_mode_costs_less_than_leaving_out_a_strong_one():
     p1 = pair_modes(meas, np.array([3.0, 11.1, 16.6]), SWAY, plain)
     p2 = pair_modes(meas, np.array([7.4, 11.1, 16.6]), SWAY, plain)
     assert np.sum(p1.error**2) == pytest.approx(np.sum(p2.error**2), rel=1e-6)
+
+
+def test_a_model_mode_pushed_just_out_of_the_band_is_a_misplaced_mode():
+    """Three measured modes in a 1-30 Hz band; the model's third mode sits at 36 Hz (above
+    the band, so it cannot show there): the weak measured 25 Hz mode is not unmodelled."""
+    ev = _evidence([0.5, 0.4, 0.03], [0.6, 0.4, 0.0], [3.0, 11.1, 25.0], [3.0, 11.1, 36.0],
+                   SWAY, SWAY)  # fmt: skip
+    v = _verdict(ev)
+    assert v.status == "suspect"
+    assert any("36 Hz, just outside the band" in r and "misplaced" in r for r in v.reasons)
+
+
+def test_a_model_mode_on_a_forced_line_is_suspect():
+    meas = _measured([3.0], [SWAY[0]])
+    forced = (
+        {"frequency_hz": 22.0, "damping_ratio": 0.0007, "quality": 1.0, "reason": "harmonic 11"},
+    )
+    meas = MeasuredModes(SENSORS, meas.frequency_hz, meas.damping_ratio, meas.shapes,
+                         meas.quality, "x", forced=forced)  # fmt: skip
+    ev = ModeEvidence(meas, np.array([3.0, 22.3]), SWAY[:2], np.array([0.5]),
+                      np.array([0.5, 0.3]), (1.0, 30.0))  # fmt: skip
+    v = _verdict(ev)
+    assert v.status == "suspect"
+    assert any("lies on the forced line at 22 Hz (harmonic 11)" in r for r in v.reasons)
