@@ -39,7 +39,7 @@ def json_default(o: object) -> object:
     """``json.dumps(default=...)`` for numpy scalars and arrays and paths."""
     import numpy as np
 
-    if isinstance(o, (np.floating, np.integer)):
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
         return o.item()
     if isinstance(o, np.ndarray):
         return o.tolist()
