@@ -60,7 +60,7 @@ from .fit_intervals import global_confidence, intervals
 from .fit_outputs import error_table, write_outputs
 from .fit_problem import Problem, config_seed, preflight, staged
 from .fit_result import FitResult
-from .model_metrics import judge_fit
+from .model_metrics import judge_fit, modal_stand_in
 
 
 class FitInterrupted(TbmcalError):
@@ -388,6 +388,10 @@ def _summarise(
                         run_dir, finished=status == "ok")  # fmt: skip
         phases = (result.info.get("phases") or []) if result is not None else []
         modal = opt.smooth.get("modal") if isinstance(opt, Staged) else None
+        if modal is None and objective.targets.kind.smooth_first:  # a local or warm search
+            stand_in = modal_stand_in(problem.scenarios, objective.conditions, objective.targets)
+            if stand_in is not None:
+                modal = Evaluations(space, stand_in.batch_fn, residuals=True, penalty=PENALTY)
         unc, rival_reasons = global_confidence(
             problem, unc, ident, x_best, after.residuals, after.objective, phases,
             residuals_batch, modal,

@@ -61,18 +61,28 @@ def smooth_objectives(
     of both. None for published values."""
     if not targets.kind.smooth_first or any(sc.measurement is None for sc in scenarios):
         return []
-
-    def stand_in(name: str) -> Targets:
-        return METRICS[name].targets(metric=name, error="relative_rms", weights=targets.weights)
-
     out = []
     if all(sc.measured_inputs()[0] for sc in scenarios):
-        out.append(model_objective(scenarios, conditions, stand_in("frf")))
+        out.append(model_objective(scenarios, conditions, _stand_in("frf", targets)))
+    modal = modal_stand_in(scenarios, conditions, targets)
+    return out + ([modal] if modal is not None else [])
+
+
+def _stand_in(name: str, targets: Targets) -> Targets:
+    return METRICS[name].targets(metric=name, error="relative_rms", weights=targets.weights)
+
+
+def modal_stand_in(
+    scenarios: Sequence[Scenario], conditions: Sequence[Condition], targets: Targets
+) -> Any:
+    """The identified modes as an objective for a waveform or PSD target (None when no mode
+    can be identified, or for published values)."""
+    if not targets.kind.smooth_first or any(sc.measurement is None for sc in scenarios):
+        return None
     try:
-        out.append(model_objective(scenarios, conditions, stand_in("modal")))
+        return model_objective(scenarios, conditions, _stand_in("modal", targets))
     except (ConfigError, ValueError):
-        pass
-    return out
+        return None
 
 
 def noise_floor(
