@@ -83,4 +83,4 @@ def test_bench_field_quick():
     assert d["phases"] and all(p["evaluations"] > 0 for p in d["phases"]), d["phases"]
     assert {"identify", "fit", "report"} <= set(d["steps_s"]), d["steps_s"]
     assert "report.html" in d["report_files"] and d["identified_modes_hz"], d
-    assert set(d["parameters"]) == {"k_adl1", "k_hdl1", "k_al1l2", "k_hl1l2"}
+    assert set(d["parameters"]) == {"k_adl1", "k_hdl1", "k_al1l2", "k_vdl1"}

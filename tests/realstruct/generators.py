@@ -233,14 +233,21 @@ def building_config(
 
 # ---------------------------------------------------------------- the template field case
 
-#: configs/tbm_reduced.yaml's four calibrated stiffnesses at the template's defaults
-TEMPLATE_DEFAULTS = {"k_adl1": 3.02e9, "k_hdl1": 1.40e9, "k_al1l2": 2.9e9, "k_hl1l2": 1.44e9}
-#: three truths: every one of the four off its default (factors)
+#: the four stiffnesses the field case calibrates, at the template's defaults (N/m): ones the
+#: cutting loads and the nine sensors determine (tests/realstruct/test_template_field.py)
+TEMPLATE_DEFAULTS = {"k_adl1": 3.02e9, "k_hdl1": 1.40e9, "k_al1l2": 2.9e9, "k_vdl1": 1.40e9}
+#: three truths: every one of the four off its default (factors). k_hdl1 and k_vdl1 keep the
+#: shield's lateral modes at 25-29 Hz, where identification finds them (see the test)
 TEMPLATE_TRUTHS = (
-    {"k_adl1": 1.25, "k_hdl1": 0.8, "k_al1l2": 1.15, "k_hl1l2": 0.7},
-    {"k_adl1": 0.75, "k_hdl1": 1.3, "k_al1l2": 0.85, "k_hl1l2": 1.2},
-    {"k_adl1": 1.4, "k_hdl1": 1.15, "k_al1l2": 0.7, "k_hl1l2": 0.85},
+    {"k_adl1": 1.25, "k_hdl1": 0.8, "k_al1l2": 1.15, "k_vdl1": 1.1},
+    {"k_adl1": 0.75, "k_hdl1": 0.7, "k_al1l2": 0.85, "k_vdl1": 0.9},
+    {"k_adl1": 1.4, "k_hdl1": 1.15, "k_al1l2": 0.7, "k_vdl1": 0.75},
 )
+#: configs/tbm_reduced.yaml's four calibrated stiffnesses at their defaults: k_hl1l2's modes
+#: (beam middle lateral / vertical) are hardly driven by the cutting loads
+YAML_DEFAULTS = {"k_adl1": 3.02e9, "k_hdl1": 1.40e9, "k_al1l2": 2.9e9, "k_hl1l2": 1.44e9}
+#: the first truth of YAML_DEFAULTS' four (factors)
+YAML_TRUTH = {"k_adl1": 1.25, "k_hdl1": 0.8, "k_al1l2": 1.15, "k_hl1l2": 0.7}
 TEMPLATE_SENSORS = (
     "cutterhead.x", "cutterhead.y", "cutterhead.z",
     "shield.x", "shield.y", "shield.z",
@@ -254,11 +261,21 @@ def template_truth(i: int) -> dict[str, float]:
     return {k: TEMPLATE_DEFAULTS[k] * f for k, f in TEMPLATE_TRUTHS[i].items()}
 
 
+def yaml_truth() -> dict[str, float]:
+    """configs/tbm_reduced.yaml's four stiffnesses (N/m), each off its default."""
+    return {k: YAML_DEFAULTS[k] * f for k, f in YAML_TRUTH.items()}
+
+
 def template_model_section(parameters: dict[str, float] | None = None) -> dict:
     """configs/tbm_reduced.yaml's model: the reduced template with its parameters."""
     return {
         "template": "tbm_reduced",
-        "parameters": {**TEMPLATE_DEFAULTS, "modal_zeta": TEMPLATE_ZETA, **(parameters or {})},
+        "parameters": {
+            **YAML_DEFAULTS,
+            **TEMPLATE_DEFAULTS,
+            "modal_zeta": TEMPLATE_ZETA,
+            **(parameters or {}),
+        },
         "dt": 0.005,
         "integrator": "exact",
     }
@@ -352,10 +369,12 @@ def template_config(
     uncertainty: dict | None = None,
     seed: int = 1,
     band_hz: tuple[float, float] = (8.0, 50.0),
+    calibrated: dict[str, float] | None = None,
 ) -> dict:
     """The field config: the template at its defaults, the cutting loads of realisation
     ``load_seed`` (not the log's; the loads are not measured), the nine sensors, output-only
-    ``modal`` over ``band_hz``, the four stiffnesses bounded a factor 2 around the defaults."""
+    ``modal`` over ``band_hz``, the stiffnesses ``calibrated`` (name: default; default
+    TEMPLATE_DEFAULTS) bounded a factor 2 around their defaults."""
     cfg = {
         "name": "template-field",
         "model": template_model_section(),
@@ -379,7 +398,7 @@ def template_config(
         "calibrate": {
             "parameters": {
                 k: {"bounds": [v / 2.0, v * 2.0], "scale": "log"}
-                for k, v in TEMPLATE_DEFAULTS.items()
+                for k, v in (calibrated or TEMPLATE_DEFAULTS).items()
             },
             "seed": seed,
         },
