@@ -165,11 +165,11 @@ def laplace(
     m_eff = effective_size(r, blocks)
     cov = np.linalg.pinv(J.T @ J) * s2 * (m / m_eff)
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    und = tuple(nm in undetermined or not np.any(J[:, j]) for j, nm in enumerate(names))
+    und_list = [nm in undetermined or not np.any(J[:, j]) for j, nm in enumerate(names)]
     lo_u, hi_u, sides = np.empty(n), np.empty(n), []
     for j in range(n):
         side = None
-        if und[j]:
+        if und_list[j]:
             lo_u[j], hi_u[j] = 0.0, 1.0
         elif x[j] <= AT_BOUND:
             lo_u[j], hi_u[j], side = 0.0, x[j] + Z1 * sd[j], "lower"
@@ -179,11 +179,13 @@ def laplace(
             lo_u[j], hi_u[j] = x[j] - Z2 * sd[j], x[j] + Z2 * sd[j]
             if lo_u[j] <= 0.0 and hi_u[j] >= 1.0:  # spans the range: not determined
                 lo_u[j], hi_u[j] = 0.0, 1.0
+                und_list[j] = True
             elif lo_u[j] <= 0.0:
                 side = "lower"
             elif hi_u[j] >= 1.0:
                 side = "upper"
         sides.append(side)
+    und = tuple(und_list)
     lo_u, hi_u = np.clip(lo_u, 0.0, 1.0), np.clip(hi_u, 0.0, 1.0)
     value = _map(from_unit, x, n)
     lower = np.array([_map(from_unit, _at(x, j, lo_u[j]), n)[j] for j in range(n)])
