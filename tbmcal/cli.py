@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from . import __version__
 from ._io import json_default
 from .calibration.optimizers import NAMES
+from .rundir_schema import evaluations_text
 
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_FAILED = 0, 1, 2, 3
 
@@ -372,7 +373,7 @@ def cmd_fit(args) -> int:
         return EXIT_OK
     lines = [
         f"fit {s['status']}: objective {s['objective_before']:.6g} -> "
-        f"{s['objective_after']:.6g} in {s['nfev']} evaluations, {s['wall_time_s']:.1f} s"
+        f"{s['objective_after']:.6g} in {evaluations_text(s)}, {s['wall_time_s']:.1f} s"
     ]
     lines.append(res.errors.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     lines.append("parameters:")

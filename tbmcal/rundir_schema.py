@@ -7,7 +7,7 @@ The writers (``fitting``, ``fit_outputs``, ``calibration.evaluations``) and the 
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, NotRequired, TypedDict
 
 FIT_JSON = "fit.json"
@@ -137,7 +137,9 @@ class FitRecord(TypedDict):
     errors: list[dict[str, Any]]  # errors.csv's rows
     optimizer: dict[str, Any]  # the settings that rebuild the optimizer
     seed: int
-    nfev: int
+    nfev: int  # the target's evaluations (history.csv's rows)
+    nfev_total: int  # every stage's: the target's and the smooth stand-ins' (max_evals bounds it)
+    nfev_stand_ins: dict[str, int]  # the staged strategy's stand-ins (frf, modal): their own
     nit: int
     evaluations_this_run: int
     wall_time_s: float
@@ -158,3 +160,16 @@ class FitRecord(TypedDict):
 
 #: fit.json's keys, in file order
 FIT_KEYS = tuple(FitRecord.__annotations__)
+
+
+def evaluations_text(fit: Mapping[str, Any]) -> str:
+    """fit.json's evaluation count as the summary line and the report say it: every stage's,
+    with the staged strategy's stand-ins and the target's apart ("3812 evaluations (frf 1890,
+    modal 1892, target 30)")."""
+    n = int(fit["nfev"])
+    parts = {k: int(v) for k, v in (fit.get("nfev_stand_ins") or {}).items()}
+    total = int(fit.get("nfev_total") or n + sum(parts.values()))
+    if not parts:
+        return f"{total} evaluations"
+    inner = ", ".join(f"{k} {v}" for k, v in [*parts.items(), ("target", n)])
+    return f"{total} evaluations ({inner})"

@@ -243,7 +243,7 @@ def staged(problem: Problem, opt: Any) -> Any:
         return opt
     obj = problem.objective
     if obj.targets.kind.model and opt.n_screen is None:
-        return dense(opt, problem.space.dim, max(opt.max_evals, opt.smooth_evals))
+        return dense(opt, problem.space.dim, opt.max_evals)
     try:
         smooth = smooth_objectives(problem.scenarios, obj.conditions, obj.targets)
     except (ConfigError, DataError):

@@ -384,6 +384,8 @@ def _summarise(
         ident = analyse(space.free_names, x_best, J, after.residuals)
         unc = intervals(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
                         run_dir, finished=status == "ok")  # fmt: skip
+    smooth = result.info.get("smooth_nfev") if result is not None else None
+    stand_ins = {str(k): int(v) for k, v in (smooth or {}).items()}
     values = space.values(x_best)
     params: dict[str, ParameterRecord] = {}
     for p in space.names:
@@ -430,6 +432,8 @@ def _summarise(
         "optimizer": opt.settings(),
         "seed": seed,
         "nfev": int(evals.count),
+        "nfev_total": int(evals.count) + sum(stand_ins.values()),
+        "nfev_stand_ins": stand_ins,
         "nit": int(result.nit) if result is not None else 0,
         "evaluations_this_run": int(evals.n_evaluated),
         "wall_time_s": round(time.monotonic() - t0, 3),

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..rundir_schema import FIT_JSON
+from ..rundir_schema import FIT_JSON, evaluations_text
 from . import format as fm
 from .builder import Builder, best_so_far, short_sha, utc
 from .rundir import RUN_FILES, RunData, finite
@@ -157,9 +157,9 @@ def add_summary(b: Builder, run: RunData) -> None:
         settings = ", ".join(f"{k}={v}" for k, v in opt.items() if k != "name" and v is not None)
         rows.append(("optimizer", f"{opt.get('name', '–')} ({settings})"))
     if "nfev" in fit:
-        ev = f"{fit['nfev']} evaluations"
+        ev = evaluations_text(fit)
         if fit.get("evaluations_this_run") not in (None, fit["nfev"]):
-            ev += f" ({fit['evaluations_this_run']} this run)"
+            ev += f" ({fit['evaluations_this_run']} of the target's this run)"
         ev += f", {fit.get('nit', '–')} iterations, seed {fit.get('seed', '–')}"
         rows.append(("evaluations", ev))
     elif run.history is not None:
