@@ -17,7 +17,17 @@ goes to stderr). On configs/synthetic_recovery.yaml (four stiffnesses, waveform 
   four parameters. The walkers start from the Laplace Gaussian (its covariance, with the
   Gauss-Newton correlation) around the optimum, as a fit's mcmc does.
 
+Auto's cost model (``--auto-cost``; key ``auto_cost``): on every shipped config
+(configs/*.yaml), the cost of mcmc that ``calibrate.uncertainty: auto`` predicts
+(tbmcal.calibration.uncertainty.mcmc_cost_s, the fit's default walkers × 1000 steps) against
+the measured: ``tbmcal.calibration.mcmc.sample`` over the objective's residuals for
+``--probe-steps`` steps from the middle of the bounds (the fastest of ``--repeats`` runs),
+scaled to 1000 steps. A config that calibrates nothing (a simulation example) gets RMS targets
+(their values do not change the cost) and its first four stiffnesses calibrated within
+×0.5..×2. Goal: predicted/measured within 0.5..2 on every config.
+
 Usage: python benchmarks/bench_uncertainty.py [--json] [--walkers K] [--steps N] [--budget-s S]
+       [--auto-cost [--probe-steps N] [--repeats R]]
 """
 
 from __future__ import annotations
@@ -148,13 +158,94 @@ def run(walkers: int | None, steps: int, budget_s: float) -> dict:
     return res
 
 
+def calibratable(path: Path):
+    """The config at ``path``; one that calibrates nothing: RMS targets, its first four
+    stiffnesses (the template's k_adl1.. or the springs') calibrated within x0.5..x2."""
+    import copy
+
+    from tbmcal.config.schema import Config, load_config
+
+    cfg = load_config(path)
+    if "calibrate" in cfg.data:
+        return cfg
+    d = copy.deepcopy(dict(cfg.data))
+    params = d["model"].get("parameters") or {}
+    names = [n for n in ("k_adl1", "k_hdl1", "k_al1l2", "k_hl1l2") if n in params]
+    if not names:
+        params = {sp["name"]: sp["k"] for sp in d["model"]["springs"] if "k" in sp}
+        names = list(params)[:4]
+    d["calibrate"] = {"parameters": {n: {"bounds": [0.5 * params[n], 2.0 * params[n]],
+                                         "scale": "log"} for n in names}}  # fmt: skip
+    d["sensors"] = [
+        sn for sn in d["sensors"] if sn.get("quantity", "acceleration") == "acceleration"
+    ]
+    d["targets"] = {
+        "metric": "rms",
+        "units": "m/s2",
+        "rms": {sn["name"]: 1.0 for sn in d["sensors"]},
+    }
+    return Config(d, cfg.path, cfg.sha256)
+
+
+def auto_cost(probe_steps: int, repeats: int, steps: int = 1000) -> dict:
+    """Predicted vs measured mcmc cost on every shipped config (module doc)."""
+    from tbmcal.app.fit_intervals import evaluation_shape
+    from tbmcal.app.fit_problem import build_problem
+    from tbmcal.calibration import mcmc
+    from tbmcal.calibration import uncertainty as uq
+
+    rows = {}
+    for path in sorted((ROOT / "configs").glob("*.yaml")):
+        problem = build_problem(calibratable(path))
+        space, obj = problem.space, problem.objective
+
+        def residuals_batch(X: np.ndarray, space=space, obj=obj) -> np.ndarray:
+            return np.stack([e.residuals for e in obj.evaluate([space.targets(x) for x in X])])
+
+        x = np.full(space.dim, 0.5)
+        r = residuals_batch(x[None])[0]  # also the kernels' warm-up
+        s2 = max(float(r @ r) / r.size, 1e-300)
+        walkers = mcmc.default_walkers(space.dim)
+        shape = evaluation_shape(problem)
+        best = math.inf
+
+        def log_prob(U: np.ndarray, rb=residuals_batch, s2=s2) -> np.ndarray:
+            return -0.5 * np.sum(rb(U) ** 2, axis=1) / s2
+
+        for _ in range(repeats):
+            t = time.perf_counter()
+            mcmc.sample(log_prob, x, n_walkers=walkers, n_steps=probe_steps, seed=1,
+                        init_scale=0.01)  # fmt: skip
+            best = min(best, time.perf_counter() - t)
+        measured = best * steps / probe_steps
+        predicted = uq.mcmc_cost_s(shape, walkers, steps)
+        c = shape[0]
+        rows[path.stem] = {
+            "steps": c.steps, "dofs": c.dofs, "sensors": c.sensors, "nonlinear": c.nonlinear,
+            "resampled": c.resampled, "conditions": len(shape), "walkers": walkers,
+            "predicted_s": _num(predicted), "measured_s": _num(measured),
+            "ratio": _num(predicted / measured),
+        }  # fmt: skip
+        _log(f"[auto_cost] {path.stem}: predicted {predicted:.1f} s, measured {measured:.1f} s")
+    ratios = [v["ratio"] for v in rows.values()]
+    return {"mcmc_steps": steps, "probe_steps": probe_steps, "configs": rows,
+            "within_2x": bool(all(0.5 <= q <= 2.0 for q in ratios))}  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--walkers", type=int, default=None, help="default: as a fit, max(2n + 2, 16)")
     ap.add_argument("--steps", type=int, default=1000)
     ap.add_argument("--budget-s", type=float, default=60.0)
+    ap.add_argument("--auto-cost", action="store_true", help="only auto's cost model, per config")
+    ap.add_argument("--probe-steps", type=int, default=10, help="--auto-cost: steps measured")
+    ap.add_argument("--repeats", type=int, default=2, help="--auto-cost: runs, fastest kept")
     a = ap.parse_args(argv)
+    if a.auto_cost:
+        res = {"auto_cost": auto_cost(a.probe_steps, a.repeats)}
+        print(json.dumps(res, indent=2) if a.json else json.dumps(res["auto_cost"]["configs"]))
+        return 0
     res = run(a.walkers, a.steps, a.budget_s)
     if a.json:
         print(json.dumps(res, indent=2))

@@ -1,10 +1,14 @@
-"""Shared test helpers: paths and running the CLI as a real subprocess."""
+"""Shared test helpers: paths and running the CLI (in this process, or as a real subprocess)."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import subprocess
 import sys
+import traceback
+import warnings
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -14,6 +18,42 @@ REAL_DATA = ROOT / "measurements" / "real" / "berkeley_shake_table"
 
 
 def run_cli(
+    *args: str, cwd: Path | None = None, timeout: float = 600, isolated: bool = False
+) -> subprocess.CompletedProcess:
+    """``tbmcal ARGS`` as a completed process (returncode, stdout, stderr): by default
+    ``tbmcal.cli.main`` in this process, in ``cwd`` (no interpreter start, no imports paid
+    again); ``isolated=True``: ``python -m tbmcal.cli ARGS`` in a real subprocess (what the
+    smoke tests check: the entry point, signals, process-wide state)."""
+    if isolated:
+        return run_cli_subprocess(*args, cwd=cwd, timeout=timeout)
+    from tbmcal.cli import main
+
+    argv = [str(a) for a in args]
+    out, err = io.StringIO(), io.StringIO()
+    before = os.getcwd()
+    show = warnings.showwarning  # main replaces it for its "tbmcal: warning:" lines
+    try:
+        os.chdir(cwd or ROOT)
+        with (
+            contextlib.redirect_stdout(out),
+            contextlib.redirect_stderr(err),
+            warnings.catch_warnings(),
+        ):
+            warnings.simplefilter("default")  # as a fresh interpreter: each warning once
+            try:
+                code = main(argv)
+            except SystemExit as exc:  # argparse's usage errors, --help, --version
+                code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+            except Exception:  # noqa: BLE001 - --debug: the traceback, exit 1 as python's
+                err.write(traceback.format_exc())
+                code = 1
+    finally:
+        os.chdir(before)
+        warnings.showwarning = show
+    return subprocess.CompletedProcess(["tbmcal", *argv], code, out.getvalue(), err.getvalue())
+
+
+def run_cli_subprocess(
     *args: str, cwd: Path | None = None, timeout: float = 600
 ) -> subprocess.CompletedProcess:
     """Run ``python -m tbmcal.cli ARGS`` in a subprocess; returns the completed process."""

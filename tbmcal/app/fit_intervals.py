@@ -4,8 +4,9 @@
 model.dt puts on the estimates (a rerun at dt/2; none with the exact integrator on a linear
 model, which has no step error); ``mcmc`` (tbmcal.calibration.mcmc) samples
 the same noise model with the bounds as the prior, resumable from ``mcmc_state.npz``; ``auto``
-is laplace, and mcmc when the posterior may be far from Gaussian and sampling costs at most
-:data:`MCMC_BUDGET_WORK`.
+is laplace, and mcmc when the posterior may be far from Gaussian and sampling's predicted cost
+(tbmcal.calibration.uncertainty.mcmc_cost_s) is within the interval budget
+(uncertainty.interval_budget_s: 10 s plus 10 % of the fit's predicted cost).
 """
 
 from __future__ import annotations
@@ -26,10 +27,22 @@ from ..exceptions import TbmcalError
 from ..model import modal_analysis
 from .fit_problem import Problem, build_problem
 
-#: auto samples with mcmc when walkers × steps × (model time steps × DOFs per evaluation) is at
-#: most this: about 10 s at the 1.8e7–3.3e7 DOF-steps/s measured on the chain and shake-table
-#: configs (a count, not a clock, so the choice is the same on every machine and every resume)
-MCMC_BUDGET_WORK = 2e8
+
+def evaluation_shape(problem: Problem) -> list[uq.ConditionShape]:
+    """What one evaluation of the problem's objective computes, per condition (the inputs of
+    the uncertainty module's cost model)."""
+    obj = problem.objective
+    model_metric = bool(obj.targets.kind.model)
+    out = []
+    for c in obj.conditions:
+        cmp = getattr(c, "comparison", None)
+        resampled = getattr(cmp, "method", "same") not in ("same", "copy")
+        out.append(uq.ConditionShape(
+            steps=int(c.solver.t.size), dofs=int(c.solver.model.n_dofs),
+            sensors=len(c.sensors), nonlinear=int(c.solver.n_nonlinear),
+            simulated=not model_metric, resampled=resampled and not model_metric,
+        ))  # fmt: skip
+    return out
 
 
 def intervals(
@@ -43,10 +56,12 @@ def intervals(
     run_dir: Path | None,
     *,
     finished: bool = True,
+    fit_evaluations: int = 0,
 ) -> Uncertainty:
     """The parameters' intervals by ``calibrate.uncertainty.method`` (auto: laplace, and mcmc
-    when the posterior may be far from Gaussian and sampling fits MCMC_BUDGET_WORK). run_dir:
-    where mcmc keeps its chain (None: nowhere); not finished (an interrupted fit): laplace only."""
+    when the posterior may be far from Gaussian and sampling's predicted cost is within the
+    interval budget of a fit of ``fit_evaluations``). run_dir: where mcmc keeps its chain (None:
+    nowhere); not finished (an interrupted fit): laplace only."""
     space, obj = problem.space, problem.objective
     spec = problem.calibrate.uncertainty
     blocks = None
@@ -77,10 +92,12 @@ def intervals(
                 "it, a smaller model.dt removes it"
             )
     n_walkers = spec.n_walkers or mcmc.default_walkers(space.dim)
-    # work of one evaluation: time steps × DOFs; the model metrics: residuals × DOFs
-    size = r.size if obj.targets.kind.model else None
-    per_eval = sum((size or c.solver.t.size) * c.solver.model.n_dofs for c in obj.conditions)
-    cost = n_walkers * spec.n_steps * per_eval / MCMC_BUDGET_WORK  # in budgets
+    shape = evaluation_shape(problem)
+    cost_s = uq.mcmc_cost_s(shape, n_walkers, spec.n_steps)
+    budget_s = uq.interval_budget_s(shape, fit_evaluations)
+    cost = {"predicted_s": round(cost_s, 3), "budget_s": round(budget_s, 3),
+            "walkers": int(n_walkers), "steps": int(spec.n_steps)}  # fmt: skip
+    base = base.replace(extra={**base.extra, "mcmc_cost": cost})
     method, reason = spec.method, "configured"
     if not finished and method != "laplace":
         method, reason = "laplace", "the fit did not finish: laplace only"
@@ -89,12 +106,13 @@ def intervals(
         if not why:
             method = "laplace"
             reason = "auto: near-Gaussian (nothing near a bound, no strong correlation)"
-        elif cost > 1.0:
+        elif cost_s > budget_s:
             method = "laplace"
-            reason = f"auto: {'; '.join(why)}; mcmc would cost {cost:.2g} × the budget "
-            reason += f"({MCMC_BUDGET_WORK:.0e} DOF-steps, about 10 s)"
+            reason = f"auto: {'; '.join(why)}; mcmc would take about {cost_s:.3g} s, over "
+            reason += f"the {budget_s:.3g} s budget (10 s + 10 % of the fit)"
         else:
-            method, reason = "mcmc", f"auto: {'; '.join(why)} (mcmc {cost:.2g} × the budget)"
+            method = "mcmc"
+            reason = f"auto: {'; '.join(why)} (mcmc about {cost_s:.3g} s of {budget_s:.3g} s)"
     if method == "laplace":
         return base.replace(reason=reason, warnings=tuple(warns))
     m, s2 = base.n_residuals, base.noise_std**2

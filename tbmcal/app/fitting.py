@@ -383,7 +383,8 @@ def _summarise(
         J = jacobian(residuals_batch, x_best)
         ident = analyse(space.free_names, x_best, J, after.residuals)
         unc = intervals(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
-                        run_dir, finished=status == "ok")  # fmt: skip
+                        run_dir, finished=status == "ok",
+                        fit_evaluations=int(evals.count))  # fmt: skip
     smooth = result.info.get("smooth_nfev") if result is not None else None
     stand_ins = {str(k): int(v) for k, v in (smooth or {}).items()}
     values = space.values(x_best)

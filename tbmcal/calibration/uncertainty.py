@@ -255,6 +255,67 @@ def needs_sampling(
     return why
 
 
+@dataclass(frozen=True)
+class ConditionShape:
+    """What one objective evaluation computes for one condition (the cost model's inputs):
+    model time steps, DOFs, sensors, nonlinear springs; ``simulated``: a time integration
+    (False for the frf/modal metrics); ``resampled``: the signals are resampled or filtered
+    from the model grid to the log's (a waveform/PSD comparison with a log)."""
+
+    steps: int
+    dofs: int
+    sensors: int
+    nonlinear: int = 0
+    simulated: bool = True
+    resampled: bool = False
+
+
+#: the cost model of one evaluation (s): COST_SET + COST_DOF·n per parameter set (the model's
+#: assembly, modes, discretisation and loads), plus per model step COST_STEP·(n + s) (the
+#: integration and the sensors) and COST_NONLINEAR·n per nonlinear spring (the dense path), and
+#: when the signals are resampled or filtered to the log's grid COST_RESAMPLE +
+#: COST_RESAMPLE_SENSOR·s per model step. Fitted to the mcmc cost of every shipped config
+#: (benchmarks/bench_uncertainty.py --auto-cost, 2 shared vCPUs); a count, not a clock, so the
+#: choice is the same on every machine and every resume
+COST_SET = 5.0e-3
+COST_DOF = 1.9e-3
+COST_STEP = 1.3e-8
+COST_NONLINEAR = 2.2e-8
+COST_RESAMPLE = 1.6e-6
+COST_RESAMPLE_SENSOR = 2.6e-8
+#: auto samples with mcmc when its predicted cost is at most this plus INTERVAL_SHARE of the
+#: fit's (both by the cost model)
+INTERVAL_BASE_S = 10.0
+INTERVAL_SHARE = 0.10
+
+
+def evaluation_cost_s(conditions: Sequence[ConditionShape]) -> float:
+    """Predicted seconds of one objective evaluation (one parameter set), summed over the
+    conditions (see COST_SET and the constants after it)."""
+    total = 0.0
+    for c in conditions:
+        n, s = max(int(c.dofs), 1), max(int(c.sensors), 1)
+        total += COST_SET + COST_DOF * n
+        if c.simulated:
+            per_step = COST_STEP * (n + s) + COST_NONLINEAR * int(c.nonlinear) * n
+            if c.resampled:
+                per_step += COST_RESAMPLE + COST_RESAMPLE_SENSOR * s
+            total += int(c.steps) * per_step
+    return total
+
+
+def mcmc_cost_s(conditions: Sequence[ConditionShape], n_walkers: int, n_steps: int) -> float:
+    """Predicted seconds of mcmc: walkers × steps evaluations."""
+    return int(n_walkers) * int(n_steps) * evaluation_cost_s(conditions)
+
+
+def interval_budget_s(conditions: Sequence[ConditionShape], fit_evaluations: int) -> float:
+    """What auto may spend on intervals: INTERVAL_BASE_S plus INTERVAL_SHARE of the fit's
+    predicted cost (its evaluations of the target)."""
+    fit_s = int(fit_evaluations) * evaluation_cost_s(conditions)
+    return INTERVAL_BASE_S + INTERVAL_SHARE * fit_s
+
+
 def unit_covariance(u: Uncertainty, correlation: np.ndarray, cap: float = 0.25) -> np.ndarray:
     """The Laplace covariance (n, n) in the unit cube from u's standard errors and the
     Gauss-Newton correlation; an undetermined (NaN) or huge std capped at ``cap`` (the walkers'
