@@ -9,6 +9,8 @@ each channel's RMS; the force is logged clean (or not at all, for output-only ca
 
 from __future__ import annotations
 
+import functools
+import io
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,7 +91,18 @@ def write_chain_log(
     force_rms_n: float = 2.0e5,
 ) -> ChainLog:
     """Write time_s, F_N and A<i> columns (m/s²) of the chain driven by a random force
-    (white, band-limited to 0.5–0.3·fs Hz) on ``force_dof``; returns what was used."""
+    (white, band-limited to 0.5–0.3·fs Hz) on ``force_dof``; returns what was used. Each
+    distinct log is generated once per test run (:func:`_log_text`) and copied after that."""
+    key = (tuple(map(float, k)), int(seed), tuple(map(float, m)), float(zeta), float(fs),
+           float(duration_s), float(noise), tuple(map(int, sensors)), int(force_dof),
+           float(force_rms_n))  # fmt: skip
+    Path(path).write_text(_log_text(*key))
+    return ChainLog(Path(path), tuple(k), chain_modes(m, k)[0], tuple(sensors))
+
+
+@functools.lru_cache(maxsize=32)
+def _log_text(k, seed, m, zeta, fs, duration_s, noise, sensors, force_dof, force_rms_n) -> str:
+    """The CSV text of :func:`write_chain_log`'s log (its arguments, hashable)."""
     rng = np.random.default_rng(seed)
     n = int(round(duration_s * fs)) + 1
     sos = signal.butter(4, [0.5, 0.3 * fs], "bandpass", fs=fs, output="sos")
@@ -99,10 +112,10 @@ def write_chain_log(
     acc += noise * np.sqrt(np.mean(acc**2, axis=1, keepdims=True)) * rng.standard_normal(acc.shape)
     cols = {"time_s": np.arange(n) / fs, "F_N": f}
     cols.update({f"A{i + 1}": a for i, a in zip(sensors, acc, strict=True)})
-    header = ",".join(cols)
-    np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",", header=header,
+    buf = io.StringIO()
+    np.savetxt(buf, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols),
                comments="", fmt="%.10g")  # fmt: skip
-    return ChainLog(Path(path), tuple(k), chain_modes(m, k)[0], tuple(sensors))
+    return buf.getvalue()
 
 
 def chain_config(

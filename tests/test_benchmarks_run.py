@@ -17,7 +17,7 @@ import sys
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-pytestmark = pytest.mark.slow
+pytestmark = pytest.mark.bench  # `pytest -m bench` (CI runs it; the default tier does not)
 
 
 def _run(script: str, *args: str) -> dict:
