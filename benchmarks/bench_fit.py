@@ -26,9 +26,11 @@ Clock drift (key ``clock_drift``; ``--clock-only`` runs just this): the objectiv
 evaluation when the log's clock drifts against the model's step, vs. the same log on an exact
 clock. configs/berkeley_three_story.yaml's log runs at 120.0048 Hz (8333 us); with the model
 step dt = 1/1200 s its rate is no small rational multiple of the model's, so each evaluation
-resamples through the anti-alias filter and the cubic spline (``drifting``). The same log
-re-stamped at exactly 120 Hz (``measurement.sample_rate_hz: 120``) takes the polyphase FIR,
-1/10 (``exact``). Both are timed with the objective as built (``after``:
+resamples through the windowed sinc (``drifting``; tbmcal.data.signal.sinc_operator: the
+polyphase FIR's Kaiser-windowed sinc at each sample's fractional position; before issue 22 an
+anti-alias IIR filter at the model rate and a cubic spline, 1.37x the exact clock's cost). The
+same log re-stamped at exactly 120 Hz (``measurement.sample_rate_hz: 120``) takes the polyphase
+FIR, 1/10 (``exact``). Both are timed with the objective as built (``after``:
 tbmcal.calibration.comparison, operators built once per condition) and with the path it
 replaced (``before``: resample + filter designed and run on every evaluation, kept below as
 a reference). Batches of parameter sets as a fit evaluates them, interleaved, median over
@@ -488,10 +490,14 @@ def bench_config(name: str, quick: bool, cap_s: float) -> dict[str, Any]:
 
 # -- clock drift: the comparison precomputed vs. resampled on every evaluation -------------------
 def old_resample(x: np.ndarray, fs_from: float, fs_to: float) -> np.ndarray:
-    """tbmcal.data.signal.resample as it was before the comparison was precomputed."""
+    """tbmcal.data.signal.resample as it was before the comparison was precomputed (a drifting
+    clock's downsampling: the windowed sinc it has since issue 22, per evaluation)."""
     from scipy.interpolate import CubicSpline
 
-    from tbmcal.data.signal import resample_length
+    from tbmcal.data.signal import resample, resample_length, resample_plan
+
+    if resample_plan(fs_from, fs_to)[0] == "sinc":
+        return resample(x, fs_from, fs_to)
 
     n = x.shape[-1]
     n_out = resample_length(n, fs_from, fs_to)
@@ -501,10 +507,7 @@ def old_resample(x: np.ndarray, fs_from: float, fs_to: float) -> np.ndarray:
     frac = Fraction(ratio).limit_denominator(1000)
     if frac.numerator > 0 and abs(frac.numerator / frac.denominator / ratio - 1.0) < 1e-9:
         return sps.resample_poly(x, frac.numerator, frac.denominator, axis=-1)[..., :n_out]
-    if fs_to < fs_from:
-        sos = sps.butter(8, 0.45 * fs_to, "lowpass", fs=fs_from, output="sos")
-        x = sps.sosfiltfilt(sos, x, axis=-1)
-    t_in = np.arange(n) / fs_from
+    t_in = np.arange(n) / fs_from  # (upsampling: no anti-alias filter)
     t_out = np.arange(n_out) / fs_to
     return CubicSpline(t_in, x, axis=-1)(np.minimum(t_out, t_in[-1]))
 

@@ -8,15 +8,15 @@ simulated signal; :class:`Comparison` builds the pieces once per condition and
 :meth:`Comparison.apply` only applies them:
 
 - resampling is local: each log-rate sample depends on the model samples near it. The
-  polyphase FIR (rational rate ratio) has a finite support; the cubic spline (any other ratio)
-  decays by 2 - sqrt(3) = 0.27 per sample away from it. Either becomes one sparse matrix
-  (n_sim x n_model, CSR, ~200 resp. ~60 entries a row), read off the existing code by probing
-  it with combs of unit impulses far enough apart not to overlap (exact for the FIR, to
-  ~1e-20 for the spline), and checked against the direct computation when built.
-- the spline path's anti-alias low-pass is a zero-phase IIR filter at the model rate: its
-  impulse response is long (+-480 model samples to 1e-12), so folding it into the sparse
-  matrix would make it ~15 times larger (and slower than filtering); it runs as today,
-  forward and backward, its sections and initial state designed once.
+  polyphase FIR (rational rate ratio) and the windowed sinc (a drifting clock: any other
+  ratio, downsampling; :func:`tbmcal.data.signal.sinc_operator`) have a finite support of
+  +-10 log periods; the cubic spline (upsampling at any other ratio) decays by 2 - sqrt(3) =
+  0.27 per sample away from it. Each becomes one sparse matrix (n_sim x n_model, CSR, ~200
+  resp. ~60 entries a row): the sinc's is built as such; the FIR's and the spline's are read
+  off the existing code by probing it with combs of unit impulses far enough apart not to
+  overlap (exact for the FIR, to ~1e-20 for the spline) and checked against the direct
+  computation when built. A log on a drifting clock so costs what the same log on an exact
+  clock does (the same number of entries a row, no filter at the model rate).
 - the measurement filter acts on the short log-rate signal: the same, designed once
   (designing a Butterworth filter costs ~0.9 ms, as much as the filtering).
 
@@ -39,7 +39,7 @@ import scipy.sparse as sp
 from numba import njit, prange
 from scipy import signal as sps
 
-from ..data.signal import FilterSpec, anti_alias_sos, resample_length, resample_plan
+from ..data.signal import FilterSpec, resample_length, resample_plan, sinc_operator
 from ..exceptions import DataError
 
 SPLINE_HALF_WIDTH = 36  # model samples each side of a spline output: 0.27**37 ~ 7e-22
@@ -218,7 +218,6 @@ class Comparison:
         self._kernel = kernel
         sos = self.filter.sos(self.fs)  # None without a filter; ConfigError above Nyquist
         self._filt = None if sos is None else FiltFilt(sos, kernel=kernel)
-        self._pre: FiltFilt | None = None
         self.operator: sp.csr_matrix | None = None  # model grid -> window, (n_sim, n_model)
         self._direct: Callable[[np.ndarray], np.ndarray] | None = None
         self.exact_operator = True  # False: the sparse check failed, the direct code runs
@@ -237,6 +236,11 @@ class Comparison:
             return
         self.n_out = resample_length(n, fs_from, fs_to)
         rows = min(self.n_sim, self.n_out)
+        if method == "sinc":  # built as a matrix: nothing to probe
+            op = sinc_operator(n, fs_from, fs_to, rows)
+            op.indptr, op.indices = op.indptr.astype(np.int64), op.indices.astype(np.int64)
+            self.operator = op
+            return
         if method == "poly":
 
             def direct(x: np.ndarray) -> np.ndarray:
@@ -247,8 +251,6 @@ class Comparison:
         else:
             from scipy.interpolate import CubicSpline
 
-            pre = anti_alias_sos(fs_from, fs_to)
-            self._pre = None if pre is None else FiltFilt(pre, kernel=self._kernel)
             t_in = np.arange(n) / fs_from
             t_eval = np.minimum(np.arange(self.n_out) / fs_to, t_in[-1])[:rows]
 
@@ -282,12 +284,10 @@ class Comparison:
                 f"simulated {self.n_out} samples for a window of {self.n_sim}", key=self.key
             )
         if self._direct is not None:
-            if self._pre is not None:
-                y = self._pre(y.T).T
             return np.ascontiguousarray(self._direct(y).T)
         if self.operator is None:
             return y[:, : self.n_sim].T
-        x = self._pre(y.T) if self._pre is not None else np.ascontiguousarray(y.T)
+        x = np.ascontiguousarray(y.T)
         op = self.operator
         run = csr_kernel if self._kernel else csr_numpy
         return run(op.indptr, op.indices, op.data, x)

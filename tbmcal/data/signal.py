@@ -85,11 +85,18 @@ def resample_length(n: int, fs_from: float, fs_to: float) -> int:
     return int(np.floor((n - 1) * fs_to / fs_from + 1e-9)) + 1
 
 
+#: the windowed-sinc resampler (a drifting clock, downsampling): scipy.signal.resample_poly's
+#: filter, a Kaiser window (beta 5) over +-10 output sample periods
+SINC_HALF_PERIODS = 10
+SINC_KAISER_BETA = 5.0
+
+
 def resample_plan(
     fs_from: float, fs_to: float, *, max_denominator: int = 1000
 ) -> tuple[str, int, int]:
     """How :func:`resample` goes from ``fs_from`` to ``fs_to``: ``("copy", 1, 1)``,
-    ``("poly", up, down)`` (polyphase FIR) or ``("spline", 0, 0)`` (anti-alias + cubic spline).
+    ``("poly", up, down)`` (polyphase FIR), for any other ratio ``("sinc", 0, 0)`` when
+    downsampling (:func:`sinc_operator`) or ``("spline", 0, 0)`` (cubic spline) when upsampling.
     """
     if not (fs_from > 0 and fs_to > 0):
         raise ValueError(f"sample rates must be > 0, found {fs_from} and {fs_to}")
@@ -99,14 +106,39 @@ def resample_plan(
     frac = Fraction(ratio).limit_denominator(max_denominator)
     if frac.numerator > 0 and abs(frac.numerator / frac.denominator / ratio - 1.0) < 1e-9:
         return "poly", frac.numerator, frac.denominator
-    return "spline", 0, 0
+    return ("sinc", 0, 0) if ratio < 1.0 else ("spline", 0, 0)
 
 
-def anti_alias_sos(fs_from: float, fs_to: float) -> np.ndarray | None:
-    """The low-pass :func:`resample` applies before its spline (None when upsampling)."""
-    if fs_to < fs_from:
-        return sps.butter(8, 0.45 * fs_to, "lowpass", fs=fs_from, output="sos")
-    return None
+def sinc_operator(n: int, fs_from: float, fs_to: float, rows: int | None = None):
+    """The windowed-sinc downsampler as a sparse matrix (rows, n), CSR: output sample i (at
+    time i / fs_to) is Σ_j w(j − p_i) x_j over the input samples j within ±SINC_HALF_PERIODS
+    output periods of its position p_i = i·fs_from/fs_to, w(τ) = r·sinc(r·τ)·kaiser(τ/T)
+    (r = fs_to/fs_from < 1, T = SINC_HALF_PERIODS / r input samples), each row's weights
+    normalised to sum 1 over the whole stencil, samples beyond the record counted as zeros.
+    At a ratio 1/down these are scipy.signal.resample_poly's taps: a drifting clock is
+    resampled as the exact clock next to it. ``rows``: the first rows (default: all
+    :func:`resample_length` of them)."""
+    import scipy.sparse as sparse
+    from scipy.special import i0
+
+    r = fs_to / fs_from
+    if not 0 < r < 1:
+        raise ValueError(f"the sinc operator downsamples: fs_to/fs_from = {r:g}")
+    n_out = resample_length(n, fs_from, fs_to) if rows is None else int(rows)
+    half = SINC_HALF_PERIODS / r  # input samples
+    width = 2 * int(np.ceil(half)) + 2
+    p = np.arange(n_out) / r  # each output's position, input samples
+    j = np.floor(p - half).astype(np.int64)[:, None] + np.arange(width)[None, :]
+    tau = j - p[:, None]
+    inside = np.abs(tau) <= half
+    u = np.where(inside, tau / half, 1.0)
+    w = r * np.sinc(r * tau) * i0(SINC_KAISER_BETA * np.sqrt(1.0 - u * u))
+    w = np.where(inside, w, 0.0)
+    w /= w.sum(axis=1, keepdims=True)
+    keep = inside & (j >= 0) & (j < n) & (w != 0.0)
+    counts = keep.sum(axis=1)
+    indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return sparse.csr_matrix((w[keep], j[keep], indptr), shape=(n_out, n))
 
 
 def resample(
@@ -117,9 +149,9 @@ def resample(
     Output sample k is at time k / fs_to from the first input sample; the output has
     :func:`resample_length` samples. When fs_to/fs_from is a ratio up/down with
     denominators <= ``max_denominator`` (within 1e-9), a polyphase FIR filter
-    (``scipy.signal.resample_poly``, Kaiser window) is used; otherwise the signal is
-    low-passed at 0.45 fs_to (zero-phase Butterworth, order 8) when downsampling and then
-    interpolated with a cubic spline.
+    (``scipy.signal.resample_poly``, Kaiser window) is used; otherwise the same windowed sinc
+    at each output's fractional position when downsampling (:func:`sinc_operator`), a cubic
+    spline when upsampling.
     """
     x = np.asarray(x, dtype=np.float64)
     method, up, down = resample_plan(fs_from, fs_to, max_denominator=max_denominator)
@@ -130,11 +162,12 @@ def resample(
     if method == "poly":
         y = sps.resample_poly(x, up, down, axis=-1)
         return y[..., :n_out]
+    if method == "sinc":
+        a = sinc_operator(n, fs_from, fs_to)
+        flat = x.reshape(-1, n)
+        return np.asarray(a @ flat.T).T.reshape(x.shape[:-1] + (n_out,))
     from scipy.interpolate import CubicSpline
 
-    sos = anti_alias_sos(fs_from, fs_to)
-    if sos is not None:
-        x = sps.sosfiltfilt(sos, x, axis=-1)
     t_in = np.arange(n) / fs_from
     t_out = np.arange(n_out) / fs_to
     return CubicSpline(t_in, x, axis=-1)(np.minimum(t_out, t_in[-1]))

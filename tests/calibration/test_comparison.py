@@ -3,7 +3,9 @@
 The direct path is what ``_condition``'s ``to_signals`` did before: resample the simulated
 signals to the log's rate, take the simulation window, filter (zero-phase), cut the segment.
 It is copied here as it was (``_old_resample``, ``_old_to_signals``), so these tests hold the
-new code to the old numbers even where tbmcal.data.signal is refactored.
+new code to the old numbers even where tbmcal.data.signal is refactored; a drifting clock's
+downsampling (issue 22: the windowed sinc, no longer a low-pass and a spline) is held to
+tbmcal.data.signal.resample, and that to scipy's resample_poly in tests/data/test_sinc_resample.py.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from tbmcal.calibration.comparison import (
 from tbmcal.calibration.objective import Objective
 from tbmcal.config import load_config
 from tbmcal.config.schema import Config
-from tbmcal.data.signal import FilterSpec, resample_length
+from tbmcal.data.signal import FilterSpec, resample, resample_length
 from tbmcal.exceptions import DataError
 
 THREE = CONFIGS / "berkeley_three_story.yaml"
@@ -54,8 +56,7 @@ def _old_resample(x, fs_from, fs_to, *, max_denominator=1000):
     from scipy.interpolate import CubicSpline
 
     if fs_to < fs_from:
-        sos = sps.butter(8, 0.45 * fs_to, "lowpass", fs=fs_from, output="sos")
-        x = sps.sosfiltfilt(sos, x, axis=-1)
+        return resample(x, fs_from, fs_to)
     t_in = np.arange(n) / fs_from
     t_out = np.arange(n_out) / fs_to
     return CubicSpline(t_in, x, axis=-1)(np.minimum(t_out, t_in[-1]))
@@ -96,8 +97,8 @@ RATES = {
     "same": (120.0, 120.0, "same"),
     "model_10x": (1200.0, 120.0, "poly"),
     "berkeley_dt": (1 / 8.333e-4, BERKELEY_FS, "poly"),  # 1/10 to 4e-15: the FIR path
-    "drift_dt_8333us": (1 / 8.333e-4, 120.0048, "spline"),  # 1.6e-9 off 1/10
-    "drift_1200": (1200.0, BERKELEY_FS, "spline"),
+    "drift_dt_8333us": (1 / 8.333e-4, 120.0048, "sinc"),  # 1.6e-9 off 1/10
+    "drift_1200": (1200.0, BERKELEY_FS, "sinc"),
     "up_3x": (100.0, 300.0, "poly"),
     "up_drift": (100.0, BERKELEY_FS, "spline"),
 }
@@ -261,11 +262,11 @@ def _old_condition(problem, c):
 def test_berkeley_objective_unchanged(dt):
     """configs/berkeley_three_story.yaml at its initial parameters: the same objective and
     residuals as the old path (as configured the log's 120.0048 Hz is 1/10 of the model's rate
-    and the FIR path runs; with dt = 1/1200 s the spline path)."""
+    and the FIR path runs; with dt = 1/1200 s the windowed sinc)."""
     problem = build_problem(_berkeley(dt))
     obj = problem.objective
     c = obj.conditions[0]
-    assert c.comparison.method == ("poly" if dt is None else "spline")
+    assert c.comparison.method == ("poly" if dt is None else "sinc")
     old = Objective([_old_condition(problem, c)], obj.targets)
     values = [problem.space.targets(problem.space.x0())]
     new_ev, old_ev = obj.evaluate(values)[0], old.evaluate(values)[0]
