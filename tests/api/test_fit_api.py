@@ -23,9 +23,8 @@ NAMES = ["k1", "k2", "k3", "k4"]
 
 
 @pytest.fixture(scope="module")
-def result(tmp_path_factory):
-    out = tmp_path_factory.mktemp("api") / "sr"
-    return tbmcal.fit(CONFIG, out=out, max_evals=20, seed=1, progress=False)
+def result(synthetic_fit):
+    return synthetic_fit  # tests/conftest.py: one fit for the whole run
 
 
 def test_fit_returns_a_frozen_fit_result_with_one_estimate_per_parameter(result):

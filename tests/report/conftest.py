@@ -8,18 +8,11 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-CONFIG = ROOT / "configs" / "synthetic_recovery.yaml"
-
 
 @pytest.fixture(scope="session")
-def fit_run(tmp_path_factory) -> Path:
-    """A finished run directory of a real 60-evaluation fit (about 10 s)."""
-    from tbmcal.app.fitting import fit
-
-    out = tmp_path_factory.mktemp("fit") / "run"
-    fit(CONFIG, out=out, max_evals=60, progress=False)
-    return out
+def fit_run(synthetic_fit) -> Path:
+    """A finished run directory of a real 60-evaluation fit (tests/conftest.py, shared)."""
+    return synthetic_fit.run_dir
 
 
 @pytest.fixture(scope="session")
