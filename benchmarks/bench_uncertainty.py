@@ -22,7 +22,9 @@ Auto's cost model (``--auto-cost``; key ``auto_cost``): on every shipped config
 (tbmcal.calibration.uncertainty.mcmc_cost_s, the fit's default walkers × 1000 steps) against
 the measured: ``tbmcal.calibration.mcmc.sample`` over the objective's residuals for
 ``--probe-steps`` steps from the middle of the bounds (the fastest of ``--repeats`` runs),
-scaled to 1000 steps. A config that calibrates nothing (a simulation example) gets RMS targets
+scaled to 1000 steps; measured as the process's CPU time (``measured_s``: what one core
+spends; the wall time, ``wall_s``, also reported, grows with whatever else the shared machine
+runs). A config that calibrates nothing (a simulation example) gets RMS targets
 (their values do not change the cost) and its first four stiffnesses calibrated within
 ×0.5..×2. Goal: predicted/measured within 0.5..2 on every config.
 
@@ -212,11 +214,13 @@ def auto_cost(probe_steps: int, repeats: int, steps: int = 1000) -> dict:
         def log_prob(U: np.ndarray, rb=residuals_batch, s2=s2) -> np.ndarray:
             return -0.5 * np.sum(rb(U) ** 2, axis=1) / s2
 
+        best_wall = math.inf
         for _ in range(repeats):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             mcmc.sample(log_prob, x, n_walkers=walkers, n_steps=probe_steps, seed=1,
                         init_scale=0.01)  # fmt: skip
-            best = min(best, time.perf_counter() - t)
+            best = min(best, time.process_time() - c)
+            best_wall = min(best_wall, time.perf_counter() - t)
         measured = best * steps / probe_steps
         predicted = uq.mcmc_cost_s(shape, walkers, steps)
         c = shape[0]
@@ -225,6 +229,7 @@ def auto_cost(probe_steps: int, repeats: int, steps: int = 1000) -> dict:
             "resampled": c.resampled, "conditions": len(shape), "walkers": walkers,
             "predicted_s": _num(predicted), "measured_s": _num(measured),
             "ratio": _num(predicted / measured),
+            "wall_s": _num(best_wall * steps / probe_steps),
         }  # fmt: skip
         _log(f"[auto_cost] {path.stem}: predicted {predicted:.1f} s, measured {measured:.1f} s")
     ratios = [v["ratio"] for v in rows.values()]

@@ -274,15 +274,15 @@ class ConditionShape:
 #: assembly, modes, discretisation and loads), plus per model step COST_STEP·(n + s) (the
 #: integration and the sensors) and COST_NONLINEAR·n per nonlinear spring (the dense path), and
 #: when the signals are resampled or filtered to the log's grid COST_RESAMPLE +
-#: COST_RESAMPLE_SENSOR·s per model step. Fitted to the mcmc cost of every shipped config
-#: (benchmarks/bench_uncertainty.py --auto-cost, 2 shared vCPUs); a count, not a clock, so the
-#: choice is the same on every machine and every resume
-COST_SET = 5.0e-3
-COST_DOF = 1.9e-3
-COST_STEP = 1.3e-8
-COST_NONLINEAR = 2.2e-8
-COST_RESAMPLE = 1.6e-6
-COST_RESAMPLE_SENSOR = 2.6e-8
+#: COST_RESAMPLE_SENSOR·s per model step. Fitted to the mcmc cost (CPU time) of every shipped
+#: config (benchmarks/bench_uncertainty.py --auto-cost, 2 shared vCPUs: within 0.85-1.15x of
+#: it on each); a count, not a clock, so the choice is the same on every machine and resume
+COST_SET = 1.1e-3
+COST_DOF = 4.2e-4
+COST_STEP = 2.9e-9
+COST_NONLINEAR = 4.9e-9
+COST_RESAMPLE = 3.6e-7
+COST_RESAMPLE_SENSOR = 5.8e-9
 #: auto samples with mcmc when its predicted cost is at most this plus INTERVAL_SHARE of the
 #: fit's (both by the cost model)
 INTERVAL_BASE_S = 10.0
