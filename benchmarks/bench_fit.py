@@ -373,6 +373,13 @@ def run_tbmcal(config: Path, max_evals: int | None, workers: int | None) -> dict
         "optimizer_loop_s": round(loop_s, 3),
         "evaluations": n,
         "nfev": s["nfev"],
+        # every stage's evaluations: the staged strategy's stand-ins and the target's
+        "nfev_total": s["nfev_total"],
+        "nfev_stand_ins": s["nfev_stand_ins"],
+        "stages": [
+            {"phase": p["phase"], "objective": p["objective"], "evaluations": p["evaluations"]}
+            for p in s["phases"]
+        ],  # fmt: skip
         "time_per_eval_s": loop_s / max(n, 1),
         "evals_per_s": round(n / max(loop_s, 1e-12), 2),
         "objective_before": s["objective_before"],

@@ -50,6 +50,8 @@ def test_bench_fit_quick():
     for name, r in d["results"].items():
         assert r["tbmcal"]["status"] == "ok", name
         assert r["tbmcal"]["evaluations"] > 0 and r["baseline"]["evaluations"] > 0, name
+        tb = r["tbmcal"]  # every stage counted, max_evals bounding them all
+        assert tb["nfev_total"] == tb["nfev"] + sum(tb["nfev_stand_ins"].values()), name
         # the baseline's objective is tbmcal's (up to Newmark against the exact integrator)
         check = r["objective_check"]
         assert abs(check["baseline_at_x0"] / check["tbmcal_at_x0"] - 1) < 0.02, (name, check)
