@@ -232,9 +232,11 @@ def _objective(scenarios: list[Scenario], conds: list[Condition], targets: Targe
     return Objective(conds, targets)
 
 
-def staged(problem: Problem, opt: Any) -> Any:
+def staged(problem: Problem, opt: Any, *, budget_given: bool = True) -> Any:
     """``auto`` on a waveform/PSD target: the staged strategy on the logs' FRF or modes; on an
-    frf/modal target (no simulation per evaluation): a dense screen."""
+    frf/modal target (no simulation per evaluation): a dense screen. ``max_evals`` bounds every
+    stage; when the user gave none (``budget_given`` False) the staged strategy's is the
+    default's for the target plus ``smooth_evals`` per stand-in."""
     from ..calibration.optimizers import GlobalRefine
     from ..calibration.optimizers.staged import Staged, dense
     from .model_metrics import smooth_objectives
@@ -254,6 +256,8 @@ def staged(problem: Problem, opt: Any) -> Any:
         s.targets.metric: Evaluations(problem.space, s.batch_fn, residuals=True, penalty=PENALTY)
         for s in smooth
     }
+    if not budget_given:
+        opt = GlobalRefine(opt.options, max_evals=opt.max_evals + len(stand_ins) * opt.smooth_evals)
     return Staged(opt, stand_ins)
 
 

@@ -68,3 +68,21 @@ def test_fit_json_and_summary_count_every_stage(tmp_path, capsys):
     line = capsys.readouterr().out.splitlines()[0]
     parts = ", ".join(f"{k} {v}" for k, v in stand_ins.items())
     assert f"in {fit['nfev_total']} evaluations ({parts}, target {fit['nfev']})" in line
+
+
+def test_without_a_given_budget_the_stand_ins_keep_their_smooth_evals():
+    """No max_evals anywhere: the default 2000 for the target plus smooth_evals per stand-in
+    (the search as before max_evals bounded the stages); a given max_evals bounds them all."""
+    import yaml
+    from _helpers import CONFIGS
+
+    from tbmcal.app.fit_problem import build_problem, staged
+    from tbmcal.config.schema import Config
+
+    data = yaml.safe_load((CONFIGS / "synthetic_recovery.yaml").read_text())
+    data["measurement"]["file"] = str(CONFIGS.parent / data["measurement"]["file"])
+    del data["calibrate"]["optimizer"]
+    problem = build_problem(Config(data, str(CONFIGS / "x.yaml"), "x"))
+    default = staged(problem, GlobalRefine(), budget_given=False)
+    assert isinstance(default, Staged) and default.max_evals == 2000 + 2 * 3000
+    assert staged(problem, GlobalRefine(max_evals=500), budget_given=True).max_evals == 500
