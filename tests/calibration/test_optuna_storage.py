@@ -13,7 +13,7 @@ def bowl(x):
     return float(np.sum((x - 0.3) ** 2))
 
 
-@pytest.mark.parametrize("kind", ["sqlite", "journal"])
+@pytest.mark.parametrize("kind", [pytest.param("sqlite", marks=pytest.mark.slow), "journal"])
 def test_resume_from_storage(tmp_path, kind):
     url = f"sqlite:///{tmp_path}/s/study.db" if kind == "sqlite" else f"journal:{tmp_path}/j.log"
     opt = get_optimizer({"name": "optuna", "storage": url, "n_trials": 30, "batch_size": 5})

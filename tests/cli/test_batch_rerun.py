@@ -7,12 +7,14 @@ from __future__ import annotations
 import sys
 
 import pandas as pd
+import pytest
 import yaml
 from _helpers import ROOT, run_cli
 
 DEMO = ROOT / "measurements" / "batch_demo"
 
 
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_rerun_keeps_failed_status_and_leaves_reports_alone(tmp_path):
     sys.path.insert(0, str(DEMO))
     from make_batch_demo import K_TRUE, make_log

@@ -6,12 +6,14 @@ import json
 import sys
 
 import pandas as pd
+import pytest
 import yaml
 from _helpers import CONFIGS, ROOT, run_cli
 
 DEMO = ROOT / "measurements" / "batch_demo"
 
 
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_fit_then_report(tmp_path):
     run = tmp_path / "run"
     fit = run_cli("fit", CONFIGS / "synthetic_recovery.yaml", "--out", run, "--max-evals", "40")
@@ -32,6 +34,7 @@ def test_report_of_a_missing_folder_is_bad_input(tmp_path):
     assert "nowhere" in rep.stderr
 
 
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_batch_counts_data_failures_and_exits_0(tmp_path):
     sys.path.insert(0, str(DEMO))
     from make_batch_demo import K_TRUE, make_log

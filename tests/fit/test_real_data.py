@@ -72,6 +72,7 @@ def _nrmse(x, ref):
 
 
 # ------------------------------------------------------------------------------ 1-story
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_one_story_fit_recovers_the_transfer_function_peak(one_story):
     s = one_story.summary
     assert s["status"] == "ok"
@@ -95,6 +96,7 @@ def test_one_story_fit_recovers_the_transfer_function_peak(one_story):
     assert 0.002 < one_story.values["modal_zeta"] < 0.03
 
 
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_one_story_alignment_uses_the_estimated_lag(one_story):
     problem = build_problem(load_config(ONE))
     m = problem.scenarios[0].measurement

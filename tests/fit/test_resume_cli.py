@@ -123,6 +123,7 @@ def test_a_garbage_row_in_history_is_an_error_naming_the_line(tmp_path, own_data
     assert proc.returncode == 0, proc.stderr
 
 
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_a_fresh_optuna_fit_starts_a_new_study_and_resume_replays_it(tmp_path, own_data):
     import optuna
 

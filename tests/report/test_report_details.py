@@ -9,6 +9,7 @@ import os
 import time
 
 import numpy as np
+import pytest
 from report_helpers import parse
 
 from tbmcal.report import plots, render_report
@@ -101,6 +102,7 @@ def test_psd_panel_y_axis_is_limited(monkeypatch):
     assert lo > 1e-6  # the 'before' curve, 1e-20 times the data, is below the axis
 
 
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_report_is_current_until_a_run_file_changes(run_copy):
     assert not report_is_current(run_copy)
     render_report(run_copy)

@@ -124,6 +124,7 @@ def test_markdown_links_images_that_exist(report):
     assert "| sensor |" in md and "objective before → after" in md
 
 
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_out_directory(fit_run, tmp_path):
     out = render_report(fit_run, out=tmp_path / "elsewhere")
     assert out.html.parent == tmp_path / "elsewhere"
@@ -227,6 +228,7 @@ def _published_run(tmp_path: Path, targets: str) -> Path:
     return tmp_path / "run"
 
 
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_published_targets_show_targets_and_simulated_only(tmp_path):
     out = render_report(_published_run(tmp_path, "{head_x: 1.5, frame_x: 0.4}"))
     page = _page(out)
@@ -240,6 +242,7 @@ def test_published_targets_show_targets_and_simulated_only(tmp_path):
         decode_png(data_uri_png(img["src"]))
 
 
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_identifiability_warning_is_prominent(tmp_path):
     out = render_report(_published_run(tmp_path, "{head_x: 1.5}"))
     html_text = out.html.read_text(encoding="utf-8")

@@ -110,6 +110,7 @@ def test_explicit_load_name_and_json(tmp_path, capsys):
     np.testing.assert_allclose(explicit, plain.rms, rtol=1e-12)
 
 
+@pytest.mark.slow  # over 10 s on 2 shared vCPUs
 def test_nested_generator_key_by_last_part(tmp_path):
     cfg = load_config(REDUCED)
     p = resolve_param(cfg, "soft_share")
