@@ -47,5 +47,5 @@ calibrate:
   parameters:
     k_story: {bounds: [3.0e2, 3.0e4], scale: log}    # 6.5 .. 65 Hz
     modal_zeta: {bounds: [0.002, 0.2], scale: log}
-  optimizer: {name: auto, max_evals: 8000}   # every stage: stand-ins <= 3000 each, then the target
+  optimizer: {name: auto, max_evals: 300}
   seed: 1

@@ -69,5 +69,5 @@ calibrate:
     modal_zeta: {bounds: [0.002, 0.2], scale: log}
   # The waveform objective is multimodal in (k1, k2, k3): 600 evaluations stop in a basin
   # with the third mode at 43 Hz (0.567); 1500 reach 0.502 (about 11 s here).
-  optimizer: {name: auto, max_evals: 8000}   # every stage: stand-ins <= 3000 each, then the target
+  optimizer: {name: auto, max_evals: 1500}
   seed: 1

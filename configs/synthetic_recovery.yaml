@@ -38,5 +38,5 @@ calibrate:
     k2: {bounds: [5.0e5, 2.0e7], scale: log}
     k3: {bounds: [5.0e5, 2.0e7], scale: log}
     k4: {bounds: [5.0e5, 2.0e7], scale: log}
-  optimizer: {name: auto, max_evals: 8000}   # every stage: stand-ins <= 3000 each, then the target
+  optimizer: {name: auto, max_evals: 1500}
   seed: 1

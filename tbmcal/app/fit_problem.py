@@ -232,20 +232,20 @@ def _objective(scenarios: list[Scenario], conds: list[Condition], targets: Targe
     return Objective(conds, targets)
 
 
-def staged(problem: Problem, opt: Any, *, budget_given: bool = True) -> Any:
+def staged(problem: Problem, opt: Any) -> Any:
     """``auto`` on a waveform/PSD target: the staged strategy on the logs' FRF or modes; on an
-    frf/modal target (no simulation per evaluation): a dense screen. ``max_evals`` bounds every
-    stage; when the user gave none (``budget_given`` False) the staged strategy's is the
-    default's for the target plus ``smooth_evals`` per stand-in."""
+    frf/modal target (no simulation per evaluation): a dense screen within the larger of
+    max_evals and the stand-ins' budget (staged.stand_in_budget)."""
     from ..calibration.optimizers import GlobalRefine
-    from ..calibration.optimizers.staged import Staged, dense
+    from ..calibration.optimizers.staged import Staged, dense, stand_in_budget
     from .model_metrics import smooth_objectives
 
     if not isinstance(opt, GlobalRefine) or opt.smooth != "auto":
         return opt
     obj = problem.objective
     if obj.targets.kind.model and opt.n_screen is None:
-        return dense(opt, problem.space.dim, opt.max_evals)
+        budget = max(opt.max_evals, stand_in_budget(opt.max_evals, opt.smooth_evals))
+        return dense(opt, problem.space.dim, budget)
     try:
         smooth = smooth_objectives(problem.scenarios, obj.conditions, obj.targets)
     except (ConfigError, DataError):
@@ -256,8 +256,6 @@ def staged(problem: Problem, opt: Any, *, budget_given: bool = True) -> Any:
         s.targets.metric: Evaluations(problem.space, s.batch_fn, residuals=True, penalty=PENALTY)
         for s in smooth
     }
-    if not budget_given:
-        opt = GlobalRefine(opt.options, max_evals=opt.max_evals + len(stand_ins) * opt.smooth_evals)
     return Staged(opt, stand_ins)
 
 

@@ -154,9 +154,7 @@ def _fit(
     if run_dir is not None:
         run_dir.mkdir(parents=True, exist_ok=True)  # after every check of the input: nothing left
 
-    given = max_evals is not None or isinstance(optimizer, Optimizer)  # a budget set by the user
-    given = given or (not optimizer and bool({"max_evals", "n_trials"} & set(opt_spec)))
-    opt = staged(problem, opt, budget_given=given)
+    opt = staged(problem, opt)
     lock = RunLock(run_dir, "tbmcal fit").acquire() if run_dir is not None else None
     # (acquire raises RunLocked when a live run holds the run directory)
     try:

@@ -63,7 +63,7 @@ class GlobalRefineOptions(OptimizerOptions):
     10·n)), n_starts, min_distance (unit cube, max-norm), step (None: half the screen's
     spacing), shrink/tol/stall (Hooke-Jeeves'), refine (REFINES), fd_step and batch_size (the
     refiner's finite-difference step, TPE's batch), smooth (SMOOTHS), smooth_evals (the most
-    the staged strategy spends on each stand-in, within max_evals: staged.stand_in_budget)."""
+    the staged strategy spends on each stand-in, at most 10 × max_evals: staged.stand_in_budget)."""
 
     max_evals: int = option(2000, "int1")
     screen: str = option("sobol", SCREENS)

@@ -7,9 +7,9 @@ identified modes of the same logs (``smooth``: one problem per stand-in, by name
 with the parameters and are cheap (no time integration). So:
 
 1. per stand-in (``frf``, ``modal``): the whole :class:`GlobalRefine` strategy (screen,
-   multi-start Hooke-Jeeves, least squares) with a budget of its own (:func:`stand_in_budget`:
-   at most ``smooth_evals``, within ``max_evals``), a denser screen (the power of two >= 100·n
-   points) and at least 6 starts: its evaluations cost no simulation;
+   multi-start Hooke-Jeeves, least squares) with a budget of its own (:func:`stand_in_budget`),
+   a denser screen (the power of two >= 100·n points) and at least 6 starts: its evaluations
+   cost no simulation;
 2. ``candidates``: the best ``n_candidates`` distinct points of each stand-in (at least
    ``min_distance`` apart in the unit cube, max-norm; interleaved by rank, near-duplicates
    dropped) and the start point, scored on the target. Stand-ins disagree where the model's
@@ -20,10 +20,10 @@ with the parameters and are cheap (no time integration). So:
    in another basin and is skipped); ``local[best<i>]``: the probes within ``CONTINUE`` × the
    best continue to convergence, sharing the rest of the budget.
 
-``max_evals`` bounds the whole search: the stand-ins' evaluations and the target's together.
-The stand-ins share at most 1 - :data:`TARGET_SHARE` of it (each at most ``smooth_evals``, what
-one does not use passes on); the target gets the rest. ``info["smooth_nfev"]`` holds each
-stand-in's count, ``info["nfev_total"]`` all of them.
+Budgets: ``max_evals`` bounds the target's evaluations; each stand-in has its own,
+:func:`stand_in_budget` (``smooth_evals``, at most :data:`STAND_IN_FACTOR` × ``max_evals``).
+``info["smooth_nfev"]`` holds each stand-in's count, ``info["nfev_total"]`` all of them (what
+fit.json, the summary line and the report count).
 
 The target's evaluations go through ``problem`` (history.csv, the cache, resume); the smooth
 problem's evaluations are cheap and deterministic, so a resumed fit recomputes them. Each stage
@@ -52,16 +52,14 @@ PROBE_ITERATIONS = 6
 #: probes within this factor of the best probe all continue (a basin whose bottom is close to
 #: another's, like the shake table's 43 Hz third mode at 0.503 against 38.9 Hz at 0.499)
 CONTINUE = 1.05
-#: the part of max_evals kept for the target (the stand-ins share the rest, each <= smooth_evals)
-TARGET_SHARE = 0.25
+#: each stand-in may spend at most this many times max_evals (and at most smooth_evals)
+STAND_IN_FACTOR = 10
 
 
-def stand_in_budget(budget: int, smooth_evals: int, used: int, left: int) -> int:
-    """Evaluations the next stand-in may spend: its equal part of what the stand-ins have left
-    of ``budget`` (``used`` spent by those before it, ``left`` stand-ins still to run, this one
-    included), at most ``smooth_evals``."""
-    share = budget - int(budget * TARGET_SHARE) - used
-    return max(min(int(smooth_evals), share // max(left, 1)), 0)
+def stand_in_budget(max_evals: int, smooth_evals: int) -> int:
+    """The evaluations each stand-in may spend: smooth_evals, at most STAND_IN_FACTOR ×
+    max_evals (a small fit stays small; 300 or more leaves the default 3000)."""
+    return max(min(int(smooth_evals), STAND_IN_FACTOR * int(max_evals)), 1)
 
 
 def dense(base: GlobalRefine, n: int, max_evals: int) -> GlobalRefine:
@@ -123,12 +121,8 @@ class Staged(Optimizer):
         x0, budget, seed = self._start(problem, x0, max_evals, seed)
         phases: list[dict[str, Any]] = []
         pool_x, pool_f, smooth_nfev = [], [], {}
-        for i, (name, smooth) in enumerate(self.smooth.items()):
-            cap = stand_in_budget(budget, self.options.smooth_evals, sum(smooth_nfev.values()),
-                                  len(self.smooth) - i)  # fmt: skip
-            if cap <= 0:
-                smooth_nfev[name] = 0
-                continue
+        cap = stand_in_budget(budget, self.options.smooth_evals)
+        for name, smooth in self.smooth.items():
             rec = _Recorded(smooth)
             glob = dense(self.base, int(problem.dim), cap)
             r1 = glob.minimize(rec, x0=x0, seed=seed)
@@ -146,8 +140,7 @@ class Staged(Optimizer):
         # interleave the stand-ins' candidates by rank, then drop near-duplicates
         order = np.argsort(pool_f, kind="stable")
         cands = self._distinct([pool_x[i] for i in order], len(self.smooth) * self.n_candidates)
-        target_budget = max(budget - sum(smooth_nfev.values()), 1)
-        tr = Tracker(problem, target_budget, callback=callback, phase="candidates")
+        tr = Tracker(problem, budget, callback=callback, phase="candidates")
         status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
         try:
             F = tr.evaluate(np.vstack([x0[None], cands]))
