@@ -401,7 +401,8 @@ def _summarise(
         J = jacobian(residuals_batch, x_best)
         ident = analyse(space.free_names, x_best, J, after.residuals)
         unc = intervals(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
-                        run_dir, finished=status == "ok")  # fmt: skip
+                        run_dir, finished=status == "ok",
+                        fit_evaluations=int(evals.count))  # fmt: skip
         phases = (result.info.get("phases") or []) if result is not None else []
         modal = opt.smooth.get("modal") if isinstance(opt, Staged) else None
         if modal is None and objective.targets.kind.smooth_first:  # a local or warm search
@@ -418,6 +419,8 @@ def _summarise(
             determined=tuple(n for n in ident.names if n not in und),
             undetermined=tuple(n for n in ident.names if n in und),
         )
+    smooth = result.info.get("smooth_nfev") if result is not None else None
+    stand_ins = {str(k): int(v) for k, v in (smooth or {}).items()}
     values = space.values(x_best)
     params: dict[str, ParameterRecord] = {}
     for p in space.names:
@@ -467,6 +470,8 @@ def _summarise(
         "optimizer": opt.settings(),
         "seed": seed,
         "nfev": int(evals.count),
+        "nfev_total": int(evals.count) + sum(stand_ins.values()),
+        "nfev_stand_ins": stand_ins,
         "nit": int(result.nit) if result is not None else 0,
         "evaluations_this_run": int(evals.n_evaluated),
         "wall_time_s": round(time.monotonic() - t0, 3),

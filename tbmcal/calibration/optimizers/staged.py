@@ -7,8 +7,9 @@ identified modes of the same logs (``smooth``: one problem per stand-in, by name
 with the parameters and are cheap (no time integration). So:
 
 1. per stand-in (``frf``, ``modal``): the whole :class:`GlobalRefine` strategy (screen,
-   multi-start Hooke-Jeeves, least squares) with its own budget ``smooth_evals``, a denser screen
-   (the power of two >= 100·n points) and at least 6 starts: its evaluations cost no simulation;
+   multi-start Hooke-Jeeves, least squares) with a budget of its own (:func:`stand_in_budget`),
+   a denser screen (the power of two >= 100·n points) and at least 6 starts: its evaluations
+   cost no simulation;
 2. ``candidates``: the best ``n_candidates`` distinct points of each stand-in (at least
    ``min_distance`` apart in the unit cube, max-norm; interleaved by rank, near-duplicates
    dropped) and the start point, scored on the target. Stand-ins disagree where the model's
@@ -18,6 +19,11 @@ with the parameters and are cheap (no time integration). So:
    (a candidate whose start is already above ``SKIP_FACTOR`` × the best refined objective lies
    in another basin and is skipped); ``local[best<i>]``: the probes within ``CONTINUE`` × the
    best continue to convergence, sharing the rest of the budget.
+
+Budgets: ``max_evals`` bounds the target's evaluations; each stand-in has its own,
+:func:`stand_in_budget` (``smooth_evals``, at most :data:`STAND_IN_FACTOR` × ``max_evals``).
+``info["smooth_nfev"]`` holds each stand-in's count, ``info["nfev_total"]`` all of them (what
+fit.json, the summary line and the report count).
 
 The target's evaluations go through ``problem`` (history.csv, the cache, resume); the smooth
 problem's evaluations are cheap and deterministic, so a resumed fit recomputes them. Each stage
@@ -49,6 +55,14 @@ PROBE_ITERATIONS = 6
 #: probes within this factor of the best probe all continue (a basin whose bottom is close to
 #: another's, like the shake table's 43 Hz third mode at 0.503 against 38.9 Hz at 0.499)
 CONTINUE = 1.05
+#: each stand-in may spend at most this many times max_evals (and at most smooth_evals)
+STAND_IN_FACTOR = 10
+
+
+def stand_in_budget(max_evals: int, smooth_evals: int) -> int:
+    """The evaluations each stand-in may spend: smooth_evals, at most STAND_IN_FACTOR ×
+    max_evals (a small fit stays small; 300 or more leaves the default 3000)."""
+    return max(min(int(smooth_evals), STAND_IN_FACTOR * int(max_evals)), 1)
 
 
 def dense(base: GlobalRefine, n: int, max_evals: int) -> GlobalRefine:
@@ -109,10 +123,11 @@ class Staged(Optimizer):
     ) -> OptimizeResult:
         x0, budget, seed = self._start(problem, x0, max_evals, seed)
         phases: list[dict[str, Any]] = []
-        pool_x, pool_f, smooth_nfev = [], [], 0
+        pool_x, pool_f, smooth_nfev = [], [], {}
+        cap = stand_in_budget(budget, self.options.smooth_evals)
         for name, smooth in self.smooth.items():
             rec = _Recorded(smooth)
-            glob = dense(self.base, int(problem.dim), self.options.smooth_evals)
+            glob = dense(self.base, int(problem.dim), cap)
             r1 = glob.minimize(rec, x0=x0, seed=seed)
             phases += [
                 {"phase": f"{name}:{p['phase']}", "nfev": p["nfev"], "fun": p["fun"],
@@ -132,7 +147,7 @@ class Staged(Optimizer):
             c = self._candidates(np.array(rec.X), F_all)
             pool_x += list(c)
             pool_f += list(range(len(c)))  # rank within its own stand-in
-            smooth_nfev += r1.nfev
+            smooth_nfev[name] = int(r1.nfev)
         # interleave the stand-ins' candidates by rank, then drop near-duplicates
         order = np.argsort(pool_f, kind="stable")
         cands = self._distinct([pool_x[i] for i in order], len(self.smooth) * self.n_candidates)
@@ -177,7 +192,9 @@ class Staged(Optimizer):
             status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
         except StopRequested:
             status, message = STATUS_CALLBACK, "stopped by the callback"
-        return tr.result(status, message, self.name, phases=phases, smooth_nfev=smooth_nfev)
+        total = tr.nfev + sum(smooth_nfev.values())
+        return tr.result(status, message, self.name, phases=phases, smooth_nfev=smooth_nfev,
+                         nfev_total=total)  # fmt: skip
 
     def _candidates(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
         """The best distinct points of one smooth search (valid evaluations only)."""
