@@ -58,7 +58,7 @@ MAC_WEIGHT = 0.1
 #: bounded, so an unmodelled mode costs the same wherever the model's modes are
 UNPAIRED = float(np.log(2.0))
 #: the least presence (share over the strongest mode's) an unpaired measured mode costs
-MIN_PRESENCE = 0.05
+MIN_PRESENCE = 0.25
 
 
 def unpaired_errors(shares: np.ndarray | None, n: int) -> np.ndarray:
