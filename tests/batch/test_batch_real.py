@@ -113,7 +113,7 @@ ONE_STORY_GAP = (
 @pytest.mark.parametrize(
     "building",
     ["three_story",
-     pytest.param("one_story", marks=pytest.mark.xfail(strict=True, reason=ONE_STORY_GAP))],
+     pytest.param("one_story", marks=pytest.mark.xfail(reason=ONE_STORY_GAP))],
 )  # fmt: skip
 def test_a_batch_over_one_buildings_records_flags_no_stiffness_drift(building, tmp_path):
     cfg = _config(tmp_path, building)

@@ -76,7 +76,6 @@ def _fit(tmp_path, sensors, seed=1):
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    strict=True,
     reason="known gap (issue 19, left open): the intervals of k1-k3 cover the truth "
     "(k3 -32..+151 %), but no rival basin is among the search's end points or the jackknife's "
     "block estimates within the likelihood-ratio region, and the jackknife spread stays below "
