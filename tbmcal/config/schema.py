@@ -137,7 +137,8 @@ class Config:
 
     def input_files(self) -> list[Path]:
         """The config file and the data files it names (those that exist)."""
-        files = [self.path] if self.path and self.path.exists() else []
+        path = Path(self.path) if self.path else None  # (a caller may give a str)
+        files = [path] if path is not None and path.exists() else []
         refs: list[tuple[Any, str]] = []
         for i, e in enumerate(self.data.get("excitation") or []):
             if isinstance(e, Mapping) and "file" in e:
