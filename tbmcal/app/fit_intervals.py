@@ -234,19 +234,6 @@ def global_confidence(
         local = np.array([jack["local_unit_std"][n] for n in names])
     rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local)
     reasons = basins.rival_reasons(rivals, names, space.from_unit, x, f_best)
-    if local is not None:  # parts of the record that disagree far beyond the local interval
-        ratio = np.asarray(unc.unit_std) / np.maximum(local, 1e-12)
-        spread = [nm for nm, q, u in zip(names, ratio, unc.undetermined, strict=True)
-                  if q > JACKKNIFE_SPREAD and not u]  # fmt: skip
-        if spread:
-            und = tuple(u or nm in spread for u, nm in zip(unc.undetermined, names, strict=True))
-            unc = unc.replace(undetermined=und)
-            reasons.append(
-                "the estimates from parts of the record disagree far beyond the local interval "
-                f"(jackknife standard error over {JACKKNIFE_SPREAD:g} × the local one): "
-                f"{', '.join(spread)} {'is' if len(spread) == 1 else 'are'} not determined by "
-                "these data (another basin, or modes these sensors do not pin down)"
-            )
     if rivals:
         unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
                            [rv.differs for rv in rivals], undetermined=True)  # fmt: skip
@@ -296,9 +283,6 @@ def _moves_modes(problem: Problem, x: np.ndarray, xm: np.ndarray, name: str) -> 
 
 #: the modal metric's record is cut into this many blocks for its jackknife intervals
 MODAL_BLOCKS = 8
-#: a jackknife standard error over this many times the local (Laplace) one: not determined
-#: (on right fits of the chain logs the two differ by 2-4 times)
-JACKKNIFE_SPREAD = 10.0
 
 
 def modal_jackknife(

@@ -78,8 +78,7 @@ def _fit(tmp_path, sensors, seed=1):
 @pytest.mark.xfail(
     reason="known gap (issue 19, left open): the intervals of k1-k3 cover the truth "
     "(k3 -32..+151 %), but no rival basin is among the search's end points or the jackknife's "
-    "block estimates within the likelihood-ratio region, and the jackknife spread stays below "
-    "10x the local std (the local one is already wide): the verdict says good",
+    "block estimates within the likelihood-ratio region: the verdict says good",
 )
 def test_no_sensor_on_the_loaded_mass_is_not_sure(tmp_path):
     r, truth, context = _fit(tmp_path, WITHOUT)
