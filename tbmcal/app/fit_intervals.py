@@ -200,8 +200,8 @@ def global_confidence(
     """The local intervals ``unc`` made global (calibration.basins): parameters tied to an
     undetermined one, or moved by another basin that fits within the noise, are not determined
     (their intervals cover both); the estimate on the identified modes alone (``modal``: the
-    staged strategy's modal stand-in problem), where it lies outside the local interval, widens
-    it (model form). Returns the intervals and the verdict's reasons."""
+    modal stand-in problem of a waveform or PSD target), where it lies outside the local
+    interval, widens it (model form). Returns the intervals and the verdict's reasons."""
     space = problem.space
     names = list(unc.names)
     warns = list(unc.warnings)
