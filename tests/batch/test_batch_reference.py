@@ -90,7 +90,12 @@ def test_the_suspect_warm_fit_is_refitted_cold(batch):
     flagged = d[d["flagged"]]
     assert set(flagged["log"]) <= {OUTSIDE, DRIFT}
     assert (DRIFT, "k2") in set(zip(flagged["log"], flagged["parameter"], strict=True))
-    assert d["assessable"].all() and set(d["verdict"]) == {"good", "suspect"}
+    assert set(d["verdict"]) == {"good", "suspect"}
+    # a suspect log's changes are not evidence of drift: not assessable, and the note says why
+    sus = d["verdict"] == "suspect"
+    assert d.loc[~sus, "assessable"].all()
+    assert not d.loc[sus, "assessable"].any()
+    assert d.loc[sus, "note"].str.contains("this log's fit is suspect").all()
 
 
 def test_warnings_name_their_log(batch):
