@@ -260,17 +260,17 @@ def _sine_config(tmp_path) -> str:
 @pytest.mark.slow
 def test_cli_lists_forced_lines_in_csv_json_and_text(tmp_path):
     cfg = _sine_config(tmp_path)
-    r = run_cli("identify", cfg, "--output-only", "--json", "--out", tmp_path)
+    r = run_cli("identify", cfg, "--output-only", "--json", "--out", tmp_path / "out")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert set(out) == {"method", "modes", "forced", "warnings"}
     assert _near([f["frequency_hz"] for f in out["forced"]], F0, 0.003)
     assert set(out["modes"][0]) == {"index", "frequency_hz", "damping_ratio", "shape", "quality"}
-    lines = (tmp_path / "measured_modes.csv").read_text().splitlines()
+    lines = (tmp_path / "out" / "measured_modes.csv").read_text().splitlines()
     assert lines[0].startswith("index,kind,frequency_hz,")
     kinds = [row.split(",")[1] for row in lines[1:]]
     assert kinds.count("forced") == len(out["forced"]) and kinds.count("mode") == len(out["modes"])
-    text = run_cli("identify", cfg, "--output-only", "--out", tmp_path)
+    text = run_cli("identify", cfg, "--output-only", "--out", tmp_path / "out")
     assert text.returncode == 0, text.stderr
     assert "forced" in text.stdout and "excitation's dominant line" in text.stdout
 
@@ -284,7 +284,7 @@ def test_cli_warns_of_channels_not_aligned(tmp_path):
     }
     cfg = tmp_path / "unaligned.yaml"
     cfg.write_text(yaml.safe_dump(data))
-    r = run_cli("identify", cfg, "--output-only", "--json", "--out", tmp_path)
+    r = run_cli("identify", cfg, "--output-only", "--json", "--out", tmp_path / "out")
     assert r.returncode == 0, r.stderr
     assert "tbmcal: warning: channels are not aligned with the excitation: 'floor1_x' " in r.stderr
     assert any("measurement.align" in w for w in json.loads(r.stdout)["warnings"])
