@@ -248,20 +248,18 @@ def test_identifiability_warning_is_prominent(tmp_path):
     html_text = out.html.read_text(encoding="utf-8")
     assert 'class="notice warning"' in html_text
     assert html_text.index("Identifiability warning") < html_text.index('id="summary"')
-    # one target cannot determine two stiffnesses: exactly one is named (which one depends on
-    # where the fit ends; seed 1: k_link), and the report names the one fit.json names
+    # one target cannot determine two stiffnesses: the local analysis names one (which one
+    # depends on where the fit ends), and the other, tied to it, is not determined either
+    # (fit.json's identifiability is the global answer); the report names the local one
     undetermined = json.loads((out.html.parent / "fit.json").read_text())["identifiability"][
         "undetermined"
     ]
-    assert len(undetermined) == 1
-    name = undetermined[0]
-    assert f"not determined by the data: {name}" in html_text
+    assert len(undetermined) == 2
+    assert any(f"not determined by the data: {name}" in html_text for name in undetermined)
     assert any(w.startswith("identifiability") for w in out.warnings)
     table = _page(out).table("parameter", "flags")
     flags = {r[0]: r[-1] for r in table[1:]}
-    assert "not determined" in flags[name]
-    other = ({"k_link", "k_ground"} - {name}).pop()
-    assert "not determined" not in flags[other]
+    assert all("not determined" in flags[name] for name in undetermined)
 
 
 def test_batch_directory_plots_drift(fit_run, tmp_path, fit_json):
