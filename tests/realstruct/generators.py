@@ -224,11 +224,7 @@ def building_config(
             "seed": seed,
         },
     }
-    if optimizer:
-        cfg["calibrate"]["optimizer"] = optimizer
-    if uncertainty:
-        cfg["calibrate"]["uncertainty"] = uncertainty
-    return cfg
+    return _pin(cfg, optimizer, uncertainty)
 
 
 # ---------------------------------------------------------------- the template field case
@@ -403,6 +399,11 @@ def template_config(
             "seed": seed,
         },
     }
+    return _pin(cfg, optimizer, uncertainty)
+
+
+def _pin(cfg: dict, optimizer: dict | None, uncertainty: dict | None) -> dict:
+    """cfg with the optimizer and uncertainty method the test pins (where given)."""
     if optimizer:
         cfg["calibrate"]["optimizer"] = optimizer
     if uncertainty:
