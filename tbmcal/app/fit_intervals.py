@@ -48,6 +48,15 @@ def evaluation_shape(problem: Problem) -> list[uq.ConditionShape]:
     return out
 
 
+def waveform_blocks(problem: Problem) -> list[int] | None:
+    """The residual vector's runs of consecutive samples of a waveform target (one per sensor
+    and condition), None for other targets."""
+    obj = problem.objective
+    if not obj.targets.kind.waveform:
+        return None
+    return [c.measured.shape[1] for c in obj.conditions for _ in c.sensors]
+
+
 def intervals(
     problem: Problem,
     x: np.ndarray,
@@ -67,9 +76,7 @@ def intervals(
     nowhere); not finished (an interrupted fit): laplace only."""
     space, obj = problem.space, problem.objective
     spec = problem.calibrate.uncertainty
-    blocks = None
-    if obj.targets.kind.waveform:  # one block of samples per sensor and condition
-        blocks = [c.measured.shape[1] for c in obj.conditions for _ in c.sensors]
+    blocks = waveform_blocks(problem)
     base = uq.laplace(space.free_names, x, J, r, space.from_unit, blocks=blocks,
                       undetermined=ident.undetermined)  # fmt: skip
     warns = list(base.warnings)
@@ -196,12 +203,14 @@ def global_confidence(
     phases: list[dict[str, Any]],
     residuals_batch: Callable[[np.ndarray], np.ndarray],
     modal: Any = None,
+    floor: float | None = None,
 ) -> tuple[Uncertainty, list[str]]:
     """The local intervals ``unc`` made global (calibration.basins): parameters tied to an
     undetermined one, or moved by another basin that fits within the noise, are not determined
     (their intervals cover both); the estimate on the identified modes alone (``modal``: the
     modal stand-in problem of a waveform or PSD target), where it lies outside the local
-    interval, widens it (model form). Returns the intervals and the verdict's reasons."""
+    interval, widens it (model form); ``floor``: the waveform's noise floor (the model-form
+    rule of calibration.basins). Returns the intervals and the verdict's reasons."""
     space = problem.space
     names = list(unc.names)
     warns = list(unc.warnings)
@@ -232,7 +241,10 @@ def global_confidence(
     if "estimates" in jack:  # the block estimates are candidates too, judged on the local std
         cands += [(np.asarray(e, dtype=float), np.nan) for e in jack["estimates"]]
         local = np.array([jack["local_unit_std"][n] for n in names])
-    rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local)
+    blocks = waveform_blocks(problem)
+    if blocks is not None and sum(blocks) != r.size:
+        blocks = None
+    rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local, blocks, floor)
     reasons = basins.rival_reasons(rivals, names, space.from_unit, x, f_best)
     if rivals:
         unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
@@ -253,6 +265,7 @@ def global_confidence(
     if rivals:
         unc = unc.replace(extra={**unc.extra, "basins": [
             {"objective": rv.objective, "statistic": round(rv.statistic, 6),
+             "block_t": None if rv.block_t is None else round(rv.block_t, 4),
              "parameters": dict(zip(names, map(float, space.from_unit(rv.x)), strict=True)),
              "differs": list(rv.differs)} for rv in rivals]})  # fmt: skip
     return unc.replace(warnings=tuple(warns)), reasons

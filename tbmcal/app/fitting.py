@@ -63,6 +63,7 @@ from .fit_problem import Problem, config_seed, preflight, staged
 from .fit_result import FitResult
 from .fit_resume import verify_history
 from .model_metrics import judge_fit, modal_stand_in
+from .model_metrics import noise_floor as waveform_floor
 
 
 class FitInterrupted(TbmcalError):
@@ -394,6 +395,14 @@ def _summarise(
     def residuals_batch(X: np.ndarray) -> np.ndarray:
         return np.stack([e.residuals for e in objective.evaluate([space.targets(x) for x in X])])
 
+    best = space.targets(x_best)
+    simulated = _best_signals(objective, best) if after.ok else None
+    residuals = None
+    floor = None
+    if objective.targets.kind.waveform and after.ok and simulated is not None:
+        residuals = [cast(np.ndarray, c.measured) - y
+                     for c, y in zip(objective.conditions, simulated, strict=True)]  # fmt: skip
+        floor = waveform_floor(problem.scenarios, residuals, objective.targets)
     ident: Identifiability | None = None
     unc: Uncertainty | None = None
     rival_reasons: list[str] = []
@@ -411,7 +420,7 @@ def _summarise(
                 modal = Evaluations(space, stand_in.batch_fn, residuals=True, penalty=PENALTY)
         unc, rival_reasons = global_confidence(
             problem, unc, ident, x_best, after.residuals, after.objective, phases,
-            residuals_batch, modal,
+            residuals_batch, modal, floor,
         )  # fmt: skip
         und = [n for n, u in zip(unc.names, unc.undetermined, strict=True) if u]
         ident = dataclasses.replace(  # what the data determine, globally
@@ -440,19 +449,13 @@ def _summarise(
             params[p].update(cast(ParameterRecord, unc.parameter(p)))
     errors = error_table(problem, before, after)
     ok = status == "ok" and after.ok
-    residuals = None
-    best = space.targets(x_best)
-    simulated = _best_signals(objective, best) if after.ok else None
-    if objective.targets.kind.waveform and after.ok and simulated is not None:
-        residuals = [cast(np.ndarray, c.measured) - y
-                     for c, y in zip(objective.conditions, simulated, strict=True)]  # fmt: skip
     model_best = problem.scenarios[0].model_for(best)[0]
     at_bound = ident.at_bound if ident is not None else ()
     first = None
     if simulated is not None:
         first = dict(zip(objective.conditions[0].sensors, simulated[0], strict=True))
     verdict = judge_fit(problem.scenarios, objective.targets, model_best, after.objective,
-                        at_bound, after.ok, residuals, first, rival_reasons)  # fmt: skip
+                        at_bound, after.ok, floor, first, rival_reasons)  # fmt: skip
     for reason in verdict.reasons:
         warnings.warn(reason, FitWarning, stacklevel=2)
     freqs = modal_analysis(model_best).frequencies_hz

@@ -117,12 +117,12 @@ def judge_fit(
     objective: float,
     at_bound: Sequence[str],
     ok: bool,
-    residuals: Sequence[np.ndarray] | None = None,
+    floor: float | None = None,
     simulated: Mapping[str, np.ndarray] | None = None,
     basins: Sequence[str] = (),
 ) -> Verdict:
     """The verdict of a fit whose best model is ``model`` (modes: the first condition's);
-    ``residuals``: measured − simulated per condition, for the waveform noise floor;
+    ``floor``: the waveform's noise floor (:func:`noise_floor`), None where not known;
     ``simulated``: the first condition's compared simulated signal per sensor name at the best
     point (what the model predicts visible); ``basins``: reasons of calibration.basins."""
     from ..calibration.modal_objective import model_modes_at
@@ -130,7 +130,6 @@ def judge_fit(
     from ..calibration.verdict import ModeEvidence, judge
 
     evidence = None
-    floor = None
     sc = scenarios[0]
     if sc.measurement is not None and sc.measured_sensors()[0]:
         io = measured_io(sc, targets.band_hz)
@@ -149,7 +148,5 @@ def judge_fit(
                 model_share = mode_shares(y_sim, io.fs, freqs, shapes, io.band_hz)
             evidence = ModeEvidence(measured, freqs, shapes, meas_share, model_share,
                                     io.band_hz)  # fmt: skip
-        if targets.kind.waveform and residuals is not None:
-            floor = noise_floor(scenarios, residuals, targets)
     return judge(objective=objective, waveform=targets.kind.waveform, at_bound=at_bound,
                  noise_floor=floor, modes=evidence, ok=ok, basins=basins)  # fmt: skip

@@ -16,20 +16,19 @@ A candidate end point c is a **rival** of the best point b when
 - it fits within what the noise allows: β (‖r_c‖² − ‖r_b‖²) ≤ χ²_{n, 0.95}, β = m_eff / (m s²)
   the precision of the Laplace noise model (uncertainty.laplace; s² = ‖r_b‖²/(m − n)), n the
   number of free parameters: c lies inside b's 95 % likelihood-ratio region (Wilks, "The
-  large-sample distribution of the likelihood ratio for testing composite hypotheses", 1938).
-
-The parameters that differ between a rival and the best are **not determined** by the data:
-their intervals are widened to cover every rival's value and flagged ``basins``, and the verdict
-is suspect, naming them. Only where no rival exists is the basin unique and the local interval
-the answer.
-
-**Model form.** The staged strategy also fits the *identified modes* alone (the ``modal``
-stand-in, which weighs the data by its resonances, not by its phase); polished from the best
-point, it gives that basin's modal estimate. Where the model's form is right both estimates
-agree within the local interval. Where they do not, the difference is the model-form error of
-the parameter, and its interval is widened to cover the modal estimate and flagged
-``model_form`` (conditional on the model: another model may move it further). Only parameters
-that move the model's modes take part (a load scale or a damping ratio does not).
+  large-sample distribution of the likelihood ratio for testing composite hypotheses", 1938);
+- or the fit's misfit is mostly model-form error and c is as good as the model allows: for a
+  waveform whose objective f_b lies above its noise floor f_0 (the verdict's), the excess
+  misfit E = f_b² − f_0² is error of the model's form, not of the data. The likelihood ratio
+  above assumes the model is right; here a basin slightly worse over the whole record can be
+  clearly better over part of it (the 3-story's Northridge record: k1 4309 N/m over 30 s, 2230
+  over its first 19 s, objectives 0.4806 and 0.4850). So c is a rival too when its extra
+  misfit f_b² (‖r_c‖²/‖r_b‖² − 1) is at most ``FORM_SHARE`` (10 %) of E and the record does
+  not consistently prefer b: cut into ``BLOCKS`` consecutive time blocks (all sensors
+  together), the paired differences d_k = ‖r_c‖²_k − ‖r_b‖²_k have a one-sided t statistic
+  d̄ / (s_d / √K) below t_{K−1, 0.95} (blocks for the dependence of the residuals: the paired
+  comparison of Diebold & Mariano, "Comparing predictive accuracy", J. Bus. Econ. Stat. 13(3),
+  1995). Under a right model (f_b at its floor) this rule never applies.
 """
 
 from __future__ import annotations
@@ -40,6 +39,7 @@ from typing import Any
 
 import numpy as np
 from scipy.stats import chi2
+from scipy.stats import t as student
 
 from .uncertainty import Uncertainty
 
@@ -48,6 +48,10 @@ MIN_SEPARATION = 0.02
 #: at most this many candidates get their residuals evaluated (the lowest objectives first)
 MAX_CANDIDATES = 8
 LEVEL = 0.95
+#: a waveform record is cut into this many time blocks for the paired comparison
+BLOCKS = 8
+#: a candidate within this share of the model-form misfit is not rejected by the data alone
+FORM_SHARE = 0.1
 
 
 @dataclass(frozen=True)
@@ -58,6 +62,7 @@ class Rival:
     objective: float
     statistic: float  # β ΔSSR, against chi2.ppf(LEVEL, n)
     differs: tuple[str, ...]
+    block_t: float | None = None  # the paired blocks' t (model-form rule), else None
 
 
 def end_points(phases: Sequence[Mapping[str, Any]]) -> list:
@@ -84,10 +89,14 @@ def find_rivals(
     candidates: Sequence[tuple[np.ndarray, float]],
     residuals_batch: Callable[[np.ndarray], np.ndarray],
     local_std: np.ndarray | None = None,
+    blocks: Sequence[int] | None = None,
+    floor: float | None = None,
 ) -> list[Rival]:
     """The rivals among the candidates (see the module docstring); local_std: the local
     (Laplace) standard errors in the unit cube, default unc.unit_std (an objective value of
-    NaN: not known, the residuals decide)."""
+    NaN: not known, the residuals decide); blocks: the residual vector's runs of consecutive
+    samples (a waveform's: one per sensor and condition), None: no time order; floor: the
+    waveform objective the noise alone leaves (the verdict's noise floor), None: not known."""
     x_best = np.asarray(x_best, dtype=float)
     sd = unc.unit_std if local_std is None else np.asarray(local_std, dtype=float)
     pool: list[tuple[np.ndarray, float]] = []
@@ -113,12 +122,34 @@ def find_rivals(
         if r.shape != r_best.shape or not np.all(np.isfinite(r)):
             continue
         stat = beta * (float(r @ r) - ssr_best)
-        if stat <= limit:
+        t = None
+        if blocks and floor is not None and f_best > floor:  # the model-form rule
+            excess = f_best**2 - floor**2
+            if f_best**2 * (float(r @ r) / max(ssr_best, 1e-300) - 1.0) <= FORM_SHARE * excess:
+                t = block_t(r, r_best, blocks)
+        if stat <= limit or (t is not None and t < float(student.ppf(LEVEL, BLOCKS - 1))):
             names = tuple(nm for nm, d in zip(unc.names, _separated(x, x_best, sd),
                                                strict=True) if d)  # fmt: skip
             f_c = f if np.isfinite(f) else f_best * float(np.sqrt((r @ r) / max(ssr_best, 1e-300)))
-            out.append(Rival(x, f_c, stat, names))
+            out.append(Rival(x, f_c, stat, names, t))
     return out
+
+
+def block_t(r_c: np.ndarray, r_b: np.ndarray, blocks: Sequence[int]) -> float:
+    """The one-sided t statistic of the paired differences ‖r_c‖²_k − ‖r_b‖²_k over BLOCKS
+    consecutive time blocks (each run of ``blocks`` cut alike, the runs summed): large where b
+    fits better throughout, small where part of the record prefers c."""
+    d = np.zeros(BLOCKS)
+    i = 0
+    for m in blocks:
+        edges = (np.arange(BLOCKS + 1) * m) // BLOCKS
+        sq = r_c[i : i + m] ** 2 - r_b[i : i + m] ** 2
+        d += np.array([sq[a:b].sum() for a, b in zip(edges[:-1], edges[1:], strict=True)])
+        i += m
+    mean, sd = float(np.mean(d)), float(np.std(d, ddof=1))
+    if sd <= 1e-12 * max(abs(mean), 1e-300):
+        return np.inf if mean > 0 else -np.inf
+    return mean / (sd / np.sqrt(BLOCKS))
 
 
 def cover(

@@ -147,6 +147,10 @@ class Tracker:
         self.best_x: np.ndarray | None = None
         self.best_f = np.inf
         self.history: list[tuple[int, float]] = []
+        # the best point of the current run (begin_run): a local search's own end point, which
+        # on a tracker shared by several runs is not the best of all
+        self.run_x: np.ndarray | None = None
+        self.run_f = np.inf
 
     @property
     def remaining(self) -> int:
@@ -161,9 +165,20 @@ class Tracker:
         if take:
             F = _clean(self.problem.evaluate_batch(X[take]), len(take))
             self._record(X[take], F, [keys[i] for i in take])
+        self._note_run(X, keys)
         if short:
             raise BudgetExhausted
         return np.array([self.cache[k] for k in keys])
+
+    def begin_run(self) -> None:
+        """Start a run: run_result reports the best point evaluated from now on."""
+        self.run_x, self.run_f = None, np.inf
+
+    def _note_run(self, X: np.ndarray, keys: list[bytes]) -> None:
+        for x, k in zip(X, keys, strict=True):
+            f = self.cache.get(k)
+            if f is not None and f < self.run_f:
+                self.run_x, self.run_f = x.copy(), float(f)
 
     def residuals(self, X: np.ndarray) -> np.ndarray:
         """Residual vectors (k, m) of the points X (k, n); the objective is recorded too."""
@@ -185,6 +200,7 @@ class Tracker:
             if need_f:
                 F = _clean(self.problem.evaluate_batch(X[need_f]), len(need_f))
                 self._record(X[need_f], F, [keys[i] for i in need_f])
+        self._note_run(X, keys)
         if not budget_ok:
             raise BudgetExhausted
         return np.array([self.rcache[k] for k in keys])
@@ -199,6 +215,13 @@ class Tracker:
             )
             if self.callback(state) is True:
                 raise StopRequested
+
+    def run_result(self, status: int, message: str, name: str, **info: Any) -> OptimizeResult:
+        """An OptimizeResult of the best point of the current run (see begin_run)."""
+        r = self.result(status, message, name, **info)
+        if self.run_x is None:
+            return r
+        return r.replace(x=self.run_x.copy(), fun=self.run_f)
 
     def result(
         self, status: int, message: str, name: str, *, success: bool | None = None, **info: Any

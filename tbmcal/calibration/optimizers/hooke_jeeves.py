@@ -96,13 +96,14 @@ class HookeJeeves(Optimizer):
     def run(self, tr: Tracker, x0: np.ndarray, *, checkpoint: str | Path | None = None):
         """Run on an existing Tracker (shared cache and budget, as in the ``auto`` strategy)."""
         state: dict[str, Any] = {"h": self.options.step}
+        tr.begin_run()
         try:
             status, message = self._search(tr, np.asarray(x0, dtype=float), state, checkpoint)
         except BudgetExhausted:
             status, message = STATUS_MAX_EVALS, f"max_evals={tr.max_evals} reached"
         except StopRequested:
             status, message = STATUS_CALLBACK, "stopped by the callback"
-        return tr.result(status, message, self.name, step=state["h"])
+        return tr.run_result(status, message, self.name, step=state["h"])
 
     def _search(self, tr: Tracker, x0: np.ndarray, state: dict, checkpoint) -> tuple[int, str]:
         b = x0.copy()

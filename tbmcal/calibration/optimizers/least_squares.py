@@ -87,6 +87,7 @@ class LeastSquares(Optimizer):
         """Run on an existing Tracker (shared cache and budget)."""
         use_lsq = has_residuals(tr.problem)
         name = self.name if use_lsq else f"{self.name}/{self.options.fallback}"
+        tr.begin_run()
         try:
             if use_lsq:
                 status, message = self._lsq(tr, np.asarray(x0, dtype=float))
@@ -96,7 +97,7 @@ class LeastSquares(Optimizer):
             status, message = STATUS_MAX_EVALS, f"max_evals={tr.max_evals} reached"
         except StopRequested:
             status, message = STATUS_CALLBACK, "stopped by the callback"
-        return tr.result(status, message, name)
+        return tr.run_result(status, message, name)
 
     def _lsq(self, tr: Tracker, x0: np.ndarray) -> tuple[int, str]:
         r0 = tr.residuals(x0[None])[0]

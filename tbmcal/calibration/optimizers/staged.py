@@ -10,10 +10,16 @@ with the parameters and are cheap (no time integration). So:
    multi-start Hooke-Jeeves, least squares) with a budget of its own (:func:`stand_in_budget`),
    a denser screen (the power of two >= 100·n points) and at least 6 starts: its evaluations
    cost no simulation;
-2. ``candidates``: the best ``n_candidates`` distinct points of each stand-in (at least
-   ``min_distance`` apart in the unit cube, max-norm; interleaved by rank, near-duplicates
-   dropped) and the start point, scored on the target. Stand-ins disagree where the model's
-   form cannot fit the FRF (the shake table's antiresonances): the target decides;
+2. ``candidates``: up to ``n_candidates`` distinct points of each stand-in and the start point,
+   scored on the target. First the end points of the stand-in's local searches (each the bottom
+   of a basin it found, best first), then its best evaluated points; distinct means at least
+   ``min_distance`` apart (unit cube, max-norm) in the parameters the stand-in depends on. A
+   parameter it does not depend on (the modes do not move with a damping ratio: a probe of
+   ±``FLAT_PROBE`` around its optimum leaves it unchanged) neither makes two points distinct nor
+   takes the stand-in's arbitrary value: it keeps the start point's. Stand-ins disagree where
+   the model's form cannot fit the FRF (the shake table's antiresonances), and the modes of a
+   chain may be matched by two stiffness distributions (the 3-story's: the frequencies alike,
+   the shapes at three sensors not enough to choose): the target decides;
 3. ``local[i]``: bounded least squares on the target's residuals (Nelder-Mead without them)
    from each candidate in the order of their target objective, ``PROBE_ITERATIONS`` steps each
    (a candidate whose start is already above ``SKIP_FACTOR`` × the best refined objective lies
@@ -57,6 +63,8 @@ PROBE_ITERATIONS = 6
 CONTINUE = 1.05
 #: each stand-in may spend at most this many times max_evals (and at most smooth_evals)
 STAND_IN_FACTOR = 10
+#: the unit-cube step of the probe that finds the parameters a stand-in does not depend on
+FLAT_PROBE = 0.05
 
 
 def stand_in_budget(max_evals: int, smooth_evals: int) -> int:
@@ -127,7 +135,9 @@ class Staged(Optimizer):
         cap = stand_in_budget(budget, self.options.smooth_evals)
         for name, smooth in self.smooth.items():
             rec = _Recorded(smooth)
-            glob = dense(self.base, int(problem.dim), cap)
+            probe = 2 * int(problem.dim) + 1  # the flatness probe, within the stand-in's budget
+            probe = probe if cap >= 4 * probe else 0
+            glob = dense(self.base, int(problem.dim), cap - probe)
             r1 = glob.minimize(rec, x0=x0, seed=seed)
             phases += [
                 {"phase": f"{name}:{p['phase']}", "nfev": p["nfev"], "fun": p["fun"],
@@ -144,10 +154,11 @@ class Staged(Optimizer):
                     TbmcalWarning,
                     stacklevel=2,
                 )
-            c = self._candidates(np.array(rec.X), F_all)
+            n_found = len(rec.F)
+            c = self._candidates(rec, r1, x0, probe=bool(probe))
             pool_x += list(c)
             pool_f += list(range(len(c)))  # rank within its own stand-in
-            smooth_nfev[name] = int(r1.nfev)
+            smooth_nfev[name] = int(r1.nfev) + len(rec.F) - n_found  # with the flatness probe
         # interleave the stand-ins' candidates by rank, then drop near-duplicates
         order = np.argsort(pool_f, kind="stable")
         cands = self._distinct([pool_x[i] for i in order], len(self.smooth) * self.n_candidates)
@@ -196,18 +207,51 @@ class Staged(Optimizer):
         return tr.result(status, message, self.name, phases=phases, smooth_nfev=smooth_nfev,
                          nfev_total=total)  # fmt: skip
 
-    def _candidates(self, X: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """The best distinct points of one smooth search (valid evaluations only)."""
+    def _candidates(
+        self, rec: _Recorded, r1: OptimizeResult, x0: np.ndarray, *, probe: bool = True
+    ) -> np.ndarray:
+        """Up to n_candidates distinct points of one stand-in's search (module doc, step 2):
+        its local searches' end points, then its best valid evaluations; the parameters it
+        does not depend on set to x0's values (probe False: no probe, all count)."""
+        X, F = np.array(rec.X), np.array(rec.F)
+        if not F.size or not np.any(np.isfinite(F) & (F < PENALTY)):
+            return np.empty((0, x0.size))
+        live = ~_flat(rec, np.asarray(r1.x, dtype=float)) if probe else np.ones(x0.size, bool)
+        ends = [(float(p["fun"]), np.asarray(p["x"], dtype=float))
+                for p in r1.info.get("phases", []) if "x" in p]  # fmt: skip
+        ends.append((float(r1.fun), np.asarray(r1.x, dtype=float)))
+        ends = [e for e in ends if np.isfinite(e[0]) and e[0] < PENALTY]
         order = [i for i in np.argsort(F, kind="stable") if np.isfinite(F[i]) and F[i] < PENALTY]
-        return self._distinct([X[i] for i in order], self.n_candidates, X.shape[1])
+        points = [x for _, x in sorted(ends, key=lambda e: e[0])] + [X[i] for i in order]
+        points = [np.where(live, x, x0) for x in points]
+        return self._distinct(points, self.n_candidates, X.shape[1], live)
 
-    def _distinct(self, points: list, limit: int, dim: int | None = None) -> np.ndarray:
-        """Up to ``limit`` of the points, in order, each ``min_distance`` from those taken."""
+    def _distinct(
+        self, points: list, limit: int, dim: int | None = None, live: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Up to ``limit`` of the points, in order, each ``min_distance`` from those taken
+        (max-norm over the ``live`` parameters, default all)."""
         out: list[np.ndarray] = []
         for x in points:
-            if all(np.max(np.abs(x - c)) >= self.min_distance for c in out):
+            d = [np.abs(x - c) if live is None else np.abs(x - c)[live] for c in out]
+            if all(np.max(v, initial=0.0) >= self.min_distance for v in d):
                 out.append(np.clip(x, 0.0, 1.0))
             if len(out) == limit:
                 break
         n = dim if dim is not None else (len(out[0]) if out else 0)
         return np.array(out).reshape(len(out), n)
+
+
+def _flat(rec: _Recorded, x: np.ndarray) -> np.ndarray:
+    """The parameters (bool mask) a stand-in does not depend on near its optimum x: moving
+    each by ±FLAT_PROBE (unit cube) leaves its objective unchanged to 1e-9 relative."""
+    n = x.size
+    X = np.repeat(x[None], 2 * n, axis=0)
+    for j in range(n):
+        X[2 * j, j] = min(x[j] + FLAT_PROBE, 1.0)
+        X[2 * j + 1, j] = max(x[j] - FLAT_PROBE, 0.0)
+    F = rec.evaluate_batch(np.vstack([x[None], X]))
+    tol = 1e-9 * max(abs(float(F[0])), 1e-12)
+    if not np.all(np.isfinite(F)):
+        return np.zeros(n, dtype=bool)
+    return np.abs(F[1:] - F[0]).reshape(n, 2).max(axis=1) <= tol
