@@ -34,13 +34,15 @@ from .fit_problem import Problem
 def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
     obj = problem.objective
     kind = obj.targets.kind
-    scale = problem.unit_factor if kind.signal_units else 1
+    kinds = getattr(obj, "kinds", None)  # published targets: rms, ratio, mode per row
     rows = []
     for i, label in enumerate(obj.labels):
         sensor, _, feature = label.partition("[")
         row = {"sensor": sensor}
         if feature:
             row[kind.feature_column] = feature.rstrip("]")
+        item = kinds[i] if kinds is not None else "rms"
+        scale = problem.unit_factor if kind.signal_units and item == "rms" else 1
         meas = obj.measured[i] / scale
         sb = before.simulated[i] / scale
         sa = after.simulated[i] / scale
@@ -58,6 +60,8 @@ def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
             row["mac_before"] = float(before.mac[i]) if before.mac is not None else np.nan
             row["mac_after"] = float(after.mac[i])
             row["units"] = "Hz"
+        if kinds is not None:  # each row its own unit
+            row["units"] = {"rms": problem.unit, "ratio": "ratio", "mode": "Hz"}[item]
         rows.append(row)
     feature = kind.feature_column if any("[" in label for label in obj.labels) else None
     return pd.DataFrame(rows, columns=errors_columns(feature, after.mac is not None))

@@ -88,14 +88,16 @@ def _condition(sc: Scenario, targets: Targets, label: str, factor: float) -> Con
     """One condition of the objective; ``factor``: the config's acceleration unit in SI."""
     m = sc.measurement
     if m is None:
-        published = targets.published(factor)
-        if not published:
+        published = targets.published(factor) or {}
+        ratio_sensors = {n for r in targets.ratios or () for n in (r.sensor, r.reference)}
+        if not published and not ratio_sensors and not targets.published_modes:
             raise ConfigError(
-                "nothing to compare: give a measurement (with sensor channels) "
-                "or published values in targets.rms",
+                "nothing to compare: give a measurement (with sensor channels), published "
+                "values in targets.rms, published ratios (targets.ratios) or modes "
+                "(targets.modes)",
                 key="targets",
             )
-        names = [s.name for s in sc.sensors if s.name in published]
+        names = [s.name for s in sc.sensors if s.name in published or s.name in ratio_sensors]
         dt = sc.model.dt
         start, dur = targets.segment.start_s, targets.segment.duration_s
         i0 = int(round(start / dt))
@@ -106,7 +108,7 @@ def _condition(sc: Scenario, targets: Targets, label: str, factor: float) -> Con
                 f"{sc.t[-1]:.6g} s simulation",
                 key="targets.segment",
             )
-        meas = np.array([[published[n]] for n in names])
+        meas = np.array([[published.get(n, np.nan)] for n in names]).reshape(len(names), 1)
         return Condition(
             label,
             sc.solver(),
@@ -198,6 +200,11 @@ def _targets_spec(cfg: Config, targets: Targets, sensors: list[str], factor: flo
         pub = read_published(cfg.resolve(targets.file, "targets.file"), metric="rms")
         f = si_factor(pub.units) / factor if pub.units else 1.0
         targets = replace(targets, rms={name: v * f for name, v in pub.values.items()})
+    if isinstance(targets.modes, str):  # a file of published modes
+        from ..data import read_published_modes
+
+        targets = replace(targets, modes=read_published_modes(cfg.resolve(targets.modes,
+                                                                          "targets.modes")))
     targets.check_sensors(sensors)
     return targets
 
@@ -225,6 +232,14 @@ def config_seed(cal: CalibrateSpec) -> int | None:
 
 
 def _objective(scenarios: list[Scenario], conds: list[Condition], targets: Targets) -> Any:
+    if targets.published_modes or targets.ratios:
+        from ..calibration.published_objective import PublishedObjective
+
+        if len(conds) > 1:
+            key = "targets.modes" if targets.published_modes else "targets.ratios"
+            raise ConfigError(f"published modes and ratios compare one condition, found "
+                              f"{len(conds)} measurements", key=key)  # fmt: skip
+        return PublishedObjective(conds[0], targets)
     if targets.kind.model:
         from .model_metrics import model_objective
 

@@ -114,15 +114,7 @@ def pair_modes(
     with np.errstate(divide="ignore"):
         df = np.log(np.maximum(model_freq_hz[None, :], 1e-12) / f_meas[:, None])
     e2 = df**2 + MAC_WEIGHT**2 * np.maximum(1.0 - M, 0.0)
-    q = np.maximum(np.asarray(measured.quality, dtype=float), 0.1)[:, None]
-    big = 1e6 * (1.0 + float(np.max(e2[np.isfinite(e2)], initial=1.0)))
-    dummy = np.full((m, m), big)
-    np.fill_diagonal(dummy, u**2)  # measured mode j alone: its own dummy column
-    cost = np.hstack([np.where(np.isfinite(e2), e2, big), dummy]) * q
-    rows, cols = linear_sum_assignment(cost)
-    idx = np.full(m, -1)
-    real = cols < k
-    idx[rows[real]] = cols[real]
+    idx = assign(e2, np.asarray(measured.quality, dtype=float), u)
     j = np.arange(m)
     paired = idx >= 0
     i = np.maximum(idx, 0)
@@ -130,6 +122,23 @@ def pair_modes(
     mm = np.where(paired, M[j, i], 0.0)
     err = np.where(paired, np.sqrt(e2[j, i]), u)
     return Pairing(idx, f, mm, err)
+
+
+def assign(e2: np.ndarray, quality: np.ndarray, unpaired: np.ndarray) -> np.ndarray:
+    """The partial one-to-one pairing: for squared errors e2 (m, k) of measured mode j against
+    model mode i, qualities (m,) and unpaired errors u (m,), the model index of each measured
+    mode (−1: unpaired) minimising Σ_j q_j e_j² (one dummy column per measured mode)."""
+    m, k = e2.shape
+    q = np.maximum(np.asarray(quality, dtype=float), 0.1)[:, None]
+    big = 1e6 * (1.0 + float(np.max(e2[np.isfinite(e2)], initial=1.0)))
+    dummy = np.full((m, m), big)
+    np.fill_diagonal(dummy, np.asarray(unpaired, dtype=float) ** 2)  # j alone: its own column
+    cost = np.hstack([np.where(np.isfinite(e2), e2, big), dummy]) * q
+    rows, cols = linear_sum_assignment(cost)
+    idx = np.full(m, -1)
+    real = cols < k
+    idx[rows[real]] = cols[real]
+    return idx
 
 
 def model_modes_at(model: Model, sensors: Sequence[Sensor]) -> tuple[np.ndarray, np.ndarray]:

@@ -202,8 +202,12 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
             loads.append(_sine_load(model, e, t, key))
         else:
             loads += _generator_loads(model, e, t, key, params)
-    metric = METRICS.get(str((data.get("targets") or {}).get("metric", "rms")))
-    if not loads and (metric is None or metric.needs_excitation):
+    tg = data.get("targets") if isinstance(data.get("targets"), Mapping) else {}
+    metric = METRICS.get(str(tg.get("metric", "rms")))
+    # published modes alone (no log, RMS or ratio) need only the eigenproblem: no load
+    modes_only = (tg.get("modes") is not None and measurement is None
+                  and all(tg.get(k) is None for k in ("rms", "file", "ratios")))  # fmt: skip
+    if not loads and not modes_only and (metric is None or metric.needs_excitation):
         raise ConfigError("no excitation: add at least one entry", key="excitation")
     hold = model.dt if measurement is not None else 0.0  # the grid's overhang (see above)
     for ld in loads:

@@ -5,7 +5,13 @@ from .csv_logs import read_csv
 from .files import file_sha256
 from .measurement import Measurement, clip_fraction, load_measurement
 from .measurement_spec import AlignSpec, ChannelOptions, MeasurementSpec, parse_measurement_spec
-from .published import PublishedValues, read_published
+from .published import (
+    PublishedMode,
+    PublishedValues,
+    parse_modes,
+    read_published,
+    read_published_modes,
+)
 from .quality import quality_table
 from .readers import merge_records, read_record
 from .record import Record, TimeBase, make_record, time_stats
@@ -39,6 +45,9 @@ __all__ = [
     "read_mat",
     "read_parquet",
     "read_published",
+    "read_published_modes",
+    "parse_modes",
+    "PublishedMode",
     "read_record",
     "read_tdms",
     "resample",

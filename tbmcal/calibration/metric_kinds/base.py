@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..._spec import Segment, option
-from ..._validate import as_float, as_int, suggestion
+from ..._validate import as_float, as_int, as_str, check_keys, suggestion
 from ...exceptions import ConfigError
 
 if TYPE_CHECKING:
@@ -134,12 +134,60 @@ def segment_length(value: Any, key: str) -> int:
     return as_int(value, key)
 
 
+@dataclass(frozen=True)
+class PublishedRatio:
+    """A published RMS ratio RMS(sensor) / RMS(reference) (e.g. a transmission; 0.59 = 59 %)."""
+
+    sensor: str
+    reference: str
+    value: float
+    label: str
+
+
+RATIO_KEYS = ("sensor", "reference", "value", "label")
+
+
+def _ratios(value: Any, key: str) -> tuple[PublishedRatio, ...]:
+    """``targets.ratios``: a non-empty list of ``{sensor, reference, value, label}``."""
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, list) or not value:
+        raise ConfigError(
+            f"expected a non-empty list of {{sensor, reference, value}}, found {value!r}", key=key
+        )
+    out: list[PublishedRatio] = []
+    for i, item in enumerate(value):
+        k = f"{key}[{i}]"
+        check_keys(item, k, RATIO_KEYS, required=("sensor", "reference", "value"))
+        a, b = as_str(item["sensor"], f"{k}.sensor"), as_str(item["reference"], f"{k}.reference")
+        if a == b:
+            raise ConfigError(f"a ratio of sensor '{a}' to itself is 1", key=f"{k}.reference")
+        v = as_float(item["value"], f"{k}.value", positive=True)
+        label = item.get("label") or f"{a}/{b}"
+        label = as_str(label, f"{k}.label")
+        if any(r.label == label for r in out):
+            raise ConfigError(f"duplicate ratio label '{label}'", key=f"{k}.label")
+        out.append(PublishedRatio(a, b, v, label))
+    return tuple(out)
+
+
+def _modes(value: Any, key: str) -> Any:
+    """``targets.modes``: a list of published modes, or the path of a file of them (read by
+    the fit, like ``targets.file``)."""
+    if isinstance(value, str):
+        return as_str(value, key)
+    from ...data.published import parse_modes
+
+    return parse_modes(value, key)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Targets:
     """``targets:``: what is compared (``metric``) and how the per-item errors combine.
 
     ``rms`` holds published RMS values (sensor -> value in the config's unit, ``units``) instead
-    of a log; ``file`` names a file of them (read into ``rms`` by the fit).
+    of a log; ``file`` names a file of them (read into ``rms`` by the fit). ``modes`` (published
+    natural frequencies, Hz, optionally shapes at named sensors; or a file of them) and
+    ``ratios`` (published RMS ratios between two sensors) add to a log or to published values
+    (metric rms: :mod:`tbmcal.calibration.published_objective`).
     """
 
     metric: str = option("rms", metric_name)
@@ -149,8 +197,15 @@ class Targets:
     rms: Mapping[str, float] | None = option(None, _published)
     file: str | None = option(None, "str")
     segment: Segment = option(kind=Segment, factory=Segment)
+    #: published modes (a tuple of PublishedMode), or a file of them until the fit reads it
+    modes: Any = option(None, _modes)
+    ratios: tuple[PublishedRatio, ...] | None = option(None, _ratios)
 
     def validate(self, key: str) -> None:
+        for name in ("modes", "ratios"):
+            if getattr(self, name) is not None and not self.kind.published:
+                raise ConfigError(f"published {name} need metric rms, not {self.metric}",
+                                  key=f"{key}.{name}")  # fmt: skip
         if self.rms is not None and self.file is not None:
             raise ConfigError("give the published values once: targets.rms or targets.file",
                               key=f"{key}.file")  # fmt: skip
@@ -182,13 +237,35 @@ class Targets:
         """The compared features of signals x (n_sensors, n) → (n_sensors, n_features)."""
         return self.kind.features(self, x, fs)
 
+    @property
+    def published_modes(self) -> tuple[Any, ...]:
+        """The published modes (PublishedMode, once read; empty when none are given)."""
+        return self.modes if isinstance(self.modes, tuple) else ()
+
+    def item_labels(self) -> list[str]:
+        """The labels of the published modes and ratios (weights may name them too)."""
+        return [m.label for m in self.published_modes] + [r.label for r in self.ratios or ()]
+
     def check_sensors(self, sensors: Sequence[str], key: str = "targets") -> None:
-        """ConfigError naming the key of a weight or published value of an unknown sensor."""
+        """ConfigError naming the key of a weight, published value, ratio or mode shape of an
+        unknown sensor (a weight may also name a published mode or ratio by its label)."""
         for section, values in (("weights", self.weights), ("rms", self.rms or {})):
+            valid = [*sensors, *self.item_labels()] if section == "weights" else sensors
             for name in values:
+                if name not in valid:
+                    raise ConfigError(f"unknown sensor '{name}'; {suggestion(name, valid)}",
+                                      key=f"{key}.{section}.{name}")  # fmt: skip
+        for i, r in enumerate(self.ratios or ()):
+            for field in ("sensor", "reference"):
+                name = getattr(r, field)
                 if name not in sensors:
                     raise ConfigError(f"unknown sensor '{name}'; {suggestion(name, sensors)}",
-                                      key=f"{key}.{section}.{name}")  # fmt: skip
+                                      key=f"{key}.ratios[{i}].{field}")  # fmt: skip
+        for i, m in enumerate(self.published_modes):
+            for name in m.shape:
+                if name not in sensors:
+                    raise ConfigError(f"unknown sensor '{name}'; {suggestion(name, sensors)}",
+                                      key=f"{key}.modes[{i}].shape.{name}")  # fmt: skip
 
     def published(self, factor: float) -> dict[str, float] | None:
         """The published values in SI (``factor``: the config's unit in SI, 9.80665 for g)."""
