@@ -399,7 +399,12 @@ def _summarise(
     rival_reasons: list[str] = []
     if after.ok and space.dim:
         J = jacobian(residuals_batch, x_best)
-        ident = analyse(space.free_names, x_best, J, after.residuals)
+        ident = analyse(space.free_names, x_best, J, after.residuals,
+                        labels=getattr(objective, "residual_labels", None))  # fmt: skip
+        notes = getattr(objective, "identifiability_notes", ())
+        if notes:
+            ident = dataclasses.replace(ident, warning="; ".join([ident.warning, *notes]
+                                                                 if ident.warning else notes))
         unc = intervals(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
                         run_dir, finished=status == "ok",
                         fit_evaluations=int(evals.count))  # fmt: skip
@@ -496,7 +501,7 @@ def _summarise(
             "dt": problem.scenarios[0].model.dt,
             "integrator": problem.objective.conditions[0].solver.integrator_info(),
         },
-        "identifiability": ident.to_dict() if ident is not None else None,
+        "identifiability": _ident_record(ident, objective, best),
         "uncertainty": unc.to_dict() if unc is not None else None,
         "phases": _phases(space, result),
         "verdict": verdict.to_dict(),
@@ -504,6 +509,18 @@ def _summarise(
         "ok": ok,
     }
     return summary, errors
+
+
+def _ident_record(ident: Identifiability | None, objective: Any,
+                  best: dict[str, float]) -> dict[str, Any] | None:  # fmt: skip
+    """fit.json's identifiability; with published modes, the model mode each is paired with."""
+    if ident is None:
+        return None
+    out = ident.to_dict()
+    table = getattr(objective, "paired_table", None)
+    if table is not None and getattr(objective.targets, "published_modes", ()):
+        out["published_modes"] = table(best)
+    return out
 
 
 def _best_signals(objective: Any, best: dict[str, float]) -> list[np.ndarray] | None:

@@ -15,13 +15,15 @@ unit space (central differences, one-sided at a bound, all 2n points in one batc
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 WEAK = 1e-3
 STEP = 1e-3
 AT_BOUND = 1e-6
+#: a target counts among a parameter's sources from this share of its squared sensitivity
+INFORMED_SHARE = 0.05
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,9 @@ class Identifiability:
     at_bound: tuple[str, ...]
     n_residuals: int
     warning: str
+    #: per parameter, the targets its sensitivity comes from: [(residual label, share of
+    #: ‖J[:, j]‖²), ...], largest first, shares ≥ INFORMED_SHARE (empty: labels not known)
+    informed_by: dict[str, list[tuple[str, float]]] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         def clean(a):
@@ -56,7 +61,10 @@ class Identifiability:
             "at_bound": list(self.at_bound),
             "n_residuals": self.n_residuals,
             "warning": self.warning,
-        }
+            **({"informed_by": {n: [[lab, round(float(sh), 4)] for lab, sh in v]
+                                for n, v in self.informed_by.items()}}
+               if self.informed_by else {}),
+        }  # fmt: skip
 
 
 def jacobian(
@@ -86,8 +94,10 @@ def analyse(
     r: np.ndarray,
     *,
     weak: float = WEAK,
+    labels: Sequence[str] | None = None,
 ) -> Identifiability:
-    """Identifiability from the Jacobian J (m, n) and residuals r (m,) at x (unit space)."""
+    """Identifiability from the Jacobian J (m, n) and residuals r (m,) at x (unit space);
+    ``labels`` (m,): what each residual measures, for ``informed_by``."""
     names = tuple(names)
     m, n = J.shape
     finite = np.all(np.isfinite(J))
@@ -125,6 +135,15 @@ def analyse(
         )
     if not finite:
         warn.append("some sensitivities could not be computed (failed simulations near x)")
+    informed: dict[str, list[tuple[str, float]]] = {}
+    if labels is not None and len(labels) == m:
+        for j, nm in enumerate(names):
+            tot = float(np.sum(J[:, j] ** 2))
+            share = J[:, j] ** 2 / tot if tot > 0 else np.zeros(m)
+            order = np.argsort(-share)
+            informed[nm] = [(str(labels[i]), float(share[i])) for i in order
+                            if share[i] >= INFORMED_SHARE]  # fmt: skip
     return Identifiability(
-        names, sens, sv, V, corr, d, determined, undetermined, at_bound, m, "; ".join(warn)
+        names, sens, sv, V, corr, d, determined, undetermined, at_bound, m, "; ".join(warn),
+        informed,
     )

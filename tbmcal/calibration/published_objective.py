@@ -98,6 +98,20 @@ class PublishedObjective:
         return self.labels + shaped
 
     @property
+    def identifiability_notes(self) -> list[str]:
+        """What published targets cannot tell, whatever the fit (fit.json identifiability)."""
+        notes = []
+        plain = [m.label for m, s in zip(self._modes, self._shaped, strict=True) if not s]
+        if plain:
+            notes.append(f"published modes without a shape ({', '.join(plain)}) are paired by "
+                         "frequency alone: which model mode each one is, the data cannot say "
+                         "(errors.csv and fit.json name the model mode paired)")  # fmt: skip
+        if self._ratios and not self._rms:
+            notes.append("RMS ratios and modes do not depend on the load level: the absolute "
+                         "RMS is not determined (no RMS value among the targets)")  # fmt: skip
+        return notes
+
+    @property
     def n_residuals(self) -> int:
         return len(self.labels) + int(self._shaped.sum())
 
@@ -134,6 +148,24 @@ class PublishedObjective:
         i = np.maximum(idx, 0)
         j = np.arange(m)
         return (np.where(paired, f[i], np.nan), np.where(paired, M[j, i], 0.0), idx)
+
+    def paired_table(self, values: Mapping[str, float]) -> list[dict[str, object]]:
+        """Each published mode and the model mode paired with it at ``values``: label,
+        frequency_hz, model_frequency_hz (None unpaired), mac, dominant_dof (of the model
+        mode, from its kinetic energy)."""
+        from ..model import modal_analysis
+
+        f_model, macs, _ = self.mode_pairing(values)
+        ma = modal_analysis(self.conditions[0].make_model(values)[0])
+        rows: list[dict[str, object]] = []
+        for m, f, mac in zip(self._modes, f_model, macs, strict=True):
+            dof = None
+            if np.isfinite(f):
+                dof = ma.dominant_dof[int(np.argmin(np.abs(ma.frequencies_hz - f)))]
+            rows.append({"label": m.label, "frequency_hz": m.frequency_hz,
+                         "model_frequency_hz": float(f) if np.isfinite(f) else None,
+                         "mac": float(mac) if m.shape else None, "dominant_dof": dof})  # fmt: skip
+        return rows
 
     def evaluate(self, values: Sequence[Mapping[str, float]]) -> list[Evaluation]:
         feats = self._features(values)
