@@ -203,8 +203,9 @@ def _targets_spec(cfg: Config, targets: Targets, sensors: list[str], factor: flo
     if isinstance(targets.modes, str):  # a file of published modes
         from ..data import read_published_modes
 
-        targets = replace(targets, modes=read_published_modes(cfg.resolve(targets.modes,
-                                                                          "targets.modes")))
+        targets = replace(
+            targets, modes=read_published_modes(cfg.resolve(targets.modes, "targets.modes"))
+        )
     targets.check_sensors(sensors)
     return targets
 

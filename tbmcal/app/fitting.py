@@ -403,8 +403,9 @@ def _summarise(
                         labels=getattr(objective, "residual_labels", None))  # fmt: skip
         notes = getattr(objective, "identifiability_notes", ())
         if notes:
-            ident = dataclasses.replace(ident, warning="; ".join([ident.warning, *notes]
-                                                                 if ident.warning else notes))
+            ident = dataclasses.replace(
+                ident, warning="; ".join([ident.warning, *notes] if ident.warning else notes)
+            )
         unc = intervals(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
                         run_dir, finished=status == "ok",
                         fit_evaluations=int(evals.count))  # fmt: skip
@@ -518,7 +519,7 @@ def _ident_record(ident: Identifiability | None, objective: Any,
         return None
     out = ident.to_dict()
     table = getattr(objective, "paired_table", None)
-    if table is not None and getattr(objective.targets, "published_modes", ()):
+    if table is not None and objective.targets.published_modes:
         out["published_modes"] = table(best)
     return out
 

@@ -144,6 +144,16 @@ def analyse(
             informed[nm] = [(str(labels[i]), float(share[i])) for i in order
                             if share[i] >= INFORMED_SHARE]  # fmt: skip
     return Identifiability(
-        names, sens, sv, V, corr, d, determined, undetermined, at_bound, m, "; ".join(warn),
+        names,
+        sens,
+        sv,
+        V,
+        corr,
+        d,
+        determined,
+        undetermined,
+        at_bound,
+        m,
+        "; ".join(warn),
         informed,
     )

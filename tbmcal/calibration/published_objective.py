@@ -76,7 +76,7 @@ class PublishedObjective:
                 self._shapes[j, names.index(s)] = v
                 self._given[j, names.index(s)] = True
         self._shaped = self._given.any(axis=1)
-        self.labels = (self._rms + [r.label for r in ratios] + [m.label for m in modes])
+        self.labels = self._rms + [r.label for r in ratios] + [m.label for m in modes]
         self.kinds = [RMS] * len(self._rms) + [RATIO] * len(ratios) + [MODE] * len(modes)
         w = targets.weights
         self.weights = np.array([float(w.get(lab, 1.0)) for lab in self.labels])
