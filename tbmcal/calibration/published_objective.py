@@ -46,7 +46,8 @@ def partial_mac(shapes: np.ndarray, given: np.ndarray, model_shapes: np.ndarray)
     num = (a @ b.T) ** 2
     den = np.sum(a**2, axis=1)[:, None] * (given.astype(float) @ (b**2).T)
     out = num / np.maximum(den, np.finfo(float).tiny)
-    return np.where(given.any(axis=1)[:, None], np.clip(out, 0.0, 1.0), 1.0)
+    shaped = np.asarray(given.any(axis=1), dtype=bool)
+    return np.where(shaped[:, None], np.clip(out, 0.0, 1.0), 1.0)
 
 
 class PublishedObjective:
@@ -75,7 +76,7 @@ class PublishedObjective:
             for s, v in m.shape.items():
                 self._shapes[j, names.index(s)] = v
                 self._given[j, names.index(s)] = True
-        self._shaped = self._given.any(axis=1)
+        self._shaped: np.ndarray = np.asarray(self._given.any(axis=1), dtype=bool)
         self.labels = self._rms + [r.label for r in ratios] + [m.label for m in modes]
         self.kinds = [RMS] * len(self._rms) + [RATIO] * len(ratios) + [MODE] * len(modes)
         w = targets.weights

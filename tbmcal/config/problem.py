@@ -202,7 +202,8 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
             loads.append(_sine_load(model, e, t, key))
         else:
             loads += _generator_loads(model, e, t, key, params)
-    tg = data.get("targets") if isinstance(data.get("targets"), Mapping) else {}
+    tg: Mapping[str, Any] = data.get("targets") or {}
+    tg = tg if isinstance(tg, Mapping) else {}
     metric = METRICS.get(str(tg.get("metric", "rms")))
     # published modes alone (no log, RMS or ratio) need only the eigenproblem: no load
     modes_only = (tg.get("modes") is not None and measurement is None

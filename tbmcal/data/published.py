@@ -6,6 +6,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -124,6 +125,7 @@ def parse_modes(items: object, key: str, *, file: str | None = None) -> tuple[Pu
     if isinstance(items, (str, bytes, Mapping)) or not isinstance(items, list) or not items:
         fail(f"expected a non-empty list of {{frequency_hz, label, shape}}, found {items!r}", key)
     out: list[PublishedMode] = []
+    m: Any
     for i, m in enumerate(items):  # type: ignore[arg-type]
         k = f"{key}[{i}]"
         if not isinstance(m, Mapping):
