@@ -37,7 +37,7 @@ def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
     kinds = getattr(obj, "kinds", None)  # published targets: rms, ratio, mode per row
     rows = []
     for i, label in enumerate(obj.labels):
-        sensor, _, feature = label.partition("[")
+        sensor, _, feature = label.partition("[") if kinds is None else (label, "", "")
         row = {"sensor": sensor}
         if feature:
             row[kind.feature_column] = feature.rstrip("]")
@@ -63,7 +63,8 @@ def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
         if kinds is not None:  # each row its own unit
             row["units"] = {"rms": problem.unit, "ratio": "ratio", "mode": "Hz"}[item]
         rows.append(row)
-    feature = kind.feature_column if any("[" in label for label in obj.labels) else None
+    feature = (kind.feature_column if kinds is None and any("[" in label for label in obj.labels)
+               else None)  # fmt: skip
     return pd.DataFrame(rows, columns=errors_columns(feature, after.mac is not None))
 
 

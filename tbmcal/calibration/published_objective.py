@@ -201,7 +201,8 @@ class PublishedObjective:
                                 smode * rel, (smode * shape)[self._shaped]])  # fmt: skip
             errors = np.concatenate([e_rms, e_rat, np.where(paired, np.expm1(rel), np.nan)])
             simulated = np.concatenate([sim_rms, sim_rat, f_model])
-            mac = np.concatenate([np.full(n_rms + n_rat, np.nan), macs])
+            mac = np.concatenate([np.full(n_rms + n_rat, np.nan),
+                                  np.where(self._shaped, macs, np.nan)])  # fmt: skip
             out.append(Evaluation(self.combine(combined), r, errors, simulated, mac=mac))
         return out
 

@@ -167,6 +167,8 @@ def test_ratios_with_published_rms_and_modes_only():
     assert ev.errors[1] == pytest.approx(y[1] / y[0] / 0.5 - 1)
     table = error_table(problem, ev, ev)
     assert table["units"].tolist() == ["m/s2", "ratio", "Hz"]
+    assert table["sensor"].tolist() == ["head_x", "frame_x/head_x", "first"]
+    assert np.isnan(table["mac_after"]).all()  # no shape given: no MAC
     data = _config({"modes": [{"frequency_hz": 20.0}]})
     del data["excitation"]
     only = build_problem(config_from_dict(data)).objective
