@@ -35,18 +35,39 @@ DRIFT_CSV = "drift.csv"
 BATCH_FILES = (SUMMARY_CSV, DRIFT_CSV)
 
 # -- history.csv: one row per evaluation ----------------------------------------------------
-#: index, batch, <each calibrated parameter (physical value)>, objective, status, best,
-#: elapsed_s (s since the run started), unit.<each free parameter>, residuals
-HISTORY_FIXED = ("index", "batch", "objective", "status", "best", "elapsed_s", "residuals")
+#: index, batch, stage, <each calibrated parameter (physical value)>, objective, status, best,
+#: elapsed_s (s since the run started), unit.<each free parameter>, residuals. Every stage of
+#: the search writes its rows: ``stage`` is the target's phase (``screen``, ``local[0]``, ...)
+#: or, for a smooth stand-in of the staged strategy, ``<stand-in>:<phase>`` (``frf:screen``),
+#: whose ``objective`` is the stand-in's, not the target's
+HISTORY_FIXED = (
+    "index", "batch", "stage", "objective", "status", "best", "elapsed_s", "residuals",
+)  # fmt: skip
 #: prefix of the unit-cube coordinate columns (what resume reads back)
 UNIT_PREFIX = "unit."
+#: separates a stand-in's name from its phase in history.csv's ``stage``
+STAND_IN_SEP = ":"
+
+
+def stand_in_of(stage: object) -> str | None:
+    """The stand-in a history.csv ``stage`` belongs to (``frf:screen`` -> ``frf``), None for a
+    stage of the target."""
+    text = "" if stage is None else str(stage)
+    if STAND_IN_SEP not in text or text == "nan":
+        return None
+    return text.split(STAND_IN_SEP, 1)[0]
+
+
+def stage_group(stage: object) -> str:
+    """What a stage is drawn as: its stand-in's name, or ``target``."""
+    return stand_in_of(stage) or "target"
 
 
 def history_columns(names: Sequence[str], free_names: Sequence[str]) -> list[str]:
     """history.csv's header for calibrated parameters ``names`` (of which ``free_names`` are
     free)."""
     return [
-        "index", "batch", *names, "objective", "status", "best", "elapsed_s",
+        "index", "batch", "stage", *names, "objective", "status", "best", "elapsed_s",
         *(UNIT_PREFIX + n for n in free_names), "residuals",
     ]  # fmt: skip
 

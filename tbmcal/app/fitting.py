@@ -28,7 +28,7 @@ import pandas as pd
 from .. import __version__
 from .._io import atomic_write_text
 from .._lock import RunLock
-from .._progress import Progress
+from .._progress import Progress, StageClock
 from ..calibration.evaluations import Evaluations
 from ..calibration.identifiability import Identifiability, analyse, jacobian
 from ..calibration.objective import (
@@ -205,30 +205,19 @@ def _fit(
             atomic_write_text(run_dir / FIT_JSON, json.dumps(state, indent=2))
 
         space, objective = problem.space, problem.objective
-        total = opt.max_evals
-        bar = Progress("fit", total, "evaluations", progress)
-        evals: Evaluations | None = None
-
-        def batch_fn(values: list[dict[str, float]]) -> Any:
-            res = objective.batch_fn(values)
-            if evals is not None:
-                best = min(evals.best_objective, float(np.min(res[0])))
-                bar.update(
-                    evals.count + len(values), f"best {best:.6g}", evals.n_evaluated + len(values)
-                )
-            return res
-
         # least squares asks for residual vectors of points evaluated earlier (the staged
         # strategy: its candidates), and a resume must not simulate them again
         evals = Evaluations(
             space,
-            batch_fn,
+            objective.batch_fn,
             path=run_dir / HISTORY_CSV if run_dir is not None else None,
             resume=resume,
             residuals=True,
             penalty=PENALTY,
             store_residuals=isinstance(opt, (LeastSquares, Staged)),
         )
+        evals.stage = opt.name
+        bar, logs = _progress(opt, evals, progress)
         if resume and evals.n_loaded and run_dir is not None:  # checked first (fit_resume)
             verify_history(evals, objective, run_dir / FIT_JSON, kept)
         status, message = "ok", ""
@@ -244,6 +233,10 @@ def _fit(
             status, message = "interrupted", "interrupted; rerun with --resume to continue"
         finally:
             bar.close()
+            for log in logs.values():  # later evaluations (the intervals) are not the search's
+                if log is not evals:
+                    log.detach()
+            evals.on_batch = None
         if result is not None:
             x_best = np.asarray(result.x)
             message = result.message
@@ -272,6 +265,55 @@ def _fit(
         )
         raise FitInterrupted(f"fit interrupted after {evals.count} evaluations; {where}")
     return FitResult.from_summary(summary, errors, run_dir=run_dir, optimize=result)
+
+
+def _progress(
+    opt: Any, evals: Evaluations, enabled: bool | None
+) -> tuple[Progress, dict[str, Evaluations]]:
+    """The fit's progress line over every stage (the staged strategy's stand-ins first, each
+    within its budget, then the target's max_evals), and the logs by stage; the stand-ins'
+    evaluations go into history.csv too. Announces a cold kernel cache's one-time compile."""
+    from ..calibration.optimizers.staged import stand_in_budget
+    from ..kernels import COMPILE_S, jit_cache_cold
+
+    logs: dict[str, Evaluations] = {}
+    if isinstance(opt, Staged):
+        for name, log in opt.smooth.items():
+            if isinstance(log, Evaluations):
+                log.attach(evals, name)
+                logs[name] = log
+    logs["target"] = evals
+    cap = stand_in_budget(opt.max_evals, opt.options.smooth_evals) if len(logs) > 1 else 0
+    budgets = {k: cap if k != "target" else opt.max_evals for k in logs}
+    clock = StageClock(budgets, {k: log.count for k, log in logs.items()})
+    bar = Progress("fit", clock.total, "evaluations", enabled)
+    cold = bar.enabled and jit_cache_cold()  # (before anything compiles)
+    if cold:
+        lo, hi = COMPILE_S
+        first = "the first simulation" + (" (after the stand-ins)" if len(logs) > 1 else "")
+        bar.say(f"{first} compiles the kernels (numba, once per installation: about {lo}-{hi} "
+                "s on 2 cores, silent; later fits skip it)")  # fmt: skip
+
+        def announce(n: int) -> None:
+            evals.before_batch = None
+            if len(logs) > 1:
+                bar.say(f"stand-ins done; compiling the simulation kernels now (about {lo}-{hi} s)")
+
+        evals.before_batch = announce
+
+    def tick(stage: str) -> Any:
+        def on_batch(n: int) -> None:
+            clock.record(stage, n)
+            log = logs[stage]
+            where = "" if len(logs) == 1 else f"{stage}, "
+            bar.update(clock.total_done, f"{where}best {log.best_objective:.4g}",
+                       total=clock.total, eta=clock.eta_text(), bound=True)  # fmt: skip
+
+        return on_batch
+
+    for stage, log in logs.items():
+        log.on_batch = tick(stage)
+    return bar, logs
 
 
 def _finished_output(run_dir: Path, old: Mapping[str, Any]) -> FitResult:

@@ -3,10 +3,14 @@
 ``Evaluations`` turns a batch objective on physical parameters into an optimizer problem on the
 unit cube. Every evaluation becomes one row of ``history.csv``::
 
-    index, batch, <one column per calibrated parameter, config names>, objective, status,
-    best, elapsed_s, unit.<free parameter>..., residuals
+    index, batch, stage, <one column per calibrated parameter, config names>, objective,
+    status, best, elapsed_s, unit.<free parameter>..., residuals
 
-``index`` counts evaluations from 0 over the whole run (resumes included); ``status`` is
+``index`` counts evaluations from 0 over the whole run (resumes included); ``stage`` is the
+search's phase that asked for the point (:attr:`Evaluations.stage`, set by the optimizer's
+tracker); a stand-in log :meth:`~Evaluations.attach`-ed to this one writes its rows into the
+same file, stage ``<name>:<phase>`` and its own objective, so the file holds every evaluation
+of every stage (a resume hands those rows back to the stand-in's cache); ``status`` is
 ``ok`` or ``failed`` (non-finite objective, or at least ``penalty``); ``best`` is 1 when the
 row improved the best objective so far; ``elapsed_s`` is wall time since the run started (s);
 ``unit.*`` are the exact unit-cube coordinates (what resume reads back); ``residuals`` is the
@@ -46,7 +50,7 @@ import numpy as np
 
 from tbmcal._io import atomic_write_text
 from tbmcal.exceptions import ConfigError, DataError
-from tbmcal.rundir_schema import history_columns
+from tbmcal.rundir_schema import STAND_IN_SEP, history_columns, stand_in_of
 
 from .space import ParameterSpace
 
@@ -111,6 +115,17 @@ class Evaluations:
         if clash:
             raise ConfigError(f"parameter name(s) {sorted(clash)} clash with history.csv columns")
         self.columns = history_columns(space.names, space.free_names)
+        #: the search's phase, written in each new row's ``stage`` (the optimizer's tracker sets it)
+        self.stage = ""
+        self._log: Evaluations | None = self  # the log whose history.csv gets the rows
+        self._prefix = ""  # an attached stand-in's name
+        #: rows of attached stand-ins read on resume, by stand-in: (x, objective, residuals, ok)
+        self.foreign: dict[str, list[tuple[np.ndarray, float, np.ndarray | None, bool]]] = {}
+        self.rows = 0  # rows in history.csv, every stage's (this log's and attached ones')
+        #: called with the number of new points before each batch, and of new evaluations after
+        #: it (progress)
+        self.before_batch: Callable[[int], None] | None = None
+        self.on_batch: Callable[[int], None] | None = None
         self._cache: dict[bytes, tuple[float, np.ndarray | None]] = {}
         self._long_residuals: collections.deque[bytes] = collections.deque()
         self._index: dict[bytes, int] = {}  # point -> its row in history.csv
@@ -120,7 +135,7 @@ class Evaluations:
             None if self.path is None else self.path.with_name(f"{self.path.stem}_residuals.bin")
         )
         self.n_recomputed = 0  # points evaluated again only for their residual vector
-        self.count = 0  # rows in the log (loaded + new)
+        self.count = 0  # this objective's evaluations (loaded + new)
         self.n_loaded = 0
         self.n_evaluated = 0  # points evaluated by this process
         self.n_batches = 0
@@ -151,6 +166,26 @@ class Evaluations:
         out = np.array([self._cache[k][1] for k in keys])
         self._store(keys)
         return out
+
+    def attach(self, log: Evaluations, name: str) -> None:
+        """Write this (stand-in) log's rows into ``log``'s history.csv with stage
+        ``<name>:<phase>``; its rows loaded there by a resume come back into this cache first
+        (they are neither evaluated nor written again)."""
+        self._log, self._prefix = log, str(name)
+        for x, f, res, ok in log.foreign.pop(self._prefix, []):
+            key = point_key(x)
+            if key not in self._cache:
+                self._cache[key] = (f, res)
+                self.count += 1
+                self.n_loaded += 1
+                if ok and f < self.best_objective:
+                    self.best_objective, self.best_x = f, x
+
+    def detach(self) -> None:
+        """Write no more rows and report no more batches (the search is over: later
+        evaluations, such as the intervals' checks, are not the search's)."""
+        self._log = None
+        self.on_batch = None
 
     def lookup(self, x: Any) -> float | None:
         """The cached objective at x, or None."""
@@ -187,9 +222,14 @@ class Evaluations:
     def _run_batch(self, keys: list[bytes], X: np.ndarray) -> None:
         targets = [self.space.targets(x) for x in X]
         rows: list[list[str]] = []
-        batch = self.n_batches
-        self.n_batches += 1
+        log = self if self._log is None else self._log
+        batch = log.n_batches
+        log.n_batches += 1
+        if log is not self:
+            self.n_batches += 1
         new: list[bytes] = []
+        if self.before_batch is not None:
+            self.before_batch(len(X))
         try:
             out = self._fn(targets)
             for i, (f, r) in enumerate(self._results(out, len(X))):
@@ -203,7 +243,10 @@ class Evaluations:
                 rows.append(self._record(keys[i], X[i], f, r, batch))
                 new.append(keys[i])
         finally:
-            self._write(rows)
+            if self._log is not None:
+                self._log._write(rows)
+            if rows and self.on_batch is not None:
+                self.on_batch(len(rows))
             if self.store_residuals:
                 self._store(new)
 
@@ -245,14 +288,20 @@ class Evaluations:
         if best:
             self.best_objective, self.best_x = f, x.copy()
         self._cache[key] = (f, r)
-        self._index[key] = self.count
+        log = self if self._log is None else self._log
+        index = log.rows
+        log.rows += 1
+        if log is not self:
+            self.rows += 1
+        self._index[key] = index
         long = r is not None and r.size > HISTORY_RESIDUALS_MAX
         if long:
             self._remember_long(key)
-        row = [str(self.count), str(batch)]
+        stage = f"{self._prefix}{STAND_IN_SEP}{self.stage}" if self._prefix else self.stage
+        row = [str(index), str(batch), stage]
         row += [repr(v) for v in self.space.values(x).values()]
         row += [repr(f), "ok" if ok else "failed", "1" if best else "0"]
-        row += [f"{self._elapsed0 + time.monotonic() - self._t0:.3f}"]
+        row += [f"{log._elapsed0 + time.monotonic() - log._t0:.3f}"]
         row += [repr(float(v)) for v in x]
         row += ["" if r is None or long else " ".join(repr(float(v)) for v in r)]
         self.count += 1
@@ -354,6 +403,11 @@ class Evaluations:
             raw = _drop_torn_batch(raw, self.columns)
             atomic_write_text(self.path, raw)
         lines = list(csv.reader(io.StringIO(raw)))
+        old = [c for c in self.columns if c != "stage"]
+        if lines and lines[0] == old:  # written before history.csv had stages: the target's
+            lines = [[*line[:2], "stage" if i == 0 else "", *line[2:]] if line else line
+                     for i, line in enumerate(lines)]  # fmt: skip
+            atomic_write_text(self.path, "".join(_csv_line(line) for line in lines))
         if not lines or lines[0] != self.columns:
             found = lines[0] if lines else []
             raise ConfigError(
@@ -373,14 +427,19 @@ class Evaluations:
                     "before it, or run without --resume to start again",
                     file=str(self.path),
                 ) from None
+            self.rows += 1
+            self.n_batches = batch + 1
+            self._elapsed0 = elapsed
+            name = stand_in_of(line[col["stage"]])
+            if name is not None:  # a stand-in's row: its log takes it back (attach)
+                self.foreign.setdefault(name, []).append((x, f, res, ok))
+                continue
             key = point_key(x)
             self._cache[key] = (f, res)
-            self._index.setdefault(key, self.count)
+            self._index.setdefault(key, self.rows - 1)
             if ok and f < self.best_objective:
                 self.best_objective, self.best_x = f, x
             self.count += 1
-            self.n_batches = batch + 1
-            self._elapsed0 = elapsed
         self.n_loaded = len(self._cache)
 
     def _parse_row(self, line: list[str], col: dict[str, int], ucols: list[int]):
@@ -405,8 +464,8 @@ class Evaluations:
                 raise ValueError(f"{name}: expected an integer, found {text!r}") from None
 
         index = integer("index")
-        if index != self.count:
-            raise ValueError(f"index {index} out of sequence (expected {self.count})")
+        if index != self.rows:
+            raise ValueError(f"index {index} out of sequence (expected {self.rows})")
         batch = integer("batch")
         if batch < 0 or batch < self.n_batches - 1:
             raise ValueError(f"batch {batch} out of sequence (the row before is in batch "

@@ -79,20 +79,21 @@ def test_history_columns_and_rows(tmp_path):
     ev = Evaluations(SPACE, fn, path=tmp_path / "history.csv")
     res = HJ.minimize(ev, x0=X0)
     header, rows = read_rows(tmp_path / "history.csv")
-    assert header[:5] == ["index", "batch", "k_hdl1", "k_adl1", "c"]
-    assert header[5:9] == ["objective", "status", "best", "elapsed_s"]
-    assert header[9:] == ["unit.k_hdl1", "unit.k_adl1", "residuals"]
+    assert header[:6] == ["index", "batch", "stage", "k_hdl1", "k_adl1", "c"]
+    assert header[6:10] == ["objective", "status", "best", "elapsed_s"]
+    assert header[10:] == ["unit.k_hdl1", "unit.k_adl1", "residuals"]
     assert len(rows) == res.nfev == fn.n
     assert [int(r[0]) for r in rows] == list(range(len(rows)))
-    best = [float(r[5]) for r in rows if r[7] == "1"]
+    assert {r[2] for r in rows} == {"hooke-jeeves"}  # the tracker's phase
+    best = [float(r[6]) for r in rows if r[8] == "1"]
     assert best == sorted(best, reverse=True) and best[-1] == res.fun
-    assert {r[4] for r in rows} == {"7.0"}
+    assert {r[5] for r in rows} == {"7.0"}
     df = load_history(tmp_path / "history.csv")
     assert list(df.columns) == header and len(df) == len(rows)
     # physical values are exact for the unit coordinates
     r = rows[-1]
     np.testing.assert_allclose(
-        SPACE.from_unit([float(r[9]), float(r[10])]), [float(r[2]), float(r[3])], rtol=1e-15
+        SPACE.from_unit([float(r[10]), float(r[11])]), [float(r[3]), float(r[4])], rtol=1e-15
     )
 
 
@@ -176,8 +177,8 @@ def test_failed_and_penalty_rows(tmp_path):
     F = ev.evaluate_batch(np.array([[0.1, 0.1], [0.2, 0.2], [0.3, 0.3], [0.4, 0.4]]))
     np.testing.assert_array_equal(F, [np.inf, np.inf, 1e12, 3.0])
     _, rows = read_rows(path)
-    assert [r[6] for r in rows] == ["failed", "failed", "failed", "ok"]
-    assert [r[7] for r in rows] == ["0", "0", "0", "1"]
+    assert [r[7] for r in rows] == ["failed", "failed", "failed", "ok"]
+    assert [r[8] for r in rows] == ["0", "0", "0", "1"]
     assert ev.best_objective == 3.0
 
 

@@ -110,7 +110,7 @@ def test_a_torn_residual_record_is_cut(tmp_path):
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda r: "", "line 3: expected 11 fields, found an empty line"),
+        (lambda r: "", "line 3: expected 12 fields, found an empty line"),
         (lambda r: r.replace(",ok,", ",fine,"), "line 3: status: expected ok or failed"),
         (lambda r: "7" + r[1:], "line 3: index 7 out of sequence (expected 1)"),
         (lambda r: r.rsplit(",", 3)[0] + ",x,0.5,", "line 3: unit.a: expected a number"),

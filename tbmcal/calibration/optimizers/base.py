@@ -141,12 +141,24 @@ class Tracker:
         self.callback = callback
         self.nfev = int(nfev0)
         self.nit = 0
+        self._phase = ""
         self.phase = phase
         self.cache: dict[bytes, float] = {}
         self.rcache: dict[bytes, np.ndarray] = {}
         self.best_x: np.ndarray | None = None
         self.best_f = np.inf
         self.history: list[tuple[int, float]] = []
+
+    @property
+    def phase(self) -> str:
+        """The search's current phase; also the problem's ``stage`` (history.csv) if it has one."""
+        return self._phase
+
+    @phase.setter
+    def phase(self, value: str) -> None:
+        self._phase = value
+        if value and hasattr(self.problem, "stage"):
+            self.problem.stage = value
 
     @property
     def remaining(self) -> int:

@@ -84,6 +84,16 @@ class _Recorded:
         if callable(getattr(problem, "residuals_batch", None)):
             self.residuals_batch = problem.residuals_batch
 
+    @property
+    def stage(self) -> str:
+        """The stand-in search's phase (its problem's, for history.csv)."""
+        return str(getattr(self.problem, "stage", ""))
+
+    @stage.setter
+    def stage(self, value: str) -> None:
+        if hasattr(self.problem, "stage"):
+            self.problem.stage = value
+
     def evaluate_batch(self, X: np.ndarray) -> np.ndarray:
         F = np.asarray(self.problem.evaluate_batch(X), dtype=float)
         self.X.extend(np.atleast_2d(X))
