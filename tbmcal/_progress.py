@@ -54,6 +54,16 @@ class Progress:
             f"ETA {eta}   "
         )
 
+    def status(self, text: str) -> None:
+        """``label: text, elapsed`` in place, for work without a count known ahead."""
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if now - self.last < 0.2:
+            return
+        self.last = now
+        self.write(f"\r{self.label}: {text}, {now - self.t0:.0f} s\x1b[K")
+
     def say(self, text: str) -> None:
         """One line of its own (on a terminal, like the progress line): what happens next."""
         if self.enabled:

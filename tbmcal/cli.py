@@ -526,7 +526,7 @@ def cmd_report(args) -> int:
 
     if args.out:  # (the report checks that RUN_DIR is a run directory)
         claim(args.out, key="--out", command="tbmcal report", create=False)
-    res = render_report(args.run_dir, out=args.out)
+    res = render_report(args.run_dir, out=args.out, progress=None if not args.quiet else False)
     if args.out:
         mark(args.out, "tbmcal report")  # tbmcal's folder now: a second report may replace it
     for w in res.warnings:
@@ -538,7 +538,8 @@ def cmd_report(args) -> int:
         "images": [str(i) for i in res.images],
         "warnings": list(res.warnings),
     }
-    _emit(args, payload, f"wrote {res.html} and {res.markdown} (run status: {res.status})")
+    verdict = f", verdict {res.verdict}" if res.verdict else ""
+    _emit(args, payload, f"wrote {res.html} and {res.markdown} (run status: {res.status}{verdict})")
     return EXIT_OK
 
 
@@ -569,7 +570,8 @@ def cmd_batch(args) -> int:
         from .report.freshness import report_is_current
 
         if res.fitted or not report_is_current(res.out):
-            text += f"\nwrote {render_report(res.out).html}"
+            page = render_report(res.out, progress=None if not args.quiet else False)
+            text += f"\nwrote {page.html}"
         else:
             text += f"\n{res.out / 'report.html'} is up to date"
     _emit(args, res.to_dict(), text)

@@ -101,6 +101,7 @@ class ParameterRecord(TypedDict):
     """fit.json ``parameters.NAME`` (SI values)."""
 
     value: float
+    unit: NotRequired[str]  # the unit the config gives it in (N/m, kg, kN, "-")
     initial: float
     bounds: list[float]  # [lo, hi]
     scale: str  # linear | log

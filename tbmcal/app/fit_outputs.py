@@ -31,6 +31,20 @@ from ..rundir_schema import (
 from .fit_problem import Problem
 
 
+def parameter_units(problem: Problem) -> dict[str, str]:
+    """Each calibrated parameter's unit as the config gives its values: the model's (SI: N/m,
+    kg, ...) or the key's suffix (``impact_axial_kn``: kN); that of the first name it drives."""
+    sc = problem.scenarios[0]
+    known = model_values.names(sc.model, sc.level_names())
+    out = {}
+    for name in problem.space.names:
+        first = (list(problem.space[name].targets_names) or [name])[0]
+        v = known.get(first) or known.get(name)
+        unit = v.unit if v is not None else model_values.suffix_unit(first)
+        out[name] = unit if unit and unit != "-" else model_values.suffix_unit(first)
+    return out
+
+
 def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
     obj = problem.objective
     kind = obj.targets.kind

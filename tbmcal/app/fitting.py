@@ -58,7 +58,7 @@ from ..rundir_schema import (
     ParameterRecord,
 )
 from .fit_intervals import global_confidence, intervals
-from .fit_outputs import error_table, record_failure, write_outputs
+from .fit_outputs import error_table, parameter_units, record_failure, write_outputs
 from .fit_problem import Problem, config_seed, preflight, staged
 from .fit_result import FitResult
 from .fit_resume import verify_history
@@ -465,10 +465,12 @@ def _summarise(
     stand_ins = {str(k): int(v) for k, v in (smooth or {}).items()}
     values = space.values(x_best)
     params: dict[str, ParameterRecord] = {}
+    units = parameter_units(problem)
     for p in space.names:
         spec = space[p]
         params[p] = {
             "value": float(values[p]),
+            "unit": units[p],
             "initial": float(spec.initial),
             "bounds": [float(spec.lo), float(spec.hi)],
             "scale": spec.scale,

@@ -107,10 +107,11 @@ def add_batch(b: Builder, run: RunData, render_run: Callable[[Path], str] | None
     if run.runs:
         b.section("Runs", "runs")
         rows = []
-        for rd in run.runs:
+        for i, rd in enumerate(run.runs):
             status = "–"
             try:
                 if render_run is not None and not report_is_current(rd):
+                    b.tell(f"rendering run {i + 1}/{len(run.runs)}'s report ({rd.name})")
                     status = render_run(rd)
                 else:  # unchanged since its report was rendered (a batch rerun): keep it
                     status = _fit_status(rd)

@@ -10,17 +10,25 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..rundir_schema import stage_group
 from . import format as fm
 
 
 class Builder:
     """Collects blocks and figures; a plot that raises becomes a warning, not a failed report."""
 
-    def __init__(self) -> None:
+    def __init__(self, progress: Callable[[str], None] | None = None) -> None:
+        #: told what is drawn or rendered next (a progress line)
+        self.progress = progress
         self.blocks: list[fm.Block] = []
         self.nav: list[tuple[str, str]] = []
         self.warnings: list[str] = []
         self.figures: list[fm.Figure] = []
+
+    def tell(self, what: str) -> None:
+        """Say what comes next on the progress line, if any."""
+        if self.progress is not None:
+            self.progress(what)
 
     def add(self, *blocks: fm.Block) -> None:
         self.blocks.extend(blocks)
@@ -30,6 +38,7 @@ class Builder:
         self.blocks.append(fm.Heading(title, 2, anchor))
 
     def figure(self, name: str, caption: str, make: Callable[[], bytes], only: str = "") -> bool:
+        self.tell(f"drawing {name}")
         try:
             png = make()
         except Exception as exc:  # noqa: BLE001 - one bad plot must not lose the report
@@ -65,11 +74,21 @@ def history_ok(h: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return idx, obj, ok & np.isfinite(obj)
 
 
+def stage_groups(h: pd.DataFrame) -> np.ndarray:
+    """Each history row's group: its stand-in's name (``frf``, ``modal``) or ``target`` (a
+    history.csv without a ``stage`` column holds the target's rows only)."""
+    if "stage" not in h:
+        return np.full(len(h), "target", dtype=object)
+    return h["stage"].map(stage_group).to_numpy(dtype=object)
+
+
 def best_so_far(h: pd.DataFrame | None) -> tuple[int, float | None, int | None]:
-    """(evaluations, best objective, row of the best) of a history."""
+    """(evaluations of every stage, best objective of the target's, row of the best) of a
+    history."""
     if h is None or "objective" not in h or not len(h):
         return 0, None, None
     _, obj, ok = history_ok(h)
+    ok = ok & (stage_groups(h) == "target")  # a stand-in's objective is another quantity
     if not ok.any():
         return len(h), None, None
     i = int(np.argmin(np.where(ok, obj, np.inf)))

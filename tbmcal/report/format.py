@@ -18,8 +18,9 @@ from typing import Any
 # -- numbers -------------------------------------------------------------------------------------
 
 
-def fmt_num(v: Any, digits: int = 4) -> str:
-    """A number with ``digits`` significant digits, compact exponent (3.294e6); '–' if absent."""
+def fmt_num(v: Any, digits: int = 4, zeros: bool = False) -> str:
+    """A number with ``digits`` significant digits, compact exponent (3.294e6); '–' if absent;
+    zeros: keep trailing zeros (2.0000e6 beside 1.9996e6: the digits are significant)."""
     if v is None or isinstance(v, bool):
         return "–" if v is None else str(v)
     try:
@@ -30,11 +31,38 @@ def fmt_num(v: Any, digits: int = 4) -> str:
         return "–"
     if math.isinf(x):
         return "∞" if x > 0 else "−∞"
-    s = f"{x:.{digits}g}"
+    s = f"{x:#.{digits}g}" if zeros else f"{x:.{digits}g}"
+    if zeros and s.endswith("."):
+        s = s[:-1]
     if "e" in s:
         mant, exp = s.split("e")
         s = f"{mant}e{int(exp)}"
     return s
+
+
+def distinct_digits(values: Sequence[Any], digits: int = 4, most: int = 10) -> int:
+    """The fewest significant digits (at least ``digits``) that show the distinct finite ones
+    of ``values`` (a value and its interval's bounds) as distinct numbers."""
+    xs = set()
+    for v in values:
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            continue
+        if math.isfinite(x):
+            xs.add(x)
+    for d in range(digits, most + 1):
+        if len({fmt_num(x, d, zeros=True) for x in xs}) == len(xs):
+            return d
+    return most
+
+
+def interval_text(value: Any, lo: Any, hi: Any, digits: int = 4) -> tuple[str, str]:
+    """(value, "[lo, hi]") rounded alike, with enough digits that the three differ where the
+    numbers do (k4 1.9996e6 in [1.9990e6, 2.0000e6], not 2e6 in [1.999e6, 2e6])."""
+    d = distinct_digits([value, lo, hi], digits)
+    z = d > digits
+    return fmt_num(value, d, z), f"[{fmt_num(lo, d, z)}, {fmt_num(hi, d, z)}]"
 
 
 def fmt_pct(v: Any) -> str:
@@ -164,8 +192,8 @@ h3{font-size:16px;margin:20px 0 8px}
 p.small{color:#57606a;font-size:13px;margin:2px 0 10px}
 .status{display:inline-block;padding:2px 10px;border-radius:12px;font-weight:600;
 font-size:13px;vertical-align:middle;margin-left:8px;color:#fff;background:#57606a}
-.status.ok{background:#1a7f37}.status.failed{background:#cf222e}
-.status.interrupted,.status.running{background:#9a6700}
+.status.ok,.status.good{background:#1a7f37}.status.failed{background:#cf222e}
+.status.interrupted,.status.running,.status.suspect{background:#9a6700}
 .notice{border:1px solid;border-left-width:6px;border-radius:6px;padding:10px 14px;margin:12px 0}
 .notice b{display:block;margin-bottom:2px}
 .notice ul{margin:4px 0 0 0;padding-left:20px}
@@ -318,9 +346,15 @@ def to_html(
     status: str = "",
     nav: Sequence[tuple[str, str]] = (),
     footer: str = "",
+    badge: str = "",
 ) -> str:
-    """A self-contained HTML page: inline CSS, images embedded, no scripts."""
-    badge = f' <span class="status {_esc(status)}">{_esc(status)}</span>' if status else ""
+    """A self-contained HTML page: inline CSS, images embedded, no scripts. status: the
+    header badge's kind (its colour), badge: its text (default: status)."""
+    badge = (
+        f' <span class="status {_esc(status)}" id="status-badge">{_esc(badge or status)}</span>'
+        if status
+        else ""
+    )
     links = "".join(f'<a href="#{_esc(a)}">{_esc(t)}</a>' for a, t in nav)
     body = "\n".join(_block_html(b) for b in blocks)
     return (

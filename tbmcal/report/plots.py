@@ -101,11 +101,12 @@ def time_series(
         ae = fig.add_subplot(gs[i, 1])
         for ax, kind in ((az, "zoom"), (ae, "env")):
             for sig, name, style in (
-                # the fit wide and underneath, the measured trace thin and on top: a close fit
-                # still shows both lines, and the data are never hidden by the model
-                (meas, "measured", {"color": C_MEAS, "lw": 0.9, "zorder": 4}),
-                (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": "--", "zorder": 2}),
-                (after, "after", {"color": C_AFTER, "lw": 2.4, "alpha": 0.6, "zorder": 3}),
+                # measured solid black, the calibrated model dashed red on top: where they
+                # agree the black shows through the dashes' gaps, where they part both show
+                (meas, "measured", {"color": C_MEAS, "lw": 1.1, "zorder": 3}),
+                (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": ":", "zorder": 2}),
+                (after, "calibrated", {"color": C_AFTER, "lw": 1.5, "ls": (0, (5, 3)),
+                                       "zorder": 4}),  # fmt: skip
             ):
                 if sig is None:
                     continue
@@ -252,35 +253,45 @@ def convergence(
     *,
     objective_before: float | None = None,
     metric: str = "",
+    groups: Sequence[str] | None = None,
 ) -> bytes:
-    """Objective per evaluation (points), best so far (line), log y; failed ones as ticks."""
+    """Objective per evaluation (points), best so far (line), log y; failed ones as ticks. With
+    ``groups`` (each row's stage group: a stand-in's name or ``target``) one panel per group,
+    in the order they ran, on one evaluation axis: each minimises its own objective."""
     index = np.asarray(index, dtype=float)
     obj = np.asarray(objective, dtype=float)
     ok = np.asarray(ok, dtype=bool) & np.isfinite(obj) & (obj > 0)
-    fig = figure(WIDTH, 3.6)
-    ax = fig.add_subplot()
-    if ok.any():
-        ax.scatter(index[ok], obj[ok], s=9, color=C_BEFORE, alpha=0.7, label="evaluation", lw=0)
-        best = np.minimum.accumulate(np.where(ok, obj, np.inf))
-        good = np.isfinite(best)
-        ax.step(index[good], best[good], where="post", color=C_AFTER, lw=1.6, label="best so far")
-        ax.set_yscale("log")
-    if (~ok).any():
-        lo = ax.get_ylim()[0] if ok.any() else 0.0
-        ax.plot(
-            index[~ok],
-            np.full((~ok).sum(), lo),
-            "x",
-            color="#cf222e",
-            ms=4,
-            label="failed evaluation",
-            clip_on=False,
-        )
-    if objective_before is not None and np.isfinite(objective_before) and objective_before > 0:
-        ax.axhline(objective_before, color=C_TARGET, lw=0.9, ls="--", label="initial config")
-    ax.set_xlabel("evaluation index")
-    ax.set_ylabel(f"objective ({metric})" if metric else "objective")
-    ax.legend(frameon=False, loc="upper right")
+    g = np.asarray(groups if groups is not None else ["target"] * len(obj), dtype=object)
+    names = list(dict.fromkeys(g.tolist())) or ["target"]
+    fig = figure(WIDTH, 0.6 + 2.6 * len(names) if len(names) > 1 else 3.6)
+    axes = fig.subplots(len(names), 1, squeeze=False, sharex=True)[:, 0]
+    for ax, name in zip(axes, names, strict=True):
+        sel = g == name
+        idx, f, good_rows = index[sel], obj[sel], ok[sel]
+        if good_rows.any():
+            ax.scatter(idx[good_rows], f[good_rows], s=9, color=C_BEFORE, alpha=0.7,
+                       label="evaluation", lw=0)  # fmt: skip
+            best = np.minimum.accumulate(np.where(good_rows, f, np.inf))
+            good = np.isfinite(best)
+            ax.step(idx[good], best[good], where="post", color=C_AFTER, lw=1.6,
+                    label="best so far")  # fmt: skip
+            ax.set_yscale("log")
+        if (~good_rows).any():
+            lo = ax.get_ylim()[0] if good_rows.any() else 0.0
+            ax.plot(idx[~good_rows], np.full((~good_rows).sum(), lo), "x", color="#cf222e", ms=4,
+                    label="failed evaluation", clip_on=False)  # fmt: skip
+        before = objective_before if name == "target" else None
+        if before is not None and np.isfinite(before) and before > 0:
+            ax.axhline(before, color=C_TARGET, lw=0.9, ls="--", label="initial config")
+        what = f"objective ({metric})" if metric and name == "target" else "objective"
+        if name != "target":
+            what = f"{name} objective"
+        ax.set_ylabel(what)
+        if len(names) > 1:
+            role = "stand-in stage" if name != "target" else "the target"
+            ax.set_title(f"{name} ({role}): {int(sel.sum())} evaluations", loc="left")
+        ax.legend(frameon=False, loc="upper right")
+    axes[-1].set_xlabel("evaluation index (every stage, in the order they ran)")
     return png(fig)
 
 
@@ -293,8 +304,10 @@ def parameter_traces(
     bounds: Mapping[str, tuple[float, float]] = {},  # noqa: B006 - read only
     best: Mapping[str, float] = {},  # noqa: B006 - read only
     ncols: int = 2,
+    units: Mapping[str, str] = {},  # noqa: B006 - read only
 ) -> bytes:
-    """Each parameter's value per evaluation (log y for log-scale ones), bounds dashed."""
+    """Each parameter's value per evaluation (log y for log-scale ones), bounds dashed; units:
+    each parameter's unit (y label)."""
     names = list(values)
     rows, cols = grid(len(names), ncols)
     fig = figure(WIDTH, 0.4 + 2.3 * rows)
@@ -310,7 +323,7 @@ def parameter_traces(
         if scales.get(name) == "log" and np.nanmin(v) > 0:
             ax.set_yscale("log")
         ax.set_title(name)
-        ax.set_ylabel("value (SI)")
+        ax.set_ylabel(f"value [{fmt_unit(units.get(name) or '-')}]")
         if k // cols == rows - 1 or k + cols >= len(names):
             ax.set_xlabel("evaluation index")
             ax.tick_params(labelbottom=True)

@@ -8,12 +8,14 @@ one (what failed, which files are missing), or a batch directory (summary.csv, d
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
 from tbmcal import __version__
 from tbmcal._io import atomic_write_bytes, atomic_write_text
+from tbmcal._progress import Progress
 from tbmcal.exceptions import DataError
 
 from . import format as fm
@@ -36,6 +38,7 @@ class ReportOutput:
     images: tuple[Path, ...]
     status: str
     warnings: tuple[str, ...]
+    verdict: str = ""  # a finished fit's verdict (good, suspect), "" otherwise
 
     @property
     def paths(self) -> tuple[Path, ...]:
@@ -46,9 +49,12 @@ class ReportOutput:
 # -- the public function -------------------------------------------------------------------------
 
 
-def build(run: RunData, *, render_runs: bool = True) -> Builder:
-    """The report's blocks and figures for a loaded run (no files written)."""
-    b = Builder()
+def build(
+    run: RunData, *, render_runs: bool = True, progress: Callable[[str], None] | None = None
+) -> Builder:
+    """The report's blocks and figures for a loaded run (no files written); progress is told
+    each figure and run report before it is made."""
+    b = Builder(progress)
     if run.is_batch:
         add_batch(b, run, _render_status if render_runs else None)
         return b
@@ -69,13 +75,18 @@ def build(run: RunData, *, render_runs: bool = True) -> Builder:
 
 
 def render_report(
-    run_dir: str | Path, *, out: str | Path | None = None, render_runs: bool = True
+    run_dir: str | Path,
+    *,
+    out: str | Path | None = None,
+    render_runs: bool = True,
+    progress: bool | None = False,
 ) -> ReportOutput:
     """Render ``report.html`` (self-contained) and ``report.md`` (+ ``report_files/*.png``).
 
     run_dir: a run directory written by ``tbmcal fit`` (finished, running, failed or
     interrupted) or a batch directory; out: where to write (default: run_dir). For a batch
-    directory, render_runs also renders each run's own report and links it.
+    directory, render_runs also renders each run's own report and links it. progress: a line
+    on stderr saying what is drawn (None: on a terminal only; the command line's default).
     Raises DataError naming the path when run_dir does not exist.
     """
     run = load_run(run_dir)
@@ -87,7 +98,12 @@ def render_report(
             file=str(run.path),
         )
     out_dir = Path(out) if out is not None else run.path
-    b = build(run, render_runs=render_runs)
+    bar = Progress("report", 1, "", progress)
+    try:
+        b = build(run, render_runs=render_runs, progress=bar.status if bar.enabled else None)
+        bar.status("writing report.html and report.md")
+    finally:
+        bar.close()
     now = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     kind = "batch report" if run.is_batch else "calibration report"
     title = f"tbmcal {kind}: {run.name}"
@@ -105,14 +121,27 @@ def render_report(
         images[f.name] = f"{IMAGE_DIR}/{f.name}.png"
         written.append(p)
     status = run.status
+    kind, badge = badge_of(run)
     html_path, md_path = out_dir / "report.html", out_dir / "report.md"
     atomic_write_text(
-        html_path, fm.to_html(title, b.blocks, status=status, nav=b.nav, footer=footer)
+        html_path,
+        fm.to_html(title, b.blocks, status=kind, nav=b.nav, footer=footer, badge=badge),
     )
     atomic_write_text(
-        md_path, fm.to_markdown(title, b.blocks, images=images, status=status, footer=footer)
+        md_path, fm.to_markdown(title, b.blocks, images=images, status=badge, footer=footer)
     )
-    return ReportOutput(html_path, md_path, tuple(written), status, tuple(b.warnings))
+    verdict = kind if badge.startswith("verdict") else ""
+    return ReportOutput(html_path, md_path, tuple(written), status, tuple(b.warnings), verdict)
+
+
+def badge_of(run: RunData) -> tuple[str, str]:
+    """The header badge (kind, text): a finished fit's verdict (``good``, ``suspect``), what
+    the engineer acts on, not the optimizer's ``ok``; otherwise the run's status (running,
+    failed, interrupted; a batch's own)."""
+    verdict = (run.fit.get("verdict") or {}).get("status") if not run.is_batch else None
+    if run.status == "ok" and isinstance(verdict, str) and verdict:
+        return verdict, f"verdict: {verdict}"
+    return run.status, run.status
 
 
 def _render_status(run_dir: Path) -> str:

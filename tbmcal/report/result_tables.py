@@ -3,6 +3,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
@@ -137,7 +140,8 @@ def add_parameters(b: Builder, run: RunData) -> None:
         rows.append(
             (
                 name,
-                fm.fmt_num(p.get("value")),
+                _value_cell(p),
+                fm.fmt_unit(parameter_unit(name, p)),
                 fm.fmt_num(p.get("initial")),
                 fm.fmt_num(lo),
                 fm.fmt_num(hi),
@@ -161,6 +165,7 @@ def add_parameters(b: Builder, run: RunData) -> None:
             (
                 "parameter",
                 "calibrated",
+                "unit",
                 "search start",
                 "lower",
                 "upper",
@@ -171,8 +176,10 @@ def add_parameters(b: Builder, run: RunData) -> None:
                 "flags",
             ),
             tuple(rows),
-            "lrrrrllrrl",
-            "Values in SI units. Search start: where the optimizer began (the parameter's "
+            "lrlrrrllrrl",
+            "Values in the unit column's unit (the config's: SI, or what the name's suffix "
+            "says, such as kN for impact_axial_kn); rounded so that a value and its interval's "
+            "bounds differ where they do. Search start: where the optimizer began (the parameter's "
             "initial, else the middle of its bounds); it may differ from the config's model "
             "value, which is what the error table's 'before' simulates. Bar: calibrated value "
             "(blue; red when flagged), its 95 % interval (shaded band) and search start (circle) "
@@ -193,12 +200,29 @@ def add_parameters(b: Builder, run: RunData) -> None:
         )
 
 
+def parameter_unit(name: str, p: Mapping[str, Any]) -> str:
+    """A fit.json parameter's unit (``unit``; an older fit.json: what the name's suffix says,
+    ``impact_axial_kn`` kN, else "-")."""
+    from ..model.values import suffix_unit
+
+    unit = p.get("unit")
+    return str(unit) if unit else suffix_unit((list(p.get("drives") or []) or [name])[0])
+
+
+def _value_cell(p: Mapping[str, Any]) -> str:
+    """The calibrated value, with the digits its interval needs to differ from it."""
+    iv = p.get("interval_95")
+    if not iv or len(iv) != 2 or None in iv:
+        return fm.fmt_num(p.get("value"))
+    return fm.interval_text(p.get("value"), iv[0], iv[1])[0]
+
+
 def _interval_cell(p: dict) -> str:
     """A parameter's 95 % interval for the table: [lo, hi], and which bound it reaches."""
     iv = p.get("interval_95")
     if not iv or len(iv) != 2 or None in iv:
         return "–"
-    text = f"[{fm.fmt_num(iv[0])}, {fm.fmt_num(iv[1])}]"
+    text = fm.interval_text(p.get("value"), iv[0], iv[1])[1]
     if p.get("undetermined"):
         return text + " (not determined)"
     if p.get("one_sided"):

@@ -3,6 +3,7 @@ summary table (model, data, optimizer, evaluations, times) and the verdict."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -132,8 +133,7 @@ def add_summary(b: Builder, run: RunData) -> None:
                 if a is not None and e is not None
                 else "whole record"
             )
-            f = Path(str(m.get("file", "–")))
-            rows.append(("data", f"{f.name} (in {f.parent})"))
+            rows.append(("data", _relative(m.get("file"), run.path)))
             rows.append(
                 (
                     "data details",
@@ -178,7 +178,7 @@ def add_summary(b: Builder, run: RunData) -> None:
                      "config's own values; after: calibrated)"))  # fmt: skip
     if fit.get("config") or fit.get("config_sha256"):
         rows.append(
-            ("config", f"{fit.get('config', '–')} (sha256 {short_sha(fit.get('config_sha256'))})")
+            ("config", f"{_relative(fit.get('config'), run.path)} (sha256 {short_sha(fit.get('config_sha256'))})")
         )
     rows.append(
         ("started / finished", f"{utc(fit.get('started_utc'))} / {utc(fit.get('finished_utc'))}")
@@ -212,12 +212,12 @@ def add_verdict(b: Builder, run: RunData) -> None:
                          fm.fmt_num(_pct_or_none(m.get("damping_ratio")), 3),
                          fm.fmt_num(m.get("quality"), 3), str(m.get("model_mode") or "–"),
                          fm.fmt_num(m.get("model_hz")), fm.fmt_pct(m.get("error_pct")),
-                         fm.fmt_num(m.get("mac"), 3), fm.fmt_num(share, 3)))  # fmt: skip
+                         _mac_text(m.get("mac")), fm.fmt_num(share, 3)))  # fmt: skip
             if m.get("pairing", "paired") != "paired":
                 flagged.add(i)
         b.add(fm.Table(
             ("pairing", "measured f (Hz)", "ζ (%)", "quality", "model mode", "model f (Hz)",
-             "frequency error", "MAC", "power share (%)"),
+             "frequency error (%)", "MAC", "power share (%)"),
             tuple(rows), "lrrrrrrrr",
             "Measured vs model modes: each measured mode paired with a model mode where "
             "frequency and MAC say they belong together (after the fit); unmodelled: a measured "
@@ -226,6 +226,23 @@ def add_verdict(b: Builder, run: RunData) -> None:
             "simulated response (model modes).",
             frozenset(flagged),
         ))  # fmt: skip
+
+
+def _relative(file: Any, run_dir: Path) -> str:
+    """A data file's path from the run directory (how the report's folder finds it), or as
+    recorded when it is on another drive or not a path."""
+    if not file:
+        return "–"
+    try:
+        return os.path.relpath(Path(str(file)), run_dir)
+    except ValueError:
+        return str(file)
+
+
+def _mac_text(v: Any) -> str:
+    """A MAC with three decimals (0.998, 1.000: not "1", which reads as an index)."""
+    x = finite(v)
+    return "–" if x is None else f"{x:.3f}"
 
 
 def _pct_or_none(v: Any) -> float | None:

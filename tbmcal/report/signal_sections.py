@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from . import format as fm
-from .builder import Builder, history_ok, plots_module
+from .builder import Builder, history_ok, plots_module, stage_groups
 from .rundir import RunData, finite
 
 MAX_SIGNAL_PANELS = 12
@@ -115,16 +115,25 @@ def add_search(b: Builder, run: RunData) -> None:
                 f"{n_fail} of {len(h)} evaluations failed (shown as × on the x axis).", small=True
             )
         )
+    groups = stage_groups(h)
+    staged = sorted(set(groups) - {"target"})
+    by_stage = (
+        f" One panel per stage: the stand-ins ({', '.join(staged)}) each minimise their own "
+        "objective before the target's."
+        if staged
+        else ""
+    )
     b.figure(
         "convergence",
         "Objective per evaluation and the best so far (log scale); dashed: "
-        "the objective of the initial config.",
+        f"the objective of the initial config.{by_stage}",
         lambda: plots_module().convergence(
             idx,
             obj,
             ok,
             objective_before=finite(run.fit.get("objective_before")),
             metric=str(run.fit.get("metric") or ""),
+            groups=list(groups),
         ),
     )
     names = run.history_parameters()
@@ -135,11 +144,12 @@ def add_search(b: Builder, run: RunData) -> None:
     bounds = {p: tuple(params[p]["bounds"]) for p in names if params.get(p, {}).get("bounds")}
     best = {p: params[p]["value"] for p in names if "value" in params.get(p, {})}
     scales = {p: run.parameter_scale(p) for p in names}
+    units = {p: parameter_unit(p, params.get(p) or {}) for p in names}
     b.figure(
         "traces",
-        "Parameter values tried per evaluation (log axis for log-scale "
+        "Parameter values tried per evaluation, every stage's (log axis for log-scale "
         "parameters); dashed: bounds, red: calibrated value.",
         lambda: plots_module().parameter_traces(
-            idx, values, scales=scales, bounds=bounds, best=best
+            idx, values, scales=scales, bounds=bounds, best=best, units=units
         ),
     )
