@@ -16,6 +16,9 @@ ERRORS_MD = "errors.md"
 HISTORY_CSV = "history.csv"
 HISTORY_RESIDUALS = "history_residuals.bin"
 SIGNALS_CSV = "signals.csv"
+#: the report's modal figures: measured vs model FRF, MAC of measured vs model modes
+FRF_CSV = "frf.csv"
+MAC_CSV = "mac.csv"
 CALIBRATED_YAML = "calibrated.yaml"
 OPTIMIZER_STATE = "optimizer_state.json"
 STUDY_DB = "study.db"
@@ -28,7 +31,7 @@ REPORT_FILES = ("report.html", "report.md")
 #: between never leaves one run's fit.json with another run's history; then the earlier run's
 #: other outputs (its report and calibrated values must not stand beside the new fit)
 RESET_FILES = (FIT_JSON, HISTORY_CSV, HISTORY_RESIDUALS, CALIBRATED_YAML, ERRORS_CSV, ERRORS_MD,
-               SIGNALS_CSV, *REPORT_FILES)  # fmt: skip
+               SIGNALS_CSV, FRF_CSV, MAC_CSV, *REPORT_FILES)  # fmt: skip
 #: the tables of a batch directory
 SUMMARY_CSV = "summary.csv"
 DRIFT_CSV = "drift.csv"

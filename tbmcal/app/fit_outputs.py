@@ -258,6 +258,10 @@ def write_outputs(
     buf = io.StringIO()
     signals_frame(problem, x_best).to_csv(buf, index=False, float_format="%.7g")
     atomic_write_text(run_dir / SIGNALS_CSV, buf.getvalue())
+    if summary["status"] != "failed":
+        from .fit_spectra import write_spectra
+
+        write_spectra(problem, run_dir, problem.space.targets(x_best))
     atomic_write_text(
         run_dir / FIT_JSON, json.dumps(summary, indent=2, default=json_default, allow_nan=True)
     )

@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.colors import LinearSegmentedColormap
+from matplotlib.ticker import FuncFormatter, NullFormatter
 
 from tbmcal.calibration.metrics import moving_rms
 
@@ -105,8 +106,11 @@ def time_series(
                 # agree the black shows through the dashes' gaps, where they part both show
                 (meas, "measured", {"color": C_MEAS, "lw": 1.1, "zorder": 3}),
                 (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": ":", "zorder": 2}),
-                (after, "calibrated", {"color": C_AFTER, "lw": 1.5, "ls": (0, (5, 3)),
-                                       "zorder": 4}),  # fmt: skip
+                (
+                    after,
+                    "calibrated",
+                    {"color": C_AFTER, "lw": 1.5, "ls": (0, (5, 3)), "zorder": 4},
+                ),  # fmt: skip
             ):
                 if sig is None:
                     continue
@@ -491,4 +495,67 @@ def corner_plot(
         f"posterior samples ({x.shape[0]}): 2.5 / 50 / 97.5 % quantiles"
         + (", red: reference values" if truths is not None else "")
     )
+    return png(fig)
+
+
+# -- modal figures -------------------------------------------------------------------------------
+
+
+@styled
+def frf_overlay(
+    frf: Mapping[str, Mapping[str, np.ndarray]], *, unit: str = "", ncols: int = 2
+) -> bytes:
+    """Per output/input pair (label → f_hz, measured_abs, before_abs, after_abs, coherence):
+    |H| on log axes, measured solid black (faded where the coherence is below 0.5), the model
+    before dotted grey and after dashed red; the coherence on a twin axis."""
+    names = list(frf)
+    rows, cols = grid(len(names), ncols)
+    fig = figure(WIDTH, 0.5 + 2.8 * rows)
+    axes = fig.subplots(rows, cols, squeeze=False)
+    for k, name in enumerate(names):
+        ax = axes[k // cols][k % cols]
+        d = frf[name]
+        f = np.asarray(d["f_hz"], dtype=float)
+        meas = np.asarray(d["measured_abs"], dtype=float)
+        coh = np.asarray(d.get("coherence", np.ones_like(f)), dtype=float)
+        ax.plot(f, meas, color=C_MEAS, lw=0.6, alpha=0.35)
+        ax.plot(f, np.where(coh >= 0.5, meas, np.nan), color=C_MEAS, lw=1.2, label="measured (H1)")
+        ax.plot(f, d["before_abs"], color=C_BEFORE, lw=1.0, ls=":", label="model before")
+        ax.plot(f, d["after_abs"], color=C_AFTER, lw=1.5, ls=(0, (5, 3)), label="model after")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.set_title(name)
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel(f"|H| ({fmt_unit(unit)})" if unit else "|H|")
+        tw = ax.twinx()
+        tw.plot(f, coh, color=C_TARGET, lw=0.7, alpha=0.5)
+        tw.set_ylim(0, 1.05)
+        tw.set_ylabel("coherence γ²", color=C_TARGET)
+        if k == 0:
+            ax.legend(frameon=False, loc="lower left", fontsize="small")
+    for k in range(len(names), rows * cols):
+        axes[k // cols][k % cols].set_visible(False)
+    return png(fig)
+
+
+@styled
+def mac_matrix(measured_hz: Sequence[float], model_hz: Sequence[float], mac: np.ndarray) -> bytes:
+    """MAC of each measured mode (rows) against each model mode (columns), values written in
+    the cells; 1 = the same shape at the sensors."""
+    m = np.asarray(mac, dtype=float)
+    fig = figure(min(WIDTH, 2.0 + 0.9 * m.shape[1]), 1.2 + 0.55 * m.shape[0])
+    ax = fig.add_subplot()
+    im = ax.imshow(m, vmin=0.0, vmax=1.0, cmap="Blues", aspect="auto")
+    for i in range(m.shape[0]):
+        for j in range(m.shape[1]):
+            ax.text(j, i, f"{m[i, j]:.2f}", ha="center", va="center", fontsize=8,
+                    color="white" if m[i, j] > 0.6 else "black")  # fmt: skip
+    ticks = [f"{k + 1}\n{fmt_num(f, 3)} Hz" for k, f in enumerate(model_hz)]
+    ax.set_xticks(range(m.shape[1]), ticks, fontsize=8)
+    ax.set_yticks(range(m.shape[0]), [f"{fmt_num(f, 3)} Hz" for f in measured_hz], fontsize=8)
+    ax.set_xlabel("model mode (calibrated)")
+    ax.set_ylabel("measured mode")
+    fig.colorbar(im, ax=ax, label="MAC")
     return png(fig)

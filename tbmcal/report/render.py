@@ -25,7 +25,7 @@ from .freshness import IMAGE_DIR
 from .result_tables import add_errors, add_identifiability, add_parameters, add_posterior
 from .run_summary import add_identifiability_notice, add_status_notices, add_summary, add_verdict
 from .rundir import BATCH_FILES, RUN_FILES, RunData, load_run
-from .signal_sections import add_search, add_signals
+from .signal_sections import add_modal_figures, add_search, add_signals
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,7 @@ def build(
     add_parameters(b, run)
     add_identifiability(b, run)
     add_posterior(b, run)
+    add_modal_figures(b, run)
     add_signals(b, run, published)
     add_search(b, run)
     return b

@@ -133,7 +133,7 @@ def add_summary(b: Builder, run: RunData) -> None:
                 if a is not None and e is not None
                 else "whole record"
             )
-            rows.append(("data", _relative(m.get("file"), run.path)))
+            rows.append(("data", _relative(m.get("file"), fit.get("config"))))
             rows.append(
                 (
                     "data details",
@@ -178,7 +178,11 @@ def add_summary(b: Builder, run: RunData) -> None:
                      "config's own values; after: calibrated)"))  # fmt: skip
     if fit.get("config") or fit.get("config_sha256"):
         rows.append(
-            ("config", f"{_relative(fit.get('config'), run.path)} (sha256 {short_sha(fit.get('config_sha256'))})")
+            (
+                "config",
+                f"{Path(str(fit.get('config') or '–')).name} "
+                f"(sha256 {short_sha(fit.get('config_sha256'))})",
+            )
         )
     rows.append(
         ("started / finished", f"{utc(fit.get('started_utc'))} / {utc(fit.get('finished_utc'))}")
@@ -228,15 +232,18 @@ def add_verdict(b: Builder, run: RunData) -> None:
         ))  # fmt: skip
 
 
-def _relative(file: Any, run_dir: Path) -> str:
-    """A data file's path from the run directory (how the report's folder finds it), or as
-    recorded when it is on another drive or not a path."""
+def _relative(file: Any, config: Any) -> str:
+    """A data file's path as seen from the config's folder (how the config names it), or as
+    recorded when there is no config or it is on another drive."""
     if not file:
         return "–"
+    if not config:
+        return str(file)
     try:
-        return os.path.relpath(Path(str(file)), run_dir)
+        rel = os.path.relpath(Path(str(file)), Path(str(config)).resolve().parent)
     except ValueError:
         return str(file)
+    return f"{rel} (from the config's folder)"
 
 
 def _mac_text(v: Any) -> str:

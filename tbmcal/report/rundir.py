@@ -28,7 +28,9 @@ from tbmcal.rundir_schema import (
     DRIFT_CSV,
     ERRORS_CSV,
     FIT_JSON,
+    FRF_CSV,
     HISTORY_CSV,
+    MAC_CSV,
     RUN_FILES,
     SIGNALS_CSV,
     SUMMARY_CSV,
@@ -48,6 +50,8 @@ class RunData:
     errors: pd.DataFrame | None = None
     history: pd.DataFrame | None = None
     signals: pd.DataFrame | None = None
+    frf: pd.DataFrame | None = None  # frf.csv: measured vs model FRF (optional)
+    mac: pd.DataFrame | None = None  # mac.csv: measured vs model modes' MAC (optional)
     calibrated: dict[str, Any] | None = None
     summary: pd.DataFrame | None = None  # batch: summary.csv
     drift: pd.DataFrame | None = None  # batch: drift.csv
@@ -185,6 +189,9 @@ def load_run(run_dir: str | Path) -> RunData:
     data.errors = _read_csv(path / ERRORS_CSV, data)
     data.history = _read_csv(path / HISTORY_CSV, data)
     data.signals = _read_csv(path / SIGNALS_CSV, data)
+    for name in (FRF_CSV, MAC_CSV):  # optional: only where the logs give them
+        if (path / name).exists():
+            setattr(data, name.split(".")[0], _read_csv(path / name, data))
     data.calibrated = _read_yaml(path / CALIBRATED_YAML, data)
     if data.errors is None and data.fit.get("errors"):
         data.errors = pd.DataFrame(data.fit["errors"])

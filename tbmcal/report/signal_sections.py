@@ -10,6 +10,7 @@ import pandas as pd
 
 from . import format as fm
 from .builder import Builder, history_ok, plots_module, stage_groups
+from .result_tables import parameter_unit
 from .rundir import RunData, finite
 
 MAX_SIGNAL_PANELS = 12
@@ -153,3 +154,41 @@ def add_search(b: Builder, run: RunData) -> None:
             idx, values, scales=scales, bounds=bounds, best=best, units=units
         ),
     )
+
+
+def add_modal_figures(b: Builder, run: RunData) -> None:
+    """The FRF overlay (frf.csv) and the MAC matrix (mac.csv), where the fit wrote them."""
+    frf, mac = run.frf, run.mac
+    has_frf = frf is not None and {"f_hz", "measured_abs", "after_abs"} <= set(frf.columns)
+    has_mac = mac is not None and {"measured_hz", "model_hz", "mac"} <= set(mac.columns)
+    if not (has_frf or has_mac):
+        return
+    b.section("Modal comparison", "modal")
+    if has_frf:
+        assert frf is not None
+        pairs = {}
+        for (s, u), d in frf.groupby(["sensor", "input"], sort=False):
+            pairs[f"{s} / {u}"] = {c: d[c].to_numpy(float) for c in d.columns
+                                   if c not in ("sensor", "input")}  # fmt: skip
+        b.figure(
+            "frf",
+            "Frequency response (transmissibility for a base excitation) of each sensor per "
+            "measured input: measured H1 estimate (black, faded where the coherence γ² < 0.5), "
+            "the model before (dotted) and after the fit (dashed red); blue: coherence.",
+            lambda: plots_module().frf_overlay(pairs),
+        )
+    if has_mac:
+        assert mac is not None
+        meas = mac.drop_duplicates("measured_mode").sort_values("measured_mode")
+        model = mac.drop_duplicates("model_mode").sort_values("model_mode")
+        m = mac.pivot(index="measured_mode", columns="model_mode", values="mac")
+        b.figure(
+            "mac",
+            "MAC of the modes identified in the logs (rows) against the calibrated model's "
+            "modes at the same sensors (columns): a paired mode is a cell near 1 on its row.",
+            lambda: plots_module().mac_matrix(
+                meas["measured_hz"].to_numpy(float),
+                model["model_hz"].to_numpy(float),
+                m.to_numpy(float),
+            ),  # fmt: skip
+        )
