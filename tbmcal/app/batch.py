@@ -749,7 +749,7 @@ class _Context:
         if final:
             files["plot"] = self.out / "drift.png"
             if drift_changed or not files["plot"].exists():
-                plot_drift(drift, files["plot"])
+                plot_drift(drift, files["plot"], _units(logs))
         return BatchResult(self.out, logs, summary, drift, reference=ref, files=files,
                            reference_reason=why)  # fmt: skip
 
@@ -817,3 +817,13 @@ def _csv(df: pd.DataFrame) -> str:
     buf = io.StringIO()
     df.to_csv(buf, index=False, float_format="%.9g")
     return buf.getvalue()
+
+
+def _units(logs: list[LogOutcome]) -> dict[str, str]:
+    """Each calibrated parameter's unit, from the first log whose fit.json records them."""
+    for lg in logs:
+        params = (lg.summary or {}).get("parameters") or {}
+        units = {n: str(p["unit"]) for n, p in params.items() if p.get("unit")}
+        if units:
+            return units
+    return {}

@@ -247,9 +247,12 @@ def _not_assessable(p: Mapping[str, Any], ref_ok: bool, is_ref: bool, ref: str |
     return ""
 
 
-def plot_drift(drift: pd.DataFrame, path: str | Path) -> None:
-    """Write drift.png to ``path``: :func:`tbmcal.report.plot_batch.drift_intervals`."""
+def plot_drift(
+    drift: pd.DataFrame, path: str | Path, units: Mapping[str, str] | None = None
+) -> None:
+    """Write drift.png to ``path``: :func:`tbmcal.report.plot_batch.drift_intervals` (units:
+    each parameter's, for its axis)."""
     from .._io import atomic_write_bytes
     from ..report.plot_batch import drift_intervals  # imported late: it loads matplotlib
 
-    atomic_write_bytes(path, drift_intervals(drift))
+    atomic_write_bytes(path, drift_intervals(drift, units=units))

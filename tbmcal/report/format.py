@@ -221,6 +221,9 @@ background:#0969da}
 border:2px solid #57606a;background:#fff}
 .tag{display:inline-block;padding:0 7px;border-radius:9px;font-size:12px;margin-right:3px;
 background:#fff8c5;border:1px solid #d4a72c}
+.tag.ref{background:#ddf4ff;border-color:#54aeff}
+table.batch{font-size:13px}table.batch td{white-space:nowrap}
+table.batch small,table.batch .change{color:#57606a;font-size:12px}
 figure{margin:12px 0 22px}
 figure img{max-width:100%;height:auto;border:1px solid #eaeef2}
 figcaption{color:#57606a;font-size:13px}

@@ -3,18 +3,24 @@ drift.csv and the batch report's figure."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 import pandas as pd
+from matplotlib.ticker import FuncFormatter
 
+from .format import fmt_num, fmt_unit
 from .plot_style import figure, png
 from .rundir import finite
 
 
-def drift_intervals(drift: pd.DataFrame) -> bytes:
+def drift_intervals(drift: pd.DataFrame, units: Mapping[str, str] | None = None) -> bytes:
     """Value vs log time per parameter, each with its 95 % interval as an error bar, the
-    reference (and its interval) and the flags. drift: drift.csv's columns; a column it lacks
-    (a drift.csv of an older version) is left out of the figure, the logs are numbered when
-    their times are not all known."""
+    reference (and its interval) and the flags, each labelled with its change and z. drift:
+    drift.csv's columns; a column it lacks (a drift.csv of an older version) is left out of
+    the figure, the logs are numbered when their times are not all known. units: each
+    parameter's unit (its axis label). The legend sits above the panels, the axes keep a
+    margin: no point is clipped at an edge."""
     drift = drift.copy()
     for col in ("lower", "upper", "reference", "reference_lower", "reference_upper"):
         drift[col] = pd.to_numeric(drift.get(col, np.nan), errors="coerce")
@@ -59,14 +65,33 @@ def drift_intervals(drift: pd.DataFrame) -> bytes:
                            label="reference's 95 % interval")  # fmt: skip
         fl = d["flagged"].to_numpy(dtype=bool)
         if fl.any():
-            ax.plot(t[fl], v[fl], "x", color="C3", ms=10, mew=2, label="flagged")
+            ax.plot(t[fl], v[fl], "x", color="C3", ms=10, mew=2, label="flagged", clip_on=False)
+            change = pd.to_numeric(d.get("change_pct", np.nan), errors="coerce").to_numpy(float)
+            z = pd.to_numeric(d.get("z", np.nan), errors="coerce").to_numpy(float)
+            for n, k in enumerate(np.flatnonzero(fl)):  # staggered: neighbours do not overlap
+                text = f"{change[k]:+.1f} %" if np.isfinite(change[k]) else "flagged"
+                text += f"\nz {z[k]:+.1f}" if np.isfinite(z[k]) else ""
+                up = n % 2 == 0
+                ax.annotate(text.replace("-", "−"), (t[k], v[k]), xytext=(0, 12 if up else -14),
+                            textcoords="offset points", fontsize=8, color="C3", ha="center",
+                            va="bottom" if up else "top")  # fmt: skip
         vals = v[np.isfinite(v)]
         if len(vals) and np.all(vals > 0) and vals.max() / vals.min() > 10:
             ax.set_yscale("log")
-        ax.set_ylabel(name)
+        unit = fmt_unit((units or {}).get(name) or "")
+        ax.set_ylabel(f"{name} ({unit})" if unit and unit != "-" else name)
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda y, _: fmt_num(y, 4)))
+        ax.margins(x=0.08, y=0.35 if fl.any() else 0.2)
         ax.grid(alpha=0.3)
-    if params:  # (no calibrated log: nothing to label)
-        axes[0].legend(loc="best", fontsize="small")
+    if params:  # (no calibrated log: nothing to label) above the panels, off the data
+        handles, labels = axes[0].get_legend_handles_labels()
+        for ax in axes[1:]:
+            for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+                if lab not in labels:
+                    handles.append(h)
+                    labels.append(lab)
+        axes[0].legend(handles, labels, loc="lower left", bbox_to_anchor=(0.0, 1.02),
+                       ncols=min(len(labels), 4), fontsize="small", frameon=False)  # fmt: skip
     if use_time:
         axes[-1].set_xlabel("log time (UTC)")
         fig.autofmt_xdate()

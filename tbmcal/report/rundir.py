@@ -85,10 +85,18 @@ class RunData:
 
     @property
     def name(self) -> str:
+        """The config's name (a batch: that of its runs' config), else the folder's."""
         if self.calibrated and isinstance(self.calibrated.get("name"), str):
             return self.calibrated["name"]
         cfg = self.fit.get("config")
-        return Path(cfg).stem if cfg else self.path.name
+        if cfg:
+            return Path(cfg).stem
+        if self.is_batch:
+            for rd in self.runs:
+                cal = _read_yaml(rd / CALIBRATED_YAML, RunData(rd))
+                if cal and isinstance(cal.get("name"), str):
+                    return cal["name"]
+        return self.path.name
 
     @property
     def units(self) -> str:
