@@ -65,7 +65,9 @@ def parser() -> argparse.ArgumentParser:
     )
     _common(p)
 
-    p = sub.add_parser("modal", help="natural frequencies and mode shapes, write modes.csv")
+    p = sub.add_parser(
+        "modal", help="natural frequencies, damping and dominant DOF per mode, write modes.csv"
+    )
     p.add_argument("config")
     p.add_argument("--params", metavar="YAML", help="calibrated.yaml or {name: value} YAML")
     _common(p)
@@ -358,12 +360,13 @@ def cmd_simulate(args) -> int:
 
     out = simulate(args.config, params=_params(args), out=args.out, condition_number=args.condition)
     lines = [f"{'sensor':<24} {'rms':>12}  units"]
-    lines += [f"{n:<24} {v:>12.6g}  m/s2" for n, v in out.rms.items()]
+    lines += [f"{n:<24} {v:>12.6g}  {out.units.get(n, '')}" for n, v in out.rms.items()]
     lines.append("wrote " + ", ".join(str(f) for f in out.files))
     payload = {
         "status": out.result.status,
         "path": out.result.path,
         "rms": out.rms,
+        "units": out.units,
         "steps": int(out.result.time.size),
         "files": [str(f) for f in out.files],
     }
@@ -447,16 +450,24 @@ def cmd_fit(args) -> int:
         f"{s['objective_after']:.6g} in {evaluations_text(s)}, {s['wall_time_s']:.1f} s"
     ]
     lines.append(res.errors.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    lines.append("parameters:")
+    lines.append("parameters (value, 95 % interval, unit):")
+    from .report.format import fmt_num, interval_text
+
     for name, p in s["parameters"].items():
         flag = ""
         if p.get("at_bound"):
             flag += "  [at a bound]"
         if p.get("determined") is False:
             flag += "  [not determined by the data]"
+        iv = p.get("interval_95") or [None, None]
+        if None in iv or len(iv) != 2:
+            value, interval = fmt_num(p["value"], 6), "[–]"
+        else:
+            value, interval = interval_text(p["value"], iv[0], iv[1])
+        unit = p.get("unit") or "-"
         lines.append(
-            f"  {name:<20} {p['value']:.6g}  (bounds {p['bounds'][0]:.3g} .. "
-            f"{p['bounds'][1]:.3g}){flag}"
+            f"  {name:<20} {value:>10} {interval:<24} {unit:<6} (bounds "
+            f"{p['bounds'][0]:.3g} .. {p['bounds'][1]:.3g}){flag}"
         )
     verdict = s.get("verdict") or {}
     if verdict:
@@ -465,9 +476,13 @@ def cmd_fit(args) -> int:
             if verdict["reasons"] else ""))  # fmt: skip
     ident = s.get("identifiability") or {}
     if ident.get("warning"):
-        lines.append(f"warning: {ident['warning']}")
-    cal = "" if s["status"] == "failed" else "calibrated.yaml, "  # (a failed fit has none)
-    lines.append(f"wrote {res.run_dir}/{cal}errors.csv, errors.md, history.csv, fit.json")
+        print(f"tbmcal: warning: {ident['warning']}", file=sys.stderr)
+    failed = s["status"] == "failed"
+    cal = "" if failed else "calibrated.yaml, "  # (a failed fit has none)
+    extra = "".join(f", {f}" for f in ("frf.csv", "mac.csv")
+                    if res.run_dir is not None and (res.run_dir / f).exists())  # fmt: skip
+    lines.append(f"wrote {res.run_dir}/{cal}errors.csv, errors.md, history.csv, signals.csv"
+                 f"{extra}, fit.json")  # fmt: skip
     _emit(args, s, "\n".join(lines))
     return EXIT_OK if s["status"] == "ok" else EXIT_FAILED
 
@@ -491,9 +506,13 @@ def cmd_check(args) -> int:
         "modes [Hz]  " + ", ".join(f"{f:.4g}" for f in s.first_frequencies_hz),
     ]
     if s.quality is not None:
-        lines += ["", "data quality:", s.quality.to_string()]
-    lines += [f"warning: {w}" for w in s.warnings]
+        hidden = int(s.quality.attrs.get("not_shown", 0))
+        more = f" ({hidden} other channel(s) of the file are not used)" if hidden else ""
+        lines += ["", f"data quality of the channels the config uses{more}:",
+                  s.quality.to_string()]  # fmt: skip
     lines.append("ok: the config and its data are valid")
+    for w in s.warnings:  # one prefix for every command's warnings
+        print(f"tbmcal: warning: {w}", file=sys.stderr)
     _emit(args, s.as_dict(), "\n".join(lines))
     return EXIT_OK
 

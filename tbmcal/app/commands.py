@@ -131,6 +131,8 @@ class SimulateOutput:
 
     result: SimulationResult
     rms: dict[str, float]
+    #: each sensor's unit, as rms.csv gives it (m/s2, m, rad, ...)
+    units: dict[str, str] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
 
 
@@ -169,7 +171,7 @@ def simulate(
     loads_frame(sc, scale).to_csv(buf, index=False, float_format="%.9g")
     atomic_write_text(run_dir / "loads.csv", buf.getvalue())
     files = [run_dir / name for name in ("simulated.csv", "rms.csv", "loads.csv")]
-    return SimulateOutput(res, rms, files)
+    return SimulateOutput(res, rms, units={s.name: s.unit for s in sc.sensors}, files=files)
 
 
 def loads_frame(sc: Scenario, load_scale: float | Mapping[str, float] = 1.0) -> pd.DataFrame:
@@ -267,6 +269,22 @@ class CheckSummary:
         return d
 
 
+def _used_channels(table: pd.DataFrame, sc: Scenario) -> pd.DataFrame:
+    """The quality rows of the channels the config uses (its sensors' and its measured
+    loads'); ``attrs["not_shown"]``: how many other channels the file has."""
+    used = {c for c in sc.channels.values() if c}
+    used |= {str(getattr(e, "channel", "")) for e in sc.excitation} - {""}
+    used |= {
+        str(e.get("channel")) for e in sc.excitation if isinstance(e, dict) and e.get("channel")
+    }
+    keep = [c for c in table.index if str(c) in used]
+    if not keep:  # nothing named (a config without channels): the whole file
+        return table
+    out = table.loc[keep]
+    out.attrs["not_shown"] = len(table) - len(keep)
+    return out
+
+
 def check(config: str | Path | Config) -> CheckSummary:
     """Validate the config and its data without running a fit. With several measurements
     (conditions) every one is validated; the summary describes the first, the data-quality
@@ -299,7 +317,7 @@ def check(config: str | Path | Config) -> CheckSummary:
             if s.measurement is not None:
                 from ..data import quality_table
 
-                tables[i] = quality_table(s.measurement.record)
+                tables[i] = _used_channels(quality_table(s.measurement.record), s)
         quality = None
         if len(tables) == 1 and len(conds) == 1:
             quality = next(iter(tables.values()))

@@ -71,10 +71,9 @@ def drift_intervals(drift: pd.DataFrame, units: Mapping[str, str] | None = None)
             for n, k in enumerate(np.flatnonzero(fl)):  # staggered: neighbours do not overlap
                 text = f"{change[k]:+.1f} %" if np.isfinite(change[k]) else "flagged"
                 text += f"\nz {z[k]:+.1f}" if np.isfinite(z[k]) else ""
-                up = n % 2 == 0
-                ax.annotate(text.replace("-", "−"), (t[k], v[k]), xytext=(0, 12 if up else -14),
+                ax.annotate(text.replace("-", "−"), (t[k], v[k]), xytext=(0, 10 + 24 * (n % 2)),
                             textcoords="offset points", fontsize=8, color="C3", ha="center",
-                            va="bottom" if up else "top")  # fmt: skip
+                            va="bottom", annotation_clip=False)  # fmt: skip
         vals = v[np.isfinite(v)]
         if len(vals) and np.all(vals > 0) and vals.max() / vals.min() > 10:
             ax.set_yscale("log")

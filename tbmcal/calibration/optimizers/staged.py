@@ -202,6 +202,9 @@ class Staged(Optimizer):
             status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
         except StopRequested:
             status, message = STATUS_CALLBACK, "stopped by the callback"
+        if status == STATUS_MAX_EVALS and tr.nfev < budget:  # a probe's share, not max_evals
+            message = (f"the last refinement stopped at its share of the budget ({tr.nfev} of "
+                       f"max_evals={budget} used)")  # fmt: skip
         total = tr.nfev + sum(smooth_nfev.values())
         return tr.result(status, message, self.name, phases=phases, smooth_nfev=smooth_nfev,
                          nfev_total=total)  # fmt: skip
