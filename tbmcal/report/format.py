@@ -336,7 +336,8 @@ def _block_html(b: Block) -> str:
             return ""
         cap = f"<figcaption>{_esc(b.caption)}</figcaption>" if b.caption else ""
         return (
-            f'<figure><img src="{png_data_uri(b.png)}" alt="{_esc(b.caption or b.name)}">'
+            f'<figure><img src="{png_data_uri(b.png)}" data-figure="{_esc(b.name)}" '
+            f'alt="{_esc(b.caption or b.name)}">'
             f"{cap}</figure>"
         )
     raise TypeError(f"not a report block: {type(b).__name__}")
