@@ -113,8 +113,11 @@ def _lead_table(b: Builder, d: pd.DataFrame, s: pd.DataFrame | None, units: dict
     """One row per log: time, verdict, and per parameter its value with the 95 % interval and
     its change against the reference with z; the reference marked, flagged rows highlighted."""
     params = list(dict.fromkeys(d["parameter"]))
+    if s is not None and not {"file", "status"} <= set(s.columns):
+        s = None  # (a summary.csv of another layout: the drift rows alone)
     flagged = _truthy(d["flagged"]) if "flagged" in d else pd.Series(False, index=d.index)
-    logs = list(dict.fromkeys(d.sort_values("log_time", kind="stable")["log"]))
+    by_time = d.sort_values("log_time", kind="stable") if "log_time" in d else d
+    logs = list(dict.fromkeys(by_time["log"]))
     if s is not None and {"file", "log_time"} <= set(s.columns):  # the failed ones too
         order = s.sort_values("log_time", kind="stable")["file"].astype(str).tolist()
         logs = order + [lg for lg in logs if lg not in order]
@@ -133,7 +136,7 @@ def _lead_table(b: Builder, d: pd.DataFrame, s: pd.DataFrame | None, units: dict
         name = fm.RawHTML(
             f'{html.escape(lg)} <span class="tag ref">reference</span>', f"{lg} (reference)"
         ) if is_ref else lg  # fmt: skip
-        t = str(times.get(lg) or (rd["log_time"].iloc[0] if len(rd) else "–"))
+        t = str(times.get(lg) or (rd["log_time"].iloc[0] if len(rd) and "log_time" in rd else "–"))
         v = verdict.get(lg) or (str(rd["verdict"].iloc[0]) if len(rd) and "verdict" in rd else "")
         st = status.get(lg, "ok")
         cells: list[Any] = [name, t.replace("T", " ")[:16], v or st]

@@ -66,8 +66,9 @@ def drift_intervals(drift: pd.DataFrame, units: Mapping[str, str] | None = None)
         fl = d["flagged"].to_numpy(dtype=bool)
         if fl.any():
             ax.plot(t[fl], v[fl], "x", color="C3", ms=10, mew=2, label="flagged", clip_on=False)
-            change = pd.to_numeric(d.get("change_pct", np.nan), errors="coerce").to_numpy(float)
-            z = pd.to_numeric(d.get("z", np.nan), errors="coerce").to_numpy(float)
+            nan = pd.Series(np.nan, index=d.index)  # (a drift.csv without them)
+            change = pd.to_numeric(d.get("change_pct", nan), errors="coerce").to_numpy(float)
+            z = pd.to_numeric(d.get("z", nan), errors="coerce").to_numpy(float)
             for n, k in enumerate(np.flatnonzero(fl)):  # staggered: neighbours do not overlap
                 text = f"{change[k]:+.1f} %" if np.isfinite(change[k]) else "flagged"
                 text += f"\nz {z[k]:+.1f}" if np.isfinite(z[k]) else ""

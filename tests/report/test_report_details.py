@@ -42,8 +42,8 @@ def _line_zorders(png_fn, *args, **kwargs):
         def f(self, *a, **kw):
             lines = real(self, *a, **kw)
             for ln in lines:
-                if ln.get_label() in ("measured", "after", "before"):
-                    seen.append((ln.get_label(), ln.get_zorder()))
+                if ln.get_label() in ("measured", "after", "calibrated", "before"):
+                    seen.append((ln.get_label(), ln.get_zorder(), ln.get_linestyle()))
             return lines
 
         return f
@@ -56,16 +56,23 @@ def _line_zorders(png_fn, *args, **kwargs):
     return seen
 
 
-def test_measured_trace_is_drawn_on_top_of_the_fit():
+def test_measured_and_calibrated_traces_stay_distinct():
+    """Spectra: the measured line on top of the fit. Time series: measured solid, the
+    calibrated model dashed on top (the black shows through its gaps), before dotted."""
     t = np.arange(2000) / 200.0
     x = np.sin(2 * np.pi * 5 * t)
     chans = [("a1", x, 0.8 * x, x + 1e-4)]
-    for fn in (plots.time_series, plots.psd_overlay):
-        seen = _line_zorders(fn, t, chans, unit="m/s2")
-        z = {}
-        for label, zo in seen:
-            z.setdefault(label, zo)
-        assert z["measured"] > z["after"] > z["before"], (fn.__name__, z)
+    z, style = {}, {}
+    for label, zo, _ls in _line_zorders(plots.psd_overlay, t, chans, unit="m/s2"):
+        z.setdefault(label, zo)
+    assert z["measured"] > z["after"] > z["before"], z
+    z = {}
+    for label, zo, ls in _line_zorders(plots.time_series, t, chans, unit="m/s2"):
+        z.setdefault(label, zo)
+        style.setdefault(label, ls)
+    assert z["calibrated"] > z["measured"] > z["before"], z
+    assert style["measured"] == "-" and style["calibrated"] not in ("-", "solid"), style
+    assert style["before"] == ":", style
 
 
 def test_psd_limits_follow_the_data_not_the_model_tail():

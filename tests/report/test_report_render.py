@@ -13,7 +13,7 @@ from report_helpers import data_uri_png, decode_png, parse
 from tbmcal.exceptions import DataError
 from tbmcal.report import render_report
 from tbmcal.report.format import bound_position as fm_position
-from tbmcal.report.format import fmt_num, fmt_pct
+from tbmcal.report.format import fmt_num, fmt_pct, interval_text
 
 RUNNING = {
     "config_sha256": "3d2e28a0",
@@ -99,8 +99,11 @@ def test_parameter_table_with_bounds_and_bars(report, fit_json):
     names = [r[0] for r in table[1:]]
     assert names == list(fit_json["parameters"])
     for row, p in zip(table[1:], fit_json["parameters"].values(), strict=True):
-        assert row[1] == fmt_num(p["value"])
-        assert row[3:5] == [fmt_num(p["bounds"][0]), fmt_num(p["bounds"][1])]
+        iv = p.get("interval_95")
+        value, interval = interval_text(p["value"], *iv) if iv else (fmt_num(p["value"]), "")
+        assert row[1] == value and (not iv or row[8].startswith(interval))
+        assert row[2] == p["unit"] == "N/m"  # the unit column (fit.json records it)
+        assert row[4:6] == [fmt_num(p["bounds"][0]), fmt_num(p["bounds"][1])]
     assert html_text.count('class="bar') == len(names)
     # each determined parameter's 95 % interval is drawn on its bar
     bands = re.findall(r'class="ci" style="left:([\d.]+)%;width:([\d.]+)%"', html_text)
@@ -133,7 +136,7 @@ def test_out_directory(fit_run, tmp_path):
 
 def test_in_progress_run(run_copy):
     (run_copy / "fit.json").write_text(json.dumps(RUNNING))
-    for f in ("errors.csv", "signals.csv", "calibrated.yaml"):
+    for f in ("errors.csv", "signals.csv", "calibrated.yaml", "frf.csv", "mac.csv"):
         (run_copy / f).unlink()
     from tbmcal._lock import RunLock
 
@@ -282,6 +285,10 @@ def test_batch_directory_plots_drift(fit_run, tmp_path, fit_json):
     assert out.status == "batch"
     assert [p.stem for p in out.images] == ["drift"]
     page = _page(out)
-    assert [r[0] for r in page.table("run", "status")[1:]] == ["log_01", "log_02", "log_03"]
+    assert [r[0] for r in page.table("run", "verdict (or status)")[1:]] == [
+        "log_01",
+        "log_02",
+        "log_03",
+    ]
     assert "flagged" in " ".join(page.text)
     decode_png(data_uri_png(page.images[0]["src"]))
