@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.colors import LinearSegmentedColormap
+from matplotlib.ticker import FuncFormatter, NullFormatter
 
 from tbmcal.calibration.metrics import moving_rms
 
@@ -101,11 +102,15 @@ def time_series(
         ae = fig.add_subplot(gs[i, 1])
         for ax, kind in ((az, "zoom"), (ae, "env")):
             for sig, name, style in (
-                # the fit wide and underneath, the measured trace thin and on top: a close fit
-                # still shows both lines, and the data are never hidden by the model
-                (meas, "measured", {"color": C_MEAS, "lw": 0.9, "zorder": 4}),
-                (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": "--", "zorder": 2}),
-                (after, "after", {"color": C_AFTER, "lw": 2.4, "alpha": 0.6, "zorder": 3}),
+                # measured solid black, the calibrated model dashed red on top: where they
+                # agree the black shows through the dashes' gaps, where they part both show
+                (meas, "measured", {"color": C_MEAS, "lw": 1.1, "zorder": 3}),
+                (before, "before", {"color": C_BEFORE, "lw": 0.9, "ls": ":", "zorder": 2}),
+                (
+                    after,
+                    "calibrated",
+                    {"color": C_AFTER, "lw": 1.5, "ls": (0, (5, 3)), "zorder": 4},
+                ),  # fmt: skip
             ):
                 if sig is None:
                     continue
@@ -252,35 +257,45 @@ def convergence(
     *,
     objective_before: float | None = None,
     metric: str = "",
+    groups: Sequence[str] | None = None,
 ) -> bytes:
-    """Objective per evaluation (points), best so far (line), log y; failed ones as ticks."""
+    """Objective per evaluation (points), best so far (line), log y; failed ones as ticks. With
+    ``groups`` (each row's stage group: a stand-in's name or ``target``) one panel per group,
+    in the order they ran, on one evaluation axis: each minimises its own objective."""
     index = np.asarray(index, dtype=float)
     obj = np.asarray(objective, dtype=float)
     ok = np.asarray(ok, dtype=bool) & np.isfinite(obj) & (obj > 0)
-    fig = figure(WIDTH, 3.6)
-    ax = fig.add_subplot()
-    if ok.any():
-        ax.scatter(index[ok], obj[ok], s=9, color=C_BEFORE, alpha=0.7, label="evaluation", lw=0)
-        best = np.minimum.accumulate(np.where(ok, obj, np.inf))
-        good = np.isfinite(best)
-        ax.step(index[good], best[good], where="post", color=C_AFTER, lw=1.6, label="best so far")
-        ax.set_yscale("log")
-    if (~ok).any():
-        lo = ax.get_ylim()[0] if ok.any() else 0.0
-        ax.plot(
-            index[~ok],
-            np.full((~ok).sum(), lo),
-            "x",
-            color="#cf222e",
-            ms=4,
-            label="failed evaluation",
-            clip_on=False,
-        )
-    if objective_before is not None and np.isfinite(objective_before) and objective_before > 0:
-        ax.axhline(objective_before, color=C_TARGET, lw=0.9, ls="--", label="initial config")
-    ax.set_xlabel("evaluation index")
-    ax.set_ylabel(f"objective ({metric})" if metric else "objective")
-    ax.legend(frameon=False, loc="upper right")
+    g = np.asarray(groups if groups is not None else ["target"] * len(obj), dtype=object)
+    names = list(dict.fromkeys(g.tolist())) or ["target"]
+    fig = figure(WIDTH, 0.6 + 2.6 * len(names) if len(names) > 1 else 3.6)
+    axes = fig.subplots(len(names), 1, squeeze=False, sharex=True)[:, 0]
+    for ax, name in zip(axes, names, strict=True):
+        sel = g == name
+        idx, f, good_rows = index[sel], obj[sel], ok[sel]
+        if good_rows.any():
+            ax.scatter(idx[good_rows], f[good_rows], s=9, color=C_BEFORE, alpha=0.7,
+                       label="evaluation", lw=0)  # fmt: skip
+            best = np.minimum.accumulate(np.where(good_rows, f, np.inf))
+            good = np.isfinite(best)
+            ax.step(idx[good], best[good], where="post", color=C_AFTER, lw=1.6,
+                    label="best so far")  # fmt: skip
+            ax.set_yscale("log")
+        if (~good_rows).any():
+            lo = ax.get_ylim()[0] if good_rows.any() else 0.0
+            ax.plot(idx[~good_rows], np.full((~good_rows).sum(), lo), "x", color="#cf222e", ms=4,
+                    label="failed evaluation", clip_on=False)  # fmt: skip
+        before = objective_before if name == "target" else None
+        if before is not None and np.isfinite(before) and before > 0:
+            ax.axhline(before, color=C_TARGET, lw=0.9, ls="--", label="initial config")
+        what = f"objective ({metric})" if metric and name == "target" else "objective"
+        if name != "target":
+            what = f"{name} objective"
+        ax.set_ylabel(what)
+        if len(names) > 1:
+            role = "stand-in stage" if name != "target" else "the target"
+            ax.set_title(f"{name} ({role}): {int(sel.sum())} evaluations", loc="left")
+        ax.legend(frameon=False, loc="upper right")
+    axes[-1].set_xlabel("evaluation index (every stage, in the order they ran)")
     return png(fig)
 
 
@@ -293,8 +308,10 @@ def parameter_traces(
     bounds: Mapping[str, tuple[float, float]] = {},  # noqa: B006 - read only
     best: Mapping[str, float] = {},  # noqa: B006 - read only
     ncols: int = 2,
+    units: Mapping[str, str] = {},  # noqa: B006 - read only
 ) -> bytes:
-    """Each parameter's value per evaluation (log y for log-scale ones), bounds dashed."""
+    """Each parameter's value per evaluation (log y for log-scale ones), bounds dashed; units:
+    each parameter's unit (y label)."""
     names = list(values)
     rows, cols = grid(len(names), ncols)
     fig = figure(WIDTH, 0.4 + 2.3 * rows)
@@ -310,7 +327,7 @@ def parameter_traces(
         if scales.get(name) == "log" and np.nanmin(v) > 0:
             ax.set_yscale("log")
         ax.set_title(name)
-        ax.set_ylabel("value (SI)")
+        ax.set_ylabel(f"value [{fmt_unit(units.get(name) or '-')}]")
         if k // cols == rows - 1 or k + cols >= len(names):
             ax.set_xlabel("evaluation index")
             ax.tick_params(labelbottom=True)
@@ -478,4 +495,67 @@ def corner_plot(
         f"posterior samples ({x.shape[0]}): 2.5 / 50 / 97.5 % quantiles"
         + (", red: reference values" if truths is not None else "")
     )
+    return png(fig)
+
+
+# -- modal figures -------------------------------------------------------------------------------
+
+
+@styled
+def frf_overlay(
+    frf: Mapping[str, Mapping[str, np.ndarray]], *, unit: str = "", ncols: int = 2
+) -> bytes:
+    """Per output/input pair (label → f_hz, measured_abs, before_abs, after_abs, coherence):
+    |H| on log axes, measured solid black (faded where the coherence is below 0.5), the model
+    before dotted grey and after dashed red; the coherence on a twin axis."""
+    names = list(frf)
+    rows, cols = grid(len(names), ncols)
+    fig = figure(WIDTH, 0.5 + 2.8 * rows)
+    axes = fig.subplots(rows, cols, squeeze=False)
+    for k, name in enumerate(names):
+        ax = axes[k // cols][k % cols]
+        d = frf[name]
+        f = np.asarray(d["f_hz"], dtype=float)
+        meas = np.asarray(d["measured_abs"], dtype=float)
+        coh = np.asarray(d.get("coherence", np.ones_like(f)), dtype=float)
+        ax.plot(f, meas, color=C_MEAS, lw=0.6, alpha=0.35)
+        ax.plot(f, np.where(coh >= 0.5, meas, np.nan), color=C_MEAS, lw=1.2, label="measured (H1)")
+        ax.plot(f, d["before_abs"], color=C_BEFORE, lw=1.0, ls=":", label="model before")
+        ax.plot(f, d["after_abs"], color=C_AFTER, lw=1.5, ls=(0, (5, 3)), label="model after")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.set_title(name)
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel(f"|H| ({fmt_unit(unit)})" if unit else "|H|")
+        tw = ax.twinx()
+        tw.plot(f, coh, color=C_TARGET, lw=0.7, alpha=0.5)
+        tw.set_ylim(0, 1.05)
+        tw.set_ylabel("coherence γ²", color=C_TARGET)
+        if k == 0:
+            ax.legend(frameon=False, loc="lower left", fontsize="small")
+    for k in range(len(names), rows * cols):
+        axes[k // cols][k % cols].set_visible(False)
+    return png(fig)
+
+
+@styled
+def mac_matrix(measured_hz: Sequence[float], model_hz: Sequence[float], mac: np.ndarray) -> bytes:
+    """MAC of each measured mode (rows) against each model mode (columns), values written in
+    the cells; 1 = the same shape at the sensors."""
+    m = np.asarray(mac, dtype=float)
+    fig = figure(min(WIDTH, 2.0 + 0.9 * m.shape[1]), 1.2 + 0.55 * m.shape[0])
+    ax = fig.add_subplot()
+    im = ax.imshow(m, vmin=0.0, vmax=1.0, cmap="Blues", aspect="auto")
+    for i in range(m.shape[0]):
+        for j in range(m.shape[1]):
+            ax.text(j, i, f"{m[i, j]:.2f}", ha="center", va="center", fontsize=8,
+                    color="white" if m[i, j] > 0.6 else "black")  # fmt: skip
+    ticks = [f"{k + 1}\n{fmt_num(f, 3)} Hz" for k, f in enumerate(model_hz)]
+    ax.set_xticks(range(m.shape[1]), ticks, fontsize=8)
+    ax.set_yticks(range(m.shape[0]), [f"{fmt_num(f, 3)} Hz" for f in measured_hz], fontsize=8)
+    ax.set_xlabel("model mode (calibrated)")
+    ax.set_ylabel("measured mode")
+    fig.colorbar(im, ax=ax, label="MAC")
     return png(fig)

@@ -141,6 +141,7 @@ class Tracker:
         self.callback = callback
         self.nfev = int(nfev0)
         self.nit = 0
+        self._phase = ""
         self.phase = phase
         self.cache: dict[bytes, float] = {}
         self.rcache: dict[bytes, np.ndarray] = {}
@@ -151,6 +152,17 @@ class Tracker:
         # on a tracker shared by several runs is not the best of all
         self.run_x: np.ndarray | None = None
         self.run_f = np.inf
+
+    @property
+    def phase(self) -> str:
+        """The search's current phase; also the problem's ``stage`` (history.csv) if it has one."""
+        return self._phase
+
+    @phase.setter
+    def phase(self, value: str) -> None:
+        self._phase = value
+        if value and hasattr(self.problem, "stage"):
+            self.problem.stage = value
 
     @property
     def remaining(self) -> int:

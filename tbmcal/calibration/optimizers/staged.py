@@ -92,6 +92,16 @@ class _Recorded:
         if callable(getattr(problem, "residuals_batch", None)):
             self.residuals_batch = problem.residuals_batch
 
+    @property
+    def stage(self) -> str:
+        """The stand-in search's phase (its problem's, for history.csv)."""
+        return str(getattr(self.problem, "stage", ""))
+
+    @stage.setter
+    def stage(self, value: str) -> None:
+        if hasattr(self.problem, "stage"):
+            self.problem.stage = value
+
     def evaluate_batch(self, X: np.ndarray) -> np.ndarray:
         F = np.asarray(self.problem.evaluate_batch(X), dtype=float)
         self.X.extend(np.atleast_2d(X))
@@ -203,6 +213,9 @@ class Staged(Optimizer):
             status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
         except StopRequested:
             status, message = STATUS_CALLBACK, "stopped by the callback"
+        if status == STATUS_MAX_EVALS and tr.nfev < budget:  # a probe's share, not max_evals
+            message = (f"the last refinement stopped at its share of the budget ({tr.nfev} of "
+                       f"max_evals={budget} used)")  # fmt: skip
         total = tr.nfev + sum(smooth_nfev.values())
         return tr.result(status, message, self.name, phases=phases, smooth_nfev=smooth_nfev,
                          nfev_total=total)  # fmt: skip
