@@ -78,8 +78,8 @@ DOMINANT_RATIO, LINE_RATIO = 10**2.5, 1e2
 COHERENCE_MIN = 0.5
 KURTOSIS_LINE = 2.0  # a sinusoid with in-band SNR ≥ ~4.5 (1.5 alone; Gaussian 3)
 HARMONIC_TOL = 0.0025  # relative: a drive's harmonics wander by ~0.2 % from k × its line
-#: the damping rule alone marks a pole on a harmonic forced only where a mode would lie that
-#: near some harmonic by chance (2 × tolerance / f0) at most this often
+#: the damping rule alone marks a pole on a harmonic forced only where a mode would lie as
+#: near some harmonic by chance (2 × max(distance, 1/T) / f0) at most this often
 COINCIDENCE = 0.1
 LAG_PHASE_DEG, LAG_MIN_CORR = 20.0, 0.5
 
@@ -415,11 +415,11 @@ def forced_lines(
     A pole within 1/T (the record's resolution) or HARMONIC_TOL of a harmonic k·f0 is forced
     when it behaves as a line and not as a resonance: damping at most ZETA_LINE (0.2 %: a
     sinusoid's correlation does not decay), or, with a measured excitation, k = 1 or a line of
-    the excitation itself at the pole (20 dB). The damping alone counts only on a harmonic so
-    low that a mode lies that near one by chance (2 × the tolerance / f0) at most COINCIDENCE
-    (10 %) of the time: the 3-story's third mode (39.9 Hz, ζ 0.17 %) lies within 0.1 Hz of the
-    40th harmonic of its 0.998 Hz sine drive, as one mode in five would; there the excitation's
-    own line must show (20 dB; it stands 15 dB). Without one, the pole's band
+    the excitation itself at the pole (20 dB). The damping alone counts only where a mode
+    would lie as near a harmonic by chance (2 × max(|f − k·f0|, 1/T) / f0) at most COINCIDENCE
+    (10 %) of the time: on a high harmonic of a slow drive the tolerance spans a fifth of the
+    spacing, and a lightly damped mode that merely lies within it stays a mode unless the
+    excitation's own line shows there. Without one, the pole's band
     of the outputs must also look like a sinusoid: kurtosis at most KURTOSIS_LINE (a sinusoid's
     is 1.5, a randomly driven mode's 3; Brincker, Andersen & Møller, "An indicator for
     separation of structural and harmonic modes in output-only modal testing", IMAC XVIII,
@@ -448,7 +448,7 @@ def forced_lines(
         if k < 1 or abs(f - k * f0) > tol:
             out.append("")
             continue
-        chance = 2.0 * tol / f0  # of a mode lying on some harmonic this high
+        chance = 2.0 * max(abs(f - k * f0), 1.0 / T) / f0  # a mode as near a harmonic
         what = f"the {src} dominant line" if k == 1 else f"harmonic {k} of the {src} line"
         why = [f"{what} at {f0:.5g} Hz", f"damping {100 * z:.3f} %"]
         line = z <= ZETA_LINE

@@ -72,3 +72,42 @@ def test_laplace_leaves_constant_residuals_out_of_the_noise():
     r = np.array([0.01, -0.01, 0.01, -0.01, 0.69])
     u = laplace(("a", "b"), np.array([0.5, 0.5]), J, r, lambda x: np.asarray(x))
     assert u.noise_std == pytest.approx(np.sqrt(4e-4 / 2))
+
+
+def _model_form_case(part_better: bool):
+    """Best and candidate residuals (2 sensors × 400 samples) over a structured misfit 4 × the
+    noise: the candidate is 1 % worse over the record; ``part_better``: it is better over the
+    first half and worse over the second (model-form error), else worse in every block."""
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 8.0, 400)
+    noise = 0.25 * rng.standard_normal((2, 400))
+    form = np.vstack([np.sin(11 * t), np.cos(7 * t)])
+    r_b = form + noise
+    if part_better:
+        scale = np.where(t < 4.0, 0.97, 1.0)  # better in the first half ...
+        r_c = form * scale + noise
+        r_c[:, t >= 4.0] *= np.sqrt(1.0 + 2.0 * 0.02 * np.sum(r_b**2) / np.sum(r_b[:, t >= 4] ** 2))
+    else:
+        r_c = r_b * 1.01  # 2 % more SSR in every block
+    return r_b.ravel(), r_c.ravel()
+
+
+@pytest.mark.parametrize("part_better, rival", [(True, True), (False, False)])
+def test_model_form_rival_only_where_part_of_the_record_prefers_it(part_better, rival):
+    r_b, r_c = _model_form_case(part_better)
+    unc = laplace(("a",), np.array([0.3]), np.ones((r_b.size, 1)), r_b, lambda x: x)
+    f_b = float(np.sqrt(np.mean(r_b**2)))
+    cand = [(np.array([0.8]), float(np.sqrt(np.mean(r_c**2))))]
+
+    def rb(X):
+        return np.atleast_2d(r_c)
+
+    args = (unc, np.array([0.3]), r_b, f_b, cand, rb)
+    assert basins.find_rivals(*args) == []  # the likelihood ratio alone: far outside
+    floor = 0.25  # the noise's share: the rest of the misfit is the model's form
+    found = basins.find_rivals(*args, blocks=[400, 400], floor=floor)
+    assert bool(found) is rival
+    if rival:
+        assert found[0].block_t is not None and found[0].block_t < 1.9
+    # at its noise floor (a right model) the rule does not apply
+    assert basins.find_rivals(*args, blocks=[400, 400], floor=f_b) == []

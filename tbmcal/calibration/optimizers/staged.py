@@ -49,7 +49,7 @@ from ...exceptions import TbmcalWarning
 from ..objective import PENALTY
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
 from .auto import GlobalRefine, GlobalRefineOptions, _limit
-from .base import BudgetExhausted, IterationState, Optimizer, StopRequested, Tracker
+from .base import BudgetExhausted, IterationState, Optimizer, StopRequested, Tracker, point_key
 from .least_squares import LeastSquares
 
 __all__ = ["Staged"]
@@ -107,6 +107,15 @@ class _Recorded:
         self.X.extend(np.atleast_2d(X))
         self.F.extend(F.tolist())
         return F
+
+    def evaluate_new(self, X: np.ndarray) -> np.ndarray:
+        """Objective values of X, evaluating only the points not evaluated before."""
+        seen = {point_key(x): f for x, f in zip(self.X, self.F, strict=True)}
+        keys = [point_key(x) for x in X]
+        new = list({k: i for i, k in enumerate(keys) if k not in seen}.values())
+        if new:
+            seen.update(zip([keys[i] for i in new], self.evaluate_batch(X[new]), strict=True))
+        return np.array([seen[k] for k in keys])
 
 
 class Staged(Optimizer):
@@ -263,7 +272,7 @@ def _flat(rec: _Recorded, x: np.ndarray) -> np.ndarray:
     for j in range(n):
         X[2 * j, j] = min(x[j] + FLAT_PROBE, 1.0)
         X[2 * j + 1, j] = max(x[j] - FLAT_PROBE, 0.0)
-    F = rec.evaluate_batch(np.vstack([x[None], X]))
+    F = rec.evaluate_new(np.vstack([x[None], X]))
     tol = 1e-9 * max(abs(float(F[0])), 1e-12)
     if not np.all(np.isfinite(F)):
         return np.zeros(n, dtype=bool)
