@@ -165,11 +165,13 @@ def _band(cfg) -> tuple[float, float]:
     return float(flt["highpass_hz"]), float(flt["lowpass_hz"])
 
 
-SECOND_BASIN_GAP = (
-    "known gap (issue 19, left open): on the 3-story's 2025-03-06 records some seeds end with "
-    "k1 about 4300-4700 N/m, others at 2130-2220, each with a narrow interval and determined: "
-    "each search finds one basin, and no end point of the other is within reach of the rival "
-    "check"
+SINE_BASINS_GAP = (
+    "known gap (issue 19, left open): the 3-story's 1 Hz sine record excites its modes weakly "
+    "and its waveform objective has two stiffness distributions with the same first two modes "
+    "(measured on seeds 1-5: k1 2215 N/m, k2 3280, k3 5365, objective 0.727-0.748, and k1 "
+    "1990, k2 5382, k3 3643, objective 0.706-0.714); a change of the candidates moves seeds "
+    "from one to the other, and the 10 % model-form rule of calibration.basins does not join "
+    "them (the worse is more than 10 % of the model-form misfit worse)"
 )
 SINE_THREE_GAP = (
     "known gap (issue 19, left open): the 3-story's sine drive (0.998 Hz) has its 40th harmonic "
@@ -183,9 +185,7 @@ def _gaps(records, gaps):
             for r in records]  # fmt: skip
 
 
-@pytest.mark.parametrize(
-    "record", _gaps(THREE, {"Northridge": SECOND_BASIN_GAP, "Sine_1.0": SECOND_BASIN_GAP})
-)
+@pytest.mark.parametrize("record", _gaps(THREE, {"Sine_1.0": SINE_BASINS_GAP}))
 def test_three_story_seeds_agree_within_intervals(record):
     _need_logs()
     _, fits, _ = _fits("three", record)
