@@ -166,13 +166,15 @@ def _band(cfg) -> tuple[float, float]:
 
 
 SINE_BASINS_GAP = (
-    "known gap (issue 19, left open): the 3-story's 1 Hz sine record excites its modes weakly "
-    "and its waveform objective has two stiffness distributions with the same first two modes "
-    "(measured on seeds 1-5: k1 2215 N/m, k2 3280, k3 5365, objective 0.727-0.748, and k1 "
-    "1990, k2 5382, k3 3643, objective 0.706-0.714); a change of the candidates moves seeds "
-    "from one to the other, and the 10 % model-form rule of calibration.basins does not join "
-    "them (the worse is more than 10 % of the model-form misfit worse)"
+    "known gap (issue 19, left open): the 3-story's 1 Hz sine record has two stiffness "
+    "distributions with the same modes 8.0, 25.2, 39.9 Hz (measured, 30 s segment): k1 1992, "
+    "k2 5370, k3 3653 N/m at objective 0.706-0.714, and k1 2215, k2 3285, k3 5365 at "
+    "0.748-0.753. Seed 1 ends in the first and reports the second as a rival (k1-k3 not "
+    "determined, intervals covering both); seeds 2-5 end in the second, determined: none of "
+    "their candidates lies in the first basin's reach"
 )
+
+
 SINE_THREE_GAP = (
     "known gap (issue 19, left open): the 3-story's sine drive (0.998 Hz) has its 40th harmonic "
     "on the third mode (39.9 Hz): identify flags that line forced, so the model's third mode "

@@ -59,8 +59,9 @@ SKIP_FACTOR = 2.0
 #: least-squares steps each candidate gets before the best ones continue
 PROBE_ITERATIONS = 6
 #: probes within this factor of the best probe all continue (a basin whose bottom is close to
-#: another's, like the shake table's 43 Hz third mode at 0.503 against 38.9 Hz at 0.499)
-CONTINUE = 1.05
+#: another's, like the shake table's 43 Hz third mode at 0.503 against 38.9 Hz at 0.499; the
+#: 3-story's sine record: a probe at 0.803, 5.6 % above the best probe, ends at 0.706, below it)
+CONTINUE = 1.1
 #: each stand-in may spend at most this many times max_evals (and at most smooth_evals)
 STAND_IN_FACTOR = 10
 #: the unit-cube step of the probe that finds the parameters a stand-in does not depend on
