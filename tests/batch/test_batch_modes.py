@@ -73,10 +73,17 @@ def test_kill_mid_batch_then_resume_loses_nothing(tmp_path):
 
 
 def _rows(path: Path) -> int:
+    """history.csv's rows of the target's own evaluations (the stand-ins' stages, named
+    ``frf:...`` and ``modal:...``, come first and cost no simulation)."""
     try:
-        return path.read_text().count("\n") - 1
+        lines = path.read_text().splitlines()
     except OSError:
         return 0
+    if not lines:
+        return 0
+    col = lines[0].split(",").index("stage") if "stage" in lines[0].split(",") else None
+    rows = [ln.split(",") for ln in lines[1:]]
+    return sum(1 for r in rows if col is None or (len(r) > col and ":" not in r[col]))
 
 
 def _state(run_dir: Path) -> dict:
