@@ -62,8 +62,11 @@ def _fitting(run_dir):
 
 
 def _points(history):
+    """(objective, point) of each row: the target's, or a stand-in's (its stages ``frf:...``,
+    ``modal:...``): the stand-ins screen the same points, each once."""
     cols = [c for c in history.columns if c.startswith("unit.")]
-    return [tuple(r) for r in history[cols].to_numpy()]
+    group = [s.split(":")[0] if ":" in s else "target" for s in history["stage"].astype(str)]
+    return [(g, *r) for g, r in zip(group, history[cols].to_numpy(), strict=True)]
 
 
 @pytest.mark.slow
