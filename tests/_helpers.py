@@ -65,3 +65,31 @@ def run_cli_subprocess(
         text=True,
         timeout=timeout,
     )
+
+
+def _stage_groups(stages) -> list[str]:
+    """Each history.csv row's stage group: 'target', or the stand-in ('frf', 'modal') of a
+    stage named 'frf:screen', 'modal:hooke-jeeves[1]' ..."""
+    return [s.split(":")[0] if ":" in s else "target" for s in map(str, stages)]
+
+
+def target_rows(path: Path) -> int:
+    """history.csv's rows of the target's own evaluations (the stand-ins' rows come first and
+    cost no simulation); 0 while the file is absent or has no row."""
+    import pandas as pd
+
+    try:
+        hist = pd.read_csv(path)
+    except (OSError, ValueError):
+        return 0
+    if "stage" not in hist.columns:
+        return len(hist)
+    return _stage_groups(hist["stage"]).count("target")
+
+
+def stage_points(history) -> list[tuple]:
+    """(stage group, unit-cube point) of each history.csv row: each is evaluated once (the two
+    stand-ins screen the same points, each once)."""
+    cols = [c for c in history.columns if c.startswith("unit.")]
+    groups = _stage_groups(history["stage"])
+    return [(g, *r) for g, r in zip(groups, history[cols].to_numpy(), strict=True)]

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from _helpers import target_rows
 from batch_logs import K_TRUE, TRUTH_LOGS, make_log, write_config
 
 from tbmcal.app.batch import run_batch
@@ -49,7 +50,7 @@ def test_kill_mid_batch_then_resume_loses_nothing(tmp_path):
     try:
         while time.monotonic() < deadline and proc.poll() is None:
             st = _state(first)
-            if st.get("state") == "done" and _rows(second / "history.csv") > 20:
+            if st.get("state") == "done" and target_rows(second / "history.csv") > 20:
                 break
             time.sleep(0.02)
         assert proc.poll() is None, "the batch finished before it could be killed"
@@ -70,20 +71,6 @@ def test_kill_mid_batch_then_resume_loses_nothing(tmp_path):
     assert killed_mid_fit
     s = json.loads((second / "fit.json").read_text())  # continued from its history.csv
     assert s["evaluations_this_run"] < s["nfev"]
-
-
-def _rows(path: Path) -> int:
-    """history.csv's rows of the target's own evaluations (the stand-ins' stages, named
-    ``frf:...`` and ``modal:...``, come first and cost no simulation)."""
-    try:
-        lines = path.read_text().splitlines()
-    except OSError:
-        return 0
-    if not lines:
-        return 0
-    col = lines[0].split(",").index("stage") if "stage" in lines[0].split(",") else None
-    rows = [ln.split(",") for ln in lines[1:]]
-    return sum(1 for r in rows if col is None or (len(r) > col and ":" not in r[col]))
 
 
 def _state(run_dir: Path) -> dict:

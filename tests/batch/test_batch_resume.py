@@ -13,7 +13,7 @@ import time
 import pandas as pd
 import pytest
 import yaml
-from _helpers import ROOT, run_cli
+from _helpers import ROOT, run_cli, stage_points
 from batch_logs import TRUTH_LOGS, make_folder, write_config
 
 WARM_LOG = TRUTH_LOGS[1].removesuffix(".csv")  # started from the reference's values
@@ -61,14 +61,6 @@ def _fitting(run_dir):
         return False
 
 
-def _points(history):
-    """(objective, point) of each row: the target's, or a stand-in's (its stages ``frf:...``,
-    ``modal:...``): the stand-ins screen the same points, each once."""
-    cols = [c for c in history.columns if c.startswith("unit.")]
-    group = [s.split(":")[0] if ":" in s else "target" for s in history["stage"].astype(str)]
-    return [(g, *r) for g, r in zip(group, history[cols].to_numpy(), strict=True)]
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["warm", "fallback"])
 def test_killed_batch_resumes_to_the_uninterrupted_result(tmp_path, setups, kind):
@@ -103,10 +95,10 @@ def test_killed_batch_resumes_to_the_uninterrupted_result(tmp_path, setups, kind
     assert res.returncode == 0, res.stderr
     hist = pd.read_csv(run / "history.csv")
     ref = pd.read_csv(whole / WARM_LOG / "history.csv")
-    points = _points(hist)
+    points = stage_points(hist)
     assert len(points) == len(set(points)), "an evaluation was repeated"
-    assert points[: len(done)] == _points(done)
-    assert points == _points(ref)
+    assert points[: len(done)] == stage_points(done)
+    assert points == stage_points(ref)
     assert hist["index"].tolist() == list(range(len(hist)))
     fit = json.loads((run / "fit.json").read_text())
     fit_ref = json.loads((whole / WARM_LOG / "fit.json").read_text())

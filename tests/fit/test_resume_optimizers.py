@@ -14,10 +14,10 @@ import time
 
 import pandas as pd
 import pytest
-from _helpers import CONFIGS, ROOT, run_cli
+from _helpers import CONFIGS, ROOT, run_cli, stage_points, target_rows
 
 CONFIG = str(CONFIGS / "synthetic_recovery.yaml")
-#: optimizer -> (extra arguments, history rows after which the run is killed)
+#: optimizer -> (extra arguments, target rows of history.csv after which the run is killed)
 CASES = {
     "optuna": (["--optimizer", "optuna", "--max-evals", "60"], 25),
     "least-squares": (["--optimizer", "least-squares"], 30),
@@ -29,29 +29,17 @@ def _args(name, out):
     return ["fit", CONFIG, *CASES[name][0], "--quiet", "--out", str(out)]
 
 
-def _rows(path):
-    try:
-        return max(len(path.read_text().splitlines()) - 1, 0)
-    except FileNotFoundError:
-        return 0
-
-
 def _kill_after(name, out, sig):
     proc = subprocess.Popen([sys.executable, "-m", "tbmcal.cli", *_args(name, out)], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     deadline = time.monotonic() + 300
-    while _rows(out / "history.csv") < CASES[name][1]:
+    while target_rows(out / "history.csv") < CASES[name][1]:
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline
         time.sleep(0.005)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=300)
     return proc.returncode, err
-
-
-def _points(history):
-    cols = [c for c in history.columns if c.startswith("unit.")]
-    return [tuple(r) for r in history[cols].to_numpy()]
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +72,7 @@ def test_killed_fit_resumes_to_the_uninterrupted_result(tmp_path, uninterrupted,
         assert code == -signal.SIGKILL
         assert json.loads((out / "fit.json").read_text())["status"] == "running"
     done = pd.read_csv(out / "history.csv")
-    assert len(done) >= CASES[name][1]
+    assert target_rows(out / "history.csv") >= CASES[name][1]
 
     proc = run_cli(*_args(name, out), "--resume")
     assert proc.returncode == 0, proc.stderr
@@ -97,11 +85,12 @@ def test_killed_fit_resumes_to_the_uninterrupted_result(tmp_path, uninterrupted,
     for p, spec in whole["parameters"].items():
         assert resumed["parameters"][p]["value"] == spec["value"], p
     assert resumed["nfev"] == whole["nfev"]
-    assert resumed["evaluations_this_run"] == whole["nfev"] - len(done)
+    done_target = [g for g, *_ in stage_points(done)].count("target")
+    assert resumed["evaluations_this_run"] == whole["nfev"] - done_target
     hist = pd.read_csv(out / "history.csv")
-    points = _points(hist)
+    points = stage_points(hist)
     assert len(points) == len(set(points)), "an evaluation was repeated"
-    assert points[: len(done)] == _points(done)  # the finished rows are kept as they were
-    assert points == _points(pd.read_csv(whole_dir / "history.csv"))
+    assert points[: len(done)] == stage_points(done)  # the finished rows are kept as they were
+    assert points == stage_points(pd.read_csv(whole_dir / "history.csv"))
     assert hist["index"].tolist() == list(range(len(hist)))
     assert not (out / ".lock").exists()
