@@ -156,6 +156,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.debug:
         warnings.showwarning = _show_warning
     restore = _terminate_as_interrupt()
+    if args.command == "fit":
+        _announce_fit(args)
     try:
         from ._outdir import allow_overwrite
 
@@ -203,6 +205,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILED
     finally:
         restore()
+
+
+def _announce_fit(args) -> None:
+    """The fit's first line, at once (stderr, on a terminal, not under --quiet): checking the
+    options and importing the fit (the config and data modules, numpy, scipy, numba) and
+    loading the config and its data take seconds before the fit's own progress line."""
+    from ._progress import Progress
+
+    Progress("fit", 1, "", False if args.quiet else None).say(
+        f"loading {args.config} (config, data, model) …"
+    )
 
 
 #: errors of the machine, not of the input: the run failed (exit 3); any other OSError is a
