@@ -20,6 +20,10 @@ from .rundir import RunData
 
 # summary.csv columns the batch report leaves to the CSV (bookkeeping, not results)
 SUMMARY_HIDDEN = ("result", "log_time_source", "run_dir")
+# summary.csv columns the page shows first (then the calibrated values, the errors and the
+# rest) and last (the file's hash and a failure's reason: long, read only when needed)
+SUMMARY_FIRST = ("file", "log_time", "status", "verdict", "objective")
+SUMMARY_LAST = ("reason", "sha256")
 
 
 def _reference_notices(b: Builder, d: pd.DataFrame, s: pd.DataFrame | None) -> None:
@@ -105,8 +109,59 @@ def _counts(run: RunData) -> str:
     why = f" ({no_dir} log(s) without one: they failed before a fit started)" if no_dir > 0 else ""
     return (
         f" {len(s)} logs ({parts}){'; verdicts: ' + vs if vs else ''}; {n_runs}{why}. "
-        "Tables: summary.csv (one row per log), drift.csv (one row per log and parameter)."
+        "Tables (both on this page, below): summary.csv (one row per log), drift.csv (one row "
+        "per log and parameter)."
     )
+
+
+def summary_columns(s: pd.DataFrame, parameters: list[str]) -> list[str]:
+    """summary.csv's columns in the page's order: file, time, status, verdict, objective, the
+    calibrated values, the errors, the rest, and last the reason and the sha256."""
+    cols = [c for c in s.columns if c not in SUMMARY_HIDDEN]
+    first = [c for c in SUMMARY_FIRST if c in cols]
+    last = [c for c in SUMMARY_LAST if c in cols]
+    values = [c for c in parameters if c in cols and c not in first + last]
+    errors = [c for c in cols if c.startswith("error_") and c not in first + last + values]
+    rest = [c for c in cols if c not in first + last + values + errors]
+    return first + values + errors + rest + last
+
+
+def _drift_table(b: Builder, d: pd.DataFrame, units: dict[str, str]) -> None:
+    """drift.csv as it is: one row per log and parameter (the lead table's cells, long form),
+    flagged rows highlighted."""
+    flagged = _truthy(d["flagged"]) if "flagged" in d else pd.Series(False, index=d.index)
+    cols = ["log", "parameter", "unit", "value", "95 % interval", "reference", "change (%)",
+            "z", "flagged"]  # fmt: skip
+    extra = [c for c in ("interval_source", "note") if c in d.columns]
+    cols += ["interval from" if c == "interval_source" else c for c in extra]
+    rows, bad = [], set()
+    for i, (k, r) in enumerate(d.iterrows()):
+        lo, hi = _num(r.get("lower")), _num(r.get("upper"))
+        interval = "–" if lo is None or hi is None else f"[{fm.fmt_num(lo)}, {fm.fmt_num(hi)}]"
+        change, z = _num(r.get("change_pct")), _num(r.get("z"))
+        flag = bool(flagged[k])
+        if flag:
+            bad.add(i)
+        cells = [
+            str(r.get("log")),
+            str(r.get("parameter")),
+            fm.fmt_unit(units.get(str(r.get("parameter")), "")) or "-",
+            fm.fmt_num(r.get("value")),
+            interval,
+            fm.fmt_num(r.get("reference")),
+            "–" if change is None else f"{change:+.1f}".replace("-", "−"),
+            "–" if z is None else f"{z:+.2g}".replace("-", "−"),
+            "⚑ yes" if flag else "no",
+        ]
+        for c in extra:
+            v = r.get(c)
+            cells.append("" if v is None or (isinstance(v, float) and math.isnan(v)) else str(v))
+        rows.append(tuple(cells))
+    b.add(fm.Table(tuple(cols), tuple(rows), "lll" + "rrrrrl" + "l" * len(extra),
+                   "drift.csv: each log's calibrated value of each parameter with its 95 % "
+                   "interval, the reference log's value, the change against it (%) and z (the "
+                   "change over the combined standard deviation of both fits); highlighted: "
+                   "flagged as drift.", frozenset(bad)))  # fmt: skip
 
 
 def _lead_table(b: Builder, d: pd.DataFrame, s: pd.DataFrame | None, units: dict) -> None:
@@ -221,12 +276,15 @@ def add_batch(b: Builder, run: RunData, render_run: Callable[[Path], str] | None
             "(dashed; shaded: its interval) and the flagged logs (×, with their change).",
             lambda: cached_png(run.path, "drift", "drift.csv") or _drift_png(d, units),
         )
+        b.section("drift.csv", "drift-table")
+        _drift_table(b, d, units)
     elif d is not None:
         b.warnings.append("drift.csv lacks parameter/value columns; drift plot skipped")
     s = run.summary
     if s is not None and len(s):
         b.section("Summary per log", "logs")
-        s = s.drop(columns=[c for c in SUMMARY_HIDDEN if c in s.columns])
+        params = [] if d is None or "parameter" not in d else list(dict.fromkeys(d["parameter"]))
+        s = s[summary_columns(s, params)]
         if "sha256" in s.columns:
             s = s.assign(sha256=[short_sha(v) for v in s["sha256"]])
         b.add(

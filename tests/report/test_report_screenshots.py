@@ -103,3 +103,24 @@ def test_batch_page_screenshot_leads_with_the_results_and_flags_say_by_how_much(
         "k2" in got["flags"][0] and "−25.0 %" in got["flags"][0] and "z = −8.4" in got["flags"][0]
     )
     assert got["figures"].get("drift") is True
+
+
+def test_batch_page_shows_drift_csv_as_a_table_and_the_summary_leads_with_results(batch_dir):
+    """drift.csv is on the page (one row per log and parameter, the flag with its change and
+    z), and the summary table's sha256 and reason come after the results."""
+    rows = [f"log_0{i}.csv,{'ab' * 32},2026-01-0{i}T00:00:00,ok,,0.1,good,3e6,log_0{i}\n"
+            for i in (1, 2, 3)]  # fmt: skip
+    header = "file,sha256,log_time,status,reason,objective,verdict,k2,run_dir\n"
+    (batch_dir / "summary.csv").write_text(header + "".join(rows))
+    out = render_report(batch_dir, render_runs=False)
+    page = out.html.read_text(encoding="utf-8")
+    drift = page[page.index('id="drift-table"') :]
+    drift = drift[: drift.index("</table>")]
+    n_params = sum(1 for ln in (batch_dir / "drift.csv").read_text().splitlines()[1:] if ln)
+    assert drift.count("<tr") == n_params + 1  # the header and one row per drift.csv line
+    assert "−25.0" in drift and "−8.4" in drift and "⚑ yes" in drift
+    assert "the drift reference" in drift
+    summary = page[page.index('id="logs"') :]
+    heads = re.findall(r"<th(?: [^>]*)?>(.*?)</th>", summary[: summary.index("</tr>")])
+    assert heads[:5] == ["file", "log_time", "status", "verdict", "objective"]
+    assert heads[5] == "k2" and heads[-2:] == ["reason", "sha256"]
