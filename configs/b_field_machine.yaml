@@ -4,7 +4,9 @@
 # along the machine, as RMS ratios (axial shield / cutterhead 59.0 %, beam front / cutterhead
 # 35.5 %, lateral at the shield 25.9 % (x) and 27.0 % (y)). Ratios and modes do not depend on
 # the load level, so the load stays [A] table 4's at 5 mm/rev; [B]'s beam-front axial RMS
-# (0.2411 g) is compared after the fit, not a target (docs/templates.md).
+# (0.2411 g) and its overturning amplification at the shield (155.21 % / 130.11 %: the shield's
+# rx / ry RMS relative to the cutterhead's, from the four rotation sensors below, which no
+# target names) are compared after the fit, not targets (docs/templates.md).
 # The model is tbm_main_drive as configs/tbm_main_drive.yaml ships it, with the mesh linear
 # (no backlash, no mesh variation or errors): they change no structural RMS by more than
 # 0.03 % (docs/templates.md, "The gear mesh in the responses") and the linear model takes the
@@ -43,6 +45,12 @@ sensors:
   - {name: shield_y, dof: shield.y}
   - {name: shield_axial, dof: shield.z}
   - {name: beam_front_axial, dof: beam_front.z}
+  # not targets: [B]'s overturning amplification at the shield (rotational RMS of shield.rx /
+  # .ry relative to the cutterhead's, angular acceleration) is compared after the fit
+  - {name: cutterhead_rx, dof: cutterhead.rx}
+  - {name: cutterhead_ry, dof: cutterhead.ry}
+  - {name: shield_rx, dof: shield.rx}
+  - {name: shield_ry, dof: shield.ry}
 targets:
   metric: rms
   error: relative_abs_sum
