@@ -51,10 +51,12 @@ def test_outputs_follow_the_contract(recovery):
     ]
     assert list(errors["sensor"]) == ["a1", "a2", "a3", "a4"]
     hist = pd.read_csv(run / "history.csv")
-    assert len(hist) == recovery.summary["nfev"]
-    assert {"index", "objective", "best", *TRUTH} <= set(hist.columns)
+    assert len(hist) == recovery.summary["nfev_total"]  # one row per evaluation of every stage
+    assert {"index", "stage", "objective", "best", *TRUTH} <= set(hist.columns)
     assert hist["index"].tolist() == list(range(len(hist)))
-    assert hist["objective"].min() == pytest.approx(recovery.summary["objective_after"], rel=1e-9)
+    target = hist[~hist["stage"].astype(str).str.contains(":")]  # not a stand-in's stage
+    assert len(target) == recovery.summary["nfev"]
+    assert target["objective"].min() == pytest.approx(recovery.summary["objective_after"], rel=1e-9)
     summary = json.loads((run / "fit.json").read_text())
     assert summary["parameters"]["k1"]["value"] == recovery.parameters["k1"].value
     for key in ("identifiability", "errors", "nfev", "wall_time_s", "config_sha256"):
