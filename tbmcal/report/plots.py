@@ -246,6 +246,23 @@ def target_bars(
     return png(fig)
 
 
+@styled
+def error_bars(labels: Sequence[str], before: Sequence[float], after: Sequence[float]) -> bytes:
+    """Grouped bars per sensor: the error (%) before and after calibration."""
+    n = len(labels)
+    fig = figure(min(WIDTH, 2.5 + 0.7 * n), 3.4)
+    ax = fig.add_subplot()
+    x = np.arange(n)
+    w = 0.38
+    ax.bar(x - w / 2, before, w, label="before", color=C_BEFORE)
+    ax.bar(x + w / 2, after, w, label="after", color=C_AFTER)
+    ax.set_xticks(x, labels, rotation=30 if n > 6 else 0, ha="right" if n > 6 else "center")
+    ax.set_ylabel("error (%)")
+    ax.grid(axis="x", visible=False)
+    ax.legend(frameon=False, ncols=2, loc="upper center", bbox_to_anchor=(0.5, 1.15))
+    return png(fig)
+
+
 # -- the search ----------------------------------------------------------------------------------
 
 

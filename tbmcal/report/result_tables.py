@@ -70,6 +70,18 @@ def add_errors(b: Builder, run: RunData, published: bool) -> None:
     labels = [
         str(r["sensor"]) + (f" [{r[sub]}]" if sub else "") for r in e.to_dict(orient="records")
     ]
+    if run.fit.get("metric") == "waveform":  # equal RMS says nothing of the waveforms' match
+        b.figure(
+            "targets",
+            "Waveform error (NRMSE) per sensor before and after calibration (%): the RMS "
+            "values of two signals can agree while their waveforms do not.",
+            lambda: plots_module().error_bars(
+                labels,
+                pd.to_numeric(e["error_before_pct"], errors="coerce").to_numpy(float),
+                pd.to_numeric(e["error_after_pct"], errors="coerce").to_numpy(float),
+            ),
+        )
+        return
     b.figure(
         "targets",
         f"{tname.capitalize()} values beside the simulated ones before and after calibration "

@@ -42,6 +42,8 @@ def test_writes_html_markdown_and_images(report, fit_run):
         "correlation",
     }
     assert not [w for w in report.warnings if "plot" in w], report.warnings
+    # a waveform fit's bars are its errors, not RMS values that can agree while waveforms do not
+    assert "Waveform error (NRMSE) per sensor" in report.html.read_text(encoding="utf-8")
 
 
 def test_html_is_self_contained(report):
