@@ -245,6 +245,11 @@ def global_confidence(
     if blocks is not None and sum(blocks) != r.size:
         blocks = None
     rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local, blocks, floor)
+    form = [rv for rv in rivals if rv.by_form]
+    if modal is not None and form:  # the identified modes must not prefer the best either
+        F = np.asarray(modal.evaluate_batch(np.array([x] + [rv.x for rv in form])), dtype=float)
+        rejected = {id(rv) for rv, f in zip(form, F[1:], strict=True) if not f <= F[0]}
+        rivals = [rv for rv in rivals if id(rv) not in rejected]
     reasons = basins.rival_reasons(rivals, names, space.from_unit, x, f_best)
     if rivals:
         unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,

@@ -28,7 +28,12 @@ A candidate end point c is a **rival** of the best point b when
   together), the paired differences d_k = ‖r_c‖²_k − ‖r_b‖²_k have a one-sided t statistic
   d̄ / (s_d / √K) below t_{K−1, 0.95} (blocks for the dependence of the residuals: the paired
   comparison of Diebold & Mariano, "Comparing predictive accuracy", J. Bus. Econ. Stat. 13(3),
-  1995). Under a right model (f_b at its floor) this rule never applies.
+  1995), and the identified modes (the ``modal`` stand-in: the other evidence of the same
+  logs) fit c at least as well as b (app.fit_intervals applies this last test). Under a right
+  model (f_b at its floor) this rule never applies. Measured on the shake table: Northridge's
+  k1 2129 N/m basin leaves mode 3 out of band (modal objective 0.18 against 0.042: rejected),
+  Bonus's k3 5983 N/m puts it 5 % high (0.051 against 0.031: rejected), the sine record's
+  k1 2215 N/m has the same modes as its best 1992 (0.0207 against 0.0223: a rival).
 """
 
 from __future__ import annotations
@@ -63,6 +68,7 @@ class Rival:
     statistic: float  # β ΔSSR, against chi2.ppf(LEVEL, n)
     differs: tuple[str, ...]
     block_t: float | None = None  # the paired blocks' t (model-form rule), else None
+    by_form: bool = False  # a rival by the model-form rule only (outside the likelihood ratio)
 
 
 def end_points(phases: Sequence[Mapping[str, Any]]) -> list:
@@ -127,11 +133,12 @@ def find_rivals(
             excess = f_best**2 - floor**2
             if f_best**2 * (float(r @ r) / max(ssr_best, 1e-300) - 1.0) <= FORM_SHARE * excess:
                 t = block_t(r, r_best, blocks)
-        if stat <= limit or (t is not None and t < float(student.ppf(LEVEL, BLOCKS - 1))):
+        by_form = stat > limit and t is not None and t < float(student.ppf(LEVEL, BLOCKS - 1))
+        if stat <= limit or by_form:
             names = tuple(nm for nm, d in zip(unc.names, _separated(x, x_best, sd),
                                                strict=True) if d)  # fmt: skip
             f_c = f if np.isfinite(f) else f_best * float(np.sqrt((r @ r) / max(ssr_best, 1e-300)))
-            out.append(Rival(x, f_c, stat, names, t))
+            out.append(Rival(x, f_c, stat, names, t, by_form))
     return out
 
 
