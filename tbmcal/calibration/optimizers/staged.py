@@ -24,7 +24,8 @@ with the parameters and are cheap (no time integration). So:
    from each candidate in the order of their target objective, ``PROBE_ITERATIONS`` steps each
    (a candidate whose start is already above ``SKIP_FACTOR`` × the best refined objective lies
    in another basin and is skipped); ``local[best<i>]``: the probes within ``CONTINUE`` × the
-   best continue to convergence, sharing the rest of the budget.
+   best continue to convergence, sharing the rest of the budget; ``local[more<i>]``: with
+   budget left, the other unfinished probes continue too, in the order of their objective.
 
 Budgets: ``max_evals`` bounds the target's evaluations; each stand-in has its own,
 :func:`stand_in_budget` (``smooth_evals``, at most :data:`STAND_IN_FACTOR` × ``max_evals``).
@@ -216,6 +217,16 @@ class Staged(Optimizer):
                 for i, r0 in enumerate(going):
                     tr.phase = f"local[best{i}]"
                     r = run(r0.x, tr.remaining // (len(going) - i))
+                    best = r if r.fun < best.fun else best
+                # budget left: the other unfinished probes continue too, the best first (a
+                # basin whose probe started higher can end lower: the 3-story's 38.9 Hz mode)
+                rest = [r for r in sorted(runs, key=lambda r: r.fun)
+                        if r.status == STATUS_MAX_EVALS and r.fun > near]  # fmt: skip
+                for i, r0 in enumerate(rest):
+                    if tr.remaining <= 0:
+                        break
+                    tr.phase = f"local[more{i}]"
+                    r = run(r0.x, tr.remaining // (len(rest) - i))
                     best = r if r.fun < best.fun else best
             if best is not None:
                 status, message = best.status, best.message
