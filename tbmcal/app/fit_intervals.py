@@ -15,7 +15,7 @@ import copy
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +26,9 @@ from ..calibration.uncertainty import Uncertainty
 from ..exceptions import TbmcalError
 from ..model import modal_analysis
 from .fit_problem import Problem, build_problem
+
+if TYPE_CHECKING:
+    from .fit_post import BestPoint
 
 #: least-squares evaluations of a modal objective from the best point (cheap: no simulation)
 MODAL_POLISH_EVALS = 40
@@ -59,9 +62,8 @@ def waveform_blocks(problem: Problem) -> list[int] | None:
 
 def intervals(
     problem: Problem,
-    x: np.ndarray,
+    best: BestPoint,
     J: np.ndarray,
-    r: np.ndarray,
     ident: Identifiability,
     residuals_batch: Callable[[np.ndarray], np.ndarray],
     seed: Any,
@@ -72,9 +74,11 @@ def intervals(
 ) -> Uncertainty:
     """The parameters' intervals by ``calibrate.uncertainty.method`` (auto: laplace, and mcmc
     when the posterior may be far from Gaussian and sampling's predicted cost is within the
-    interval budget of a fit of ``fit_evaluations``). run_dir: where mcmc keeps its chain (None:
-    nowhere); not finished (an interrupted fit): laplace only."""
+    interval budget of a fit of ``fit_evaluations``) at the best point (its residuals r; J:
+    their Jacobian in the unit cube). run_dir: where mcmc keeps its chain (None: nowhere); not
+    finished (an interrupted fit): laplace only."""
     space, obj = problem.space, problem.objective
+    x, r = best.x, best.after.residuals
     spec = problem.calibrate.uncertainty
     blocks = waveform_blocks(problem)
     base = uq.laplace(space.free_names, x, J, r, space.from_unit, blocks=blocks,
@@ -90,7 +94,7 @@ def intervals(
         base = base.replace(extra={"discretisation": {"dt": model.dt, "integrator": "exact",
                                                       "bias_pct": None}})  # fmt: skip
     elif fs and not obj.targets.kind.model:
-        bias = step_bias(problem, x, J, r)
+        bias = step_bias(problem, best, J)
         base = uq.widen(base, bias, lo_b, hi_b)
         pct = {n: round(100 * float(b), 6) for n, b in zip(space.free_names, bias, strict=True)}
         base = base.replace(extra={"discretisation": {"dt": model.dt, "bias_pct": pct}})
@@ -161,24 +165,24 @@ def intervals(
     return u.replace(reason=reason, warnings=tuple(warns), extra=extra)
 
 
-def step_bias(problem: Problem, x: np.ndarray, J: np.ndarray, r: np.ndarray) -> np.ndarray:
+def step_bias(problem: Problem, best: BestPoint, J: np.ndarray) -> np.ndarray:
     """Relative bias (n,) the step model.dt puts on each free parameter's estimate: the residuals
     rerun at dt/2 give the discretisation error of the signals (Richardson, second order:
     e(dt) ≈ 4/3 (r(dt) − r(dt/2))), mapped to the parameters by the Jacobian's pseudo-inverse.
     From the Newmark period error of the highest mode below Nyquist when the rerun fails."""
     space, obj = problem.space, problem.objective
+    x, r = best.x, best.after.residuals
     dt = problem.scenarios[0].model.dt
     try:
         data = copy.deepcopy(dict(problem.config.data))
         data["model"]["dt"] = dt / 2
         fine = build_problem(replace(problem.config, data=data))
-        ev = fine.objective.evaluate([space.targets(x)])[0]
+        ev = fine.objective.evaluate([best.targets])[0]
         if not ev.ok or ev.residuals.shape != r.shape:
             raise ValueError(ev.message or "another residual size")
     except (TbmcalError, ValueError, KeyError, TypeError):
-        model = problem.scenarios[0].model_for(space.targets(x))[0]
         fs = min(c.fs for c in obj.conditions)
-        rel = uq.discretisation_bias(dt, modal_analysis(model).frequencies_hz, 0.5 * fs)
+        rel = uq.discretisation_bias(dt, modal_analysis(best.model).frequencies_hz, 0.5 * fs)
         return np.full(space.dim, rel)
     shift = np.linalg.pinv(J) @ (4.0 / 3.0 * (r - ev.residuals))
     v0 = space.from_unit(x)
@@ -197,21 +201,19 @@ def global_confidence(
     problem: Problem,
     unc: Uncertainty,
     ident: Identifiability,
-    x: np.ndarray,
-    r: np.ndarray,
-    f_best: float,
+    best: BestPoint,
     phases: list[dict[str, Any]],
     residuals_batch: Callable[[np.ndarray], np.ndarray],
     modal: Any = None,
-    floor: float | None = None,
 ) -> tuple[Uncertainty, list[str]]:
     """The local intervals ``unc`` made global (calibration.basins): parameters tied to an
     undetermined one, or moved by another basin that fits within the noise, are not determined
     (their intervals cover both); the estimate on the identified modes alone (``modal``: the
     modal stand-in problem of a waveform or PSD target), where it lies outside the local
-    interval, widens it (model form); ``floor``: the waveform's noise floor (the model-form
-    rule of calibration.basins). Returns the intervals and the verdict's reasons."""
+    interval, widens it (model form); the best point's noise floor (a waveform's) feeds the
+    model-form rule of calibration.basins. Returns the intervals and the verdict's reasons."""
     space = problem.space
+    x, r, f_best, floor = best.x, best.after.residuals, best.after.objective, best.floor
     names = list(unc.names)
     warns = list(unc.warnings)
     corr = np.nan_to_num(np.asarray(ident.correlation, dtype=float))
@@ -251,7 +253,8 @@ def global_confidence(
                            [rv.differs for rv in rivals], undetermined=True)  # fmt: skip
     if modal is not None:
         xm = _modal_estimate(modal, x)
-        gap = [nm for nm in basins.model_form_gap(unc, x, xm) if _moves_modes(problem, x, xm, nm)]
+        gap = [nm for nm in basins.model_form_gap(unc, x, xm)
+               if _moves_modes(problem, best, xm, nm)]  # fmt: skip
         if gap:
             unc = basins.cover(unc, [xm], space.from_unit, [gap], undetermined=False)
             vm = space.from_unit(xm)
@@ -281,15 +284,16 @@ def _modal_estimate(modal: Any, x: np.ndarray) -> np.ndarray:
     return np.clip(np.asarray(r.x, dtype=float), 0.0, 1.0)
 
 
-def _moves_modes(problem: Problem, x: np.ndarray, xm: np.ndarray, name: str) -> bool:
-    """Whether setting parameter ``name`` to its modal estimate changes the model's natural
-    frequencies (a load scale or a damping ratio does not: the modes say nothing of it)."""
+def _moves_modes(problem: Problem, best: BestPoint, xm: np.ndarray, name: str) -> bool:
+    """Whether setting parameter ``name`` to its modal estimate changes the best model's
+    natural frequencies (a load scale or a damping ratio does not: the modes say nothing of
+    it)."""
     space = problem.space
     j = list(space.free_names).index(name)
-    x2 = np.array(x, dtype=float)
+    x2 = np.array(best.x, dtype=float)
     x2[j] = xm[j]
     sc = problem.scenarios[0]
-    f0 = modal_analysis(sc.model_for(space.targets(x))[0]).frequencies_hz
+    f0 = modal_analysis(best.model).frequencies_hz
     f1 = modal_analysis(sc.model_for(space.targets(x2))[0]).frequencies_hz
     return f0.shape != f1.shape or bool(np.any(np.abs(f1 - f0) > 1e-9 * np.abs(f0).max()))
 

@@ -9,7 +9,7 @@ import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -29,6 +29,9 @@ from ..rundir_schema import (
     errors_columns,
 )
 from .fit_problem import Problem
+
+if TYPE_CHECKING:
+    from .fit_post import BestPoint
 
 
 def parameter_units(problem: Problem) -> dict[str, str]:
@@ -82,16 +85,18 @@ def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=errors_columns(feature, after.mac is not None))
 
 
-def signals_frame(problem: Problem, x_best: np.ndarray) -> pd.DataFrame:
+def signals_frame(problem: Problem, best: BestPoint) -> pd.DataFrame:
     """The compared signals (SI) before and after: time_s, then per sensor ``<sensor>.measured``
     (absent for published values), ``<sensor>.before`` and ``<sensor>.after``; with several
-    conditions, one block of rows per condition with a ``condition`` column."""
-    obj, space = problem.objective, problem.space
+    conditions, one block of rows per condition with a ``condition`` column. The best point's
+    signals as simulated once (:func:`tbmcal.app.fit_post.evaluate_best`)."""
+    obj = problem.objective
     frames = []
-    for c in obj.conditions:
+    for c, pair in zip(obj.conditions, best.pairs, strict=True):
         if not c.solver.loads:  # metric modal without an excitation: nothing to simulate
             continue
-        before, after = Objective.signals(c, [{}, space.targets(x_best)])
+        # (a condition whose simulation raised: again here, to raise its error)
+        before, after = pair if pair is not None else Objective.signals(c, [{}, best.targets])
         cols: dict[str, Any] = {"condition": c.label, "time_s": c.time}
         for i, name in enumerate(c.sensors):
             if c.measured is not None:
@@ -149,10 +154,11 @@ def _parameter_lines(parameters: Mapping[str, Any]) -> list[str]:
 def calibrated_config(
     problem: Problem, values: Mapping[str, float], run_dir: Path, calibration: Mapping[str, Any]
 ) -> dict:
-    """The config with the calibrated values in place (and file paths valid from run_dir)."""
+    """The config with the calibrated ``values`` (parameter -> value, SI) in place, each tie's
+    names set (and file paths valid from run_dir)."""
     cfg = problem.config
     data = copy.deepcopy(dict(cfg.data))
-    targets = problem.space.targets(problem.space.to_unit(values))
+    targets = problem.space.expand(values)
     sc = problem.scenarios[0]
     levels = {n: targets.pop(n) for n in sc.level_names() if n in targets}
     set_load_levels(data, levels)  # each actuator_impacts entry's axial_kn / horizontal_kn
@@ -209,8 +215,11 @@ def record_failure(run_dir: Path, exc: BaseException) -> None:
 
 
 def write_outputs(
-    problem: Problem, run_dir: Path, summary: FitRecord, errors: pd.DataFrame, x_best: np.ndarray
+    problem: Problem, run_dir: Path, summary: FitRecord, errors: pd.DataFrame, best: BestPoint
 ) -> None:
+    """Write errors.csv/.md, calibrated.yaml (not for a failed fit), signals.csv, frf.csv and
+    mac.csv (where the logs give them) and fit.json, each atomically, from the best point as
+    evaluated once."""
     values = {k: v["value"] for k, v in summary["parameters"].items()}
     calibration = {
         "status": summary["status"],
@@ -261,12 +270,12 @@ def write_outputs(
     else:
         atomic_write_text(run_dir / CALIBRATED_YAML, dump_yaml(cal))
     buf = io.StringIO()
-    signals_frame(problem, x_best).to_csv(buf, index=False, float_format="%.7g")
+    signals_frame(problem, best).to_csv(buf, index=False, float_format="%.7g")
     atomic_write_text(run_dir / SIGNALS_CSV, buf.getvalue())
     if summary["status"] != "failed":
         from .fit_spectra import write_spectra
 
-        write_spectra(problem, run_dir, problem.space.targets(x_best))
+        write_spectra(problem, run_dir, best.targets, best.model)
     atomic_write_text(
         run_dir / FIT_JSON, json.dumps(summary, indent=2, default=json_default, allow_nan=True)
     )

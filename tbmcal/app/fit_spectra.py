@@ -15,6 +15,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -23,6 +24,9 @@ from .._io import atomic_write_text
 from ..exceptions import ConfigError, DataError
 from ..rundir_schema import FRF_CSV, MAC_CSV
 from .fit_problem import Problem
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = ["frf_frame", "mac_frame", "write_spectra"]
 
@@ -52,9 +56,12 @@ def frf_frame(problem: Problem, best: Mapping[str, float]) -> pd.DataFrame | Non
     return pd.concat(rows, ignore_index=True) if rows else None
 
 
-def mac_frame(problem: Problem, best: Mapping[str, float]) -> pd.DataFrame | None:
+def mac_frame(
+    problem: Problem, best: Mapping[str, float], model: Model | None = None
+) -> pd.DataFrame | None:
     """MAC of each mode identified in the first condition's logs against each flexible mode
-    of the calibrated model at the same sensors, or None when the logs yield no mode."""
+    of the calibrated model (``model``, else built from ``best``) at the same sensors, or None
+    when the logs yield no mode."""
     from ..calibration.metric_kinds.modal import condition_modes
     from ..calibration.modal_objective import mac, model_modes_at
     from .model_metrics import measured_io
@@ -68,7 +75,7 @@ def mac_frame(problem: Problem, best: Mapping[str, float]) -> pd.DataFrame | Non
         measured = condition_modes(io, output_only=targets.output_only)
     if not len(measured.frequency_hz):
         return None
-    model = sc.model_for(dict(best))[0]
+    model = model if model is not None else sc.model_for(dict(best))[0]
     freqs, shapes = model_modes_at(model, io.sensors)
     m = mac(measured.shapes, shapes)
     fmeas = measured.frequency_hz
@@ -78,13 +85,16 @@ def mac_frame(problem: Problem, best: Mapping[str, float]) -> pd.DataFrame | Non
                                        "mac"])  # fmt: skip
 
 
-def write_spectra(problem: Problem, run_dir: Path, best: Mapping[str, float]) -> list[str]:
-    """Write frf.csv and mac.csv where the logs give them; the names written."""
+def write_spectra(
+    problem: Problem, run_dir: Path, best: Mapping[str, float], model: Model | None = None
+) -> list[str]:
+    """Write frf.csv and mac.csv where the logs give them (``model``: the calibrated model of
+    the first scenario, if built already); the names written."""
     written = []
-    for name, make in ((FRF_CSV, frf_frame), (MAC_CSV, mac_frame)):
+    for name in (FRF_CSV, MAC_CSV):
         (run_dir / name).unlink(missing_ok=True)
         try:
-            frame = make(problem, best)
+            frame = frf_frame(problem, best) if name == FRF_CSV else mac_frame(problem, best, model)
         except (ConfigError, DataError, ValueError, np.linalg.LinAlgError):
             frame = None  # a figure's data: never the reason a fit fails
         if frame is not None and len(frame):

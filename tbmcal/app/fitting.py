@@ -13,7 +13,6 @@ tbmcal._lock). An interruption (Ctrl-C, SIGTERM on the command line) writes fit.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 import warnings
@@ -30,22 +29,17 @@ from .._io import atomic_write_text
 from .._lock import RunLock
 from .._progress import Progress, StageClock
 from ..calibration.evaluations import Evaluations
-from ..calibration.identifiability import Identifiability, analyse, jacobian
 from ..calibration.objective import (
     PENALTY,
-    Objective,
 )
 from ..calibration.optimizers import Optimizer, get_optimizer
 from ..calibration.optimizers.least_squares import LeastSquares
 from ..calibration.optimizers.optuna_search import OptunaSearch, drop_study
 from ..calibration.optimizers.staged import Staged
 from ..calibration.result import OptimizeResult
-from ..calibration.space import ParameterSpace
-from ..calibration.uncertainty import Uncertainty
 from ..config import Config, load_config
 from ..config.storage import check_storage_file, resolve_storage
-from ..exceptions import ConfigError, DataError, FitWarning, TbmcalError, TbmcalWarning
-from ..model import modal_analysis
+from ..exceptions import ConfigError, DataError, TbmcalError, TbmcalWarning
 from ..rundir_schema import (
     ERRORS_CSV,
     FIT_JSON,
@@ -55,15 +49,12 @@ from ..rundir_schema import (
     STUDY_DB,
     FitRecord,
     FitState,
-    ParameterRecord,
 )
-from .fit_intervals import global_confidence, intervals
-from .fit_outputs import error_table, parameter_units, record_failure, write_outputs
+from .fit_outputs import record_failure, write_outputs
+from .fit_post import BestPoint, RunInfo, analyse_best, evaluate_best, fit_record
 from .fit_problem import Problem, config_seed, preflight, staged
 from .fit_result import FitResult
 from .fit_resume import verify_history
-from .model_metrics import judge_fit, modal_stand_in
-from .model_metrics import noise_floor as waveform_floor
 
 
 class FitInterrupted(TbmcalError):
@@ -145,6 +136,58 @@ def _fit(
 ) -> FitResult:
     started = datetime.now(UTC)
     t0 = time.monotonic()
+    cfg, problem, opt, run_dir, seed_in_config = _prepare(config, out, optimizer, max_evals,
+                                                          storage, write)  # fmt: skip
+    opt = staged(problem, opt)
+    lock = RunLock(run_dir, "tbmcal fit").acquire() if run_dir is not None else None
+    # (acquire raises RunLocked when a live run holds the run directory)
+    try:
+        begun = _begin(run_dir, cfg, problem, opt, seed, seed_in_config, resume, started)
+        if isinstance(begun, FitResult):  # resume on a finished fit
+            return begun
+        seed, resume, kept = begun
+        result, status, message, evals = _search(problem, opt, run_dir, resume, seed, kept,
+                                                 progress)  # fmt: skip
+        if result is not None:
+            x_best = np.asarray(result.x)
+            message = result.message
+            result = result.replace(parameters=problem.space.values(x_best))
+        elif evals.best_x is not None:
+            x_best = np.asarray(evals.best_x)
+        else:
+            x_best = problem.space.x0()
+        run = RunInfo(result, status, message, opt, seed, evals, started, t0)
+        summary, errors, best = _summarise(problem, x_best, run, run_dir)
+        if run_dir is not None:
+            write_outputs(problem, run_dir, summary, errors, best)
+    except Exception as exc:
+        if run_dir is not None and not isinstance(exc, TbmcalError):  # not left "running"
+            record_failure(run_dir, exc)
+        raise
+    finally:
+        if lock is not None:
+            lock.release()
+    if status == "interrupted":
+        where = (
+            f"what is done is in {run_dir}; rerun with --resume to continue"
+            if run_dir is not None
+            else "nothing was written (write=False)"
+        )
+        raise FitInterrupted(f"fit interrupted after {evals.count} evaluations; {where}")
+    return FitResult.from_summary(summary, errors, run_dir=run_dir, optimize=result)
+
+
+def _prepare(
+    config: str | Path | Config,
+    out: str | Path | None,
+    optimizer: str | Optimizer | None,
+    max_evals: int | None,
+    storage: str | None,
+    write: bool,
+) -> tuple[Config, Problem, Optimizer, Path | None, int | None]:
+    """Every check of the input, then the run directory claimed: the config, the problem, the
+    optimizer, the run directory (None when not writing) and the config's (or the given
+    optimizer's) seed."""
     cfg = config if isinstance(config, Config) else load_config(config)
     problem, opt_spec = preflight(cfg)
     run_dir = cfg.run_dir(str(out) if out else None, claim=False) if write else None
@@ -162,110 +205,107 @@ def _fit(
         raise exc.located(file=None if storage else cfg.file) from None
     if run_dir is not None:
         cfg.claim(run_dir, str(out) if out else None)  # after every check of the input
+    return cfg, problem, opt, run_dir, seed_in_config
 
-    opt = staged(problem, opt)
-    lock = RunLock(run_dir, "tbmcal fit").acquire() if run_dir is not None else None
-    # (acquire raises RunLocked when a live run holds the run directory)
+
+def _begin(
+    run_dir: Path | None,
+    cfg: Config,
+    problem: Problem,
+    opt: Any,
+    seed: int | None,
+    seed_in_config: int | None,
+    resume: bool,
+    started: datetime,
+) -> FitResult | tuple[int, bool, bytes | None]:
+    """The run started: the earlier run checked (a finished one's output returned as is), the
+    seed settled, a fresh run's old files removed and fit.json saying running. Returns the
+    seed, whether it resumes, and the earlier fit.json's bytes (a resume)."""
+    old = _check_resume(run_dir, cfg, problem, seed) if run_dir and resume else None
+    if resume and old is None:  # (a history.csv without fit.json is not a run to continue)
+        warnings.warn(
+            f"--resume: no earlier run in {run_dir} (no fit.json): starting a fresh fit",
+            TbmcalWarning,
+            stacklevel=4,
+        )
+        resume = False
+    if old is not None and old.get("status") in ("ok", "failed") and old.get("finished_utc"):
+        return _finished_output(cast(Path, run_dir), old)
+    if seed is None and run_dir and resume:  # a resumed run keeps its seed (another --seed
+        seed = _recorded_seed(run_dir)  # is refused)
+    if seed is None:
+        seed = seed_in_config
+    if seed is None:  # an unseeded fit draws one and records it: it can be rerun, and resumed
+        seed = int(cast(int, np.random.SeedSequence().entropy) % 2**31)
+    if not resume:  # the earlier run's files go first (see RESET_FILES)
+        for path in [run_dir / name for name in RESET_FILES] if run_dir else []:
+            path.unlink(missing_ok=True)
+        if isinstance(opt, OptunaSearch):
+            _fresh_study(opt, run_dir)
+    meas_sha = [sc.measurement.sha256 for sc in problem.scenarios if sc.measurement is not None]
+    state: FitState = {
+        "config_sha256": cfg.sha256,
+        "seed": seed,
+        "measurement_sha256": meas_sha,
+        "started_utc": started.isoformat(timespec="seconds"),
+        "status": "running",
+        "tbmcal_version": __version__,
+    }
+    if old is not None:  # a resumed run: fit.json says running again (the lock tells whether
+        # it still is); the first start is kept
+        state["started_utc"] = old.get("started_utc") or state["started_utc"]
+        state["resumed_utc"] = started.isoformat(timespec="seconds")
+    kept = (run_dir / FIT_JSON).read_bytes() if run_dir is not None and old else None
+    if run_dir is not None:
+        atomic_write_text(run_dir / FIT_JSON, json.dumps(state, indent=2))
+    return seed, resume, kept
+
+
+def _search(
+    problem: Problem,
+    opt: Any,
+    run_dir: Path | None,
+    resume: bool,
+    seed: int,
+    kept: bytes | None,
+    progress: bool | None,
+) -> tuple[OptimizeResult | None, str, str, Evaluations]:
+    """The search, through the evaluation log (history.csv, replayed on a resume): its result
+    (None when interrupted), status, message and the log."""
+    space, objective = problem.space, problem.objective
+    # least squares asks for residual vectors of points evaluated earlier (the staged
+    # strategy: its candidates), and a resume must not simulate them again
+    evals = Evaluations(
+        space,
+        objective.batch_fn,
+        path=run_dir / HISTORY_CSV if run_dir is not None else None,
+        resume=resume,
+        residuals=True,
+        penalty=PENALTY,
+        store_residuals=isinstance(opt, (LeastSquares, Staged)),
+    )
+    evals.stage = opt.name
+    bar, logs = _progress(opt, evals, progress)
+    if resume and evals.n_loaded and run_dir is not None:  # checked first (fit_resume)
+        verify_history(evals, objective, run_dir / FIT_JSON, kept)
+    status, message = "ok", ""
+    result = None
     try:
-        old = _check_resume(run_dir, cfg, problem, seed) if run_dir and resume else None
-        if resume and old is None:  # (a history.csv without fit.json is not a run to continue)
-            warnings.warn(
-                f"--resume: no earlier run in {run_dir} (no fit.json): starting a fresh fit",
-                TbmcalWarning,
-                stacklevel=3,
-            )
-            resume = False
-        if old is not None and old.get("status") in ("ok", "failed") and old.get("finished_utc"):
-            return _finished_output(cast(Path, run_dir), old)
-        if seed is None and run_dir and resume:  # a resumed run keeps its seed (another --seed
-            seed = _recorded_seed(run_dir)  # is refused)
-        if seed is None:
-            seed = seed_in_config
-        if seed is None:  # an unseeded fit draws one and records it: it can be rerun, and resumed
-            seed = int(cast(int, np.random.SeedSequence().entropy) % 2**31)
-        if not resume:  # the earlier run's files go first (see RESET_FILES)
-            for path in [run_dir / name for name in RESET_FILES] if run_dir else []:
-                path.unlink(missing_ok=True)
-            if isinstance(opt, OptunaSearch):
-                _fresh_study(opt, run_dir)
-        meas_sha = [sc.measurement.sha256 for sc in problem.scenarios if sc.measurement is not None]
-        state: FitState = {
-            "config_sha256": cfg.sha256,
-            "seed": seed,
-            "measurement_sha256": meas_sha,
-            "started_utc": started.isoformat(timespec="seconds"),
-            "status": "running",
-            "tbmcal_version": __version__,
-        }
-        if old is not None:  # a resumed run: fit.json says running again (the lock tells whether
-            # it still is); the first start is kept
-            state["started_utc"] = old.get("started_utc") or state["started_utc"]
-            state["resumed_utc"] = started.isoformat(timespec="seconds")
-        kept = (run_dir / FIT_JSON).read_bytes() if run_dir is not None and old else None
-        if run_dir is not None:
-            atomic_write_text(run_dir / FIT_JSON, json.dumps(state, indent=2))
-
-        space, objective = problem.space, problem.objective
-        # least squares asks for residual vectors of points evaluated earlier (the staged
-        # strategy: its candidates), and a resume must not simulate them again
-        evals = Evaluations(
-            space,
-            objective.batch_fn,
-            path=run_dir / HISTORY_CSV if run_dir is not None else None,
-            resume=resume,
-            residuals=True,
-            penalty=PENALTY,
-            store_residuals=isinstance(opt, (LeastSquares, Staged)),
+        result = opt.minimize(
+            evals,
+            x0=space.x0(),
+            seed=seed,
+            checkpoint=run_dir / OPTIMIZER_STATE if run_dir is not None else None,
         )
-        evals.stage = opt.name
-        bar, logs = _progress(opt, evals, progress)
-        if resume and evals.n_loaded and run_dir is not None:  # checked first (fit_resume)
-            verify_history(evals, objective, run_dir / FIT_JSON, kept)
-        status, message = "ok", ""
-        result = None
-        try:
-            result = opt.minimize(
-                evals,
-                x0=space.x0(),
-                seed=seed,
-                checkpoint=run_dir / OPTIMIZER_STATE if run_dir is not None else None,
-            )
-        except KeyboardInterrupt:
-            status, message = "interrupted", "interrupted; rerun with --resume to continue"
-        finally:
-            bar.close()
-            for log in logs.values():  # later evaluations (the intervals) are not the search's
-                if log is not evals:
-                    log.detach()
-            evals.on_batch = None
-        if result is not None:
-            x_best = np.asarray(result.x)
-            message = result.message
-            result = result.replace(parameters=space.values(x_best))
-        elif evals.best_x is not None:
-            x_best = np.asarray(evals.best_x)
-        else:
-            x_best = space.x0()
-        summary, errors = _summarise(
-            problem, x_best, result, evals, status, message, opt, started, t0, seed, run_dir
-        )
-        if run_dir is not None:
-            write_outputs(problem, run_dir, summary, errors, x_best)
-    except Exception as exc:
-        if run_dir is not None and not isinstance(exc, TbmcalError):  # not left "running"
-            record_failure(run_dir, exc)
-        raise
+    except KeyboardInterrupt:
+        status, message = "interrupted", "interrupted; rerun with --resume to continue"
     finally:
-        if lock is not None:
-            lock.release()
-    if status == "interrupted":
-        where = (
-            f"what is done is in {run_dir}; rerun with --resume to continue"
-            if run_dir is not None
-            else "nothing was written (write=False)"
-        )
-        raise FitInterrupted(f"fit interrupted after {evals.count} evaluations; {where}")
-    return FitResult.from_summary(summary, errors, run_dir=run_dir, optimize=result)
+        bar.close()
+        for log in logs.values():  # later evaluations (the intervals) are not the search's
+            if log is not evals:
+                log.detach()
+        evals.on_batch = None
+    return result, status, message, evals
 
 
 def _progress(
@@ -420,186 +460,14 @@ def _recorded_seed(run_dir: Path) -> int | None:
 def _summarise(
     problem: Problem,
     x_best: np.ndarray,
-    result: OptimizeResult | None,
-    evals: Evaluations,
-    status: str,
-    message: str,
-    opt: Any,
-    started: datetime,
-    t0: float,
-    seed: int,
+    run: RunInfo,
     run_dir: Path | None = None,
-) -> tuple[FitRecord, pd.DataFrame]:
-    """fit.json's content and errors.csv's table at x_best (unit cube)."""
-    space, objective = problem.space, problem.objective
-    before, after = objective.evaluate([{}, space.targets(x_best)])
-
-    def residuals_batch(X: np.ndarray) -> np.ndarray:
-        return np.stack([e.residuals for e in objective.evaluate([space.targets(x) for x in X])])
-
-    best = space.targets(x_best)
-    simulated = _best_signals(objective, best) if after.ok else None
-    residuals = None
-    floor = None
-    if objective.targets.kind.waveform and after.ok and simulated is not None:
-        residuals = [cast(np.ndarray, c.measured) - y
-                     for c, y in zip(objective.conditions, simulated, strict=True)]  # fmt: skip
-        floor = waveform_floor(problem.scenarios, residuals, objective.targets)
-    ident: Identifiability | None = None
-    unc: Uncertainty | None = None
-    rival_reasons: list[str] = []
-    if after.ok and space.dim:
-        J = jacobian(residuals_batch, x_best)
-        ident = analyse(space.free_names, x_best, J, after.residuals,
-                        labels=getattr(objective, "residual_labels", None))  # fmt: skip
-        notes = getattr(objective, "identifiability_notes", ())
-        if notes:
-            ident = dataclasses.replace(
-                ident, warning="; ".join([ident.warning, *notes] if ident.warning else notes)
-            )
-        unc = intervals(problem, x_best, J, after.residuals, ident, residuals_batch, seed,
-                        run_dir, finished=status == "ok",
-                        fit_evaluations=int(evals.count))  # fmt: skip
-        phases = (result.info.get("phases") or []) if result is not None else []
-        modal = opt.smooth.get("modal") if isinstance(opt, Staged) else None
-        if modal is None and objective.targets.kind.smooth_first:  # a local or warm search
-            stand_in = modal_stand_in(problem.scenarios, objective.conditions, objective.targets)
-            if stand_in is not None:
-                modal = Evaluations(space, stand_in.batch_fn, residuals=True, penalty=PENALTY)
-        unc, rival_reasons = global_confidence(
-            problem, unc, ident, x_best, after.residuals, after.objective, phases,
-            residuals_batch, modal, floor,
-        )  # fmt: skip
-        und = [n for n, u in zip(unc.names, unc.undetermined, strict=True) if u]
-        ident = dataclasses.replace(  # what the data determine, globally
-            ident,
-            determined=tuple(n for n in ident.names if n not in und),
-            undetermined=tuple(n for n in ident.names if n in und),
-        )
-    smooth = result.info.get("smooth_nfev") if result is not None else None
-    stand_ins = {str(k): int(v) for k, v in (smooth or {}).items()}
-    values = space.values(x_best)
-    params: dict[str, ParameterRecord] = {}
-    units = parameter_units(problem)
-    for p in space.names:
-        spec = space[p]
-        params[p] = {
-            "value": float(values[p]),
-            "unit": units[p],
-            "initial": float(spec.initial),
-            "bounds": [float(spec.lo), float(spec.hi)],
-            "scale": spec.scale,
-            "fixed": bool(spec.fixed),
-            "drives": list(spec.targets_names),
-        }
-        if ident is not None and p in ident.names:
-            params[p]["at_bound"] = p in ident.at_bound
-            params[p]["determined"] = p in ident.determined
-        if unc is not None and p in unc.names:
-            params[p].update(cast(ParameterRecord, unc.parameter(p)))
-    errors = error_table(problem, before, after)
-    ok = status == "ok" and after.ok
-    model_best = problem.scenarios[0].model_for(best)[0]
-    at_bound = ident.at_bound if ident is not None else ()
-    first = None
-    if simulated is not None:
-        first = dict(zip(objective.conditions[0].sensors, simulated[0], strict=True))
-    verdict = judge_fit(problem.scenarios, objective.targets, model_best, after.objective,
-                        at_bound, after.ok, floor, first, rival_reasons)  # fmt: skip
-    for reason in verdict.reasons:
-        warnings.warn(reason, FitWarning, stacklevel=2)
-    freqs = modal_analysis(model_best).frequencies_hz
-    summary: FitRecord = {
-        "status": status if status != "ok" or after.ok else "failed",
-        "message": message if after.ok else after.message,
-        "success": bool(result.success) if result is not None else False,
-        "objective_before": before.objective,
-        "objective_after": after.objective,
-        "metric": objective.targets.metric,
-        "error": objective.targets.error,
-        "units": problem.unit,
-        "parameters": params,
-        "errors": errors.to_dict(orient="records"),
-        "optimizer": opt.settings(),
-        "seed": seed,
-        "nfev": int(evals.count),
-        "nfev_total": int(evals.count) + sum(stand_ins.values()),
-        "nfev_stand_ins": stand_ins,
-        "nit": int(result.nit) if result is not None else 0,
-        "evaluations_this_run": int(evals.n_evaluated),
-        "wall_time_s": round(time.monotonic() - t0, 3),
-        "started_utc": started.isoformat(timespec="seconds"),
-        "finished_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-        "tbmcal_version": __version__,
-        "config": problem.config.file,
-        "config_sha256": problem.config.sha256,
-        "measurement": [
-            {
-                "file": sc.measurement.record.source,
-                "sha256": sc.measurement.sha256,
-                "sample_rate_hz": sc.measurement.fs,
-                "segment_s": [sc.measurement.segment_start_s, sc.measurement.segment_end_s],
-            }
-            for sc in problem.scenarios
-            if sc.measurement is not None
-        ],
-        "model": {
-            "template": problem.scenarios[0].model.template,
-            "dofs": problem.scenarios[0].model.n_dofs,
-            "dt": problem.scenarios[0].model.dt,
-            "integrator": problem.objective.conditions[0].solver.integrator_info(),
-        },
-        "identifiability": _ident_record(ident, objective, best),
-        "uncertainty": unc.to_dict() if unc is not None else None,
-        "phases": _phases(space, result),
-        "verdict": verdict.to_dict(),
-        "natural_frequencies_hz": [round(float(f), 6) for f in freqs[:30]],
-        "ok": ok,
-    }
-    return summary, errors
-
-
-def _ident_record(ident: Identifiability | None, objective: Any,
-                  best: dict[str, float]) -> dict[str, Any] | None:  # fmt: skip
-    """fit.json's identifiability; with published modes, the model mode each is paired with."""
-    if ident is None:
-        return None
-    out = ident.to_dict()
-    table = getattr(objective, "paired_table", None)
-    if table is not None and objective.targets.published_modes:
-        out["published_modes"] = table(best)
-    return out
-
-
-def _best_signals(objective: Any, best: dict[str, float]) -> list[np.ndarray] | None:
-    """Each condition's compared simulated signals at the best point (None where a condition
-    cannot simulate them, like published values, or a simulation fails)."""
-    out = []
-    for c in objective.conditions:
-        try:
-            y = Objective.signals(c, [best])[0]
-        except (AttributeError, TypeError, ValueError):
-            return None
-        if isinstance(y, str):
-            return None
-        out.append(y)
-    return out
-
-
-def _phases(space: ParameterSpace, result: Any) -> list[dict[str, Any]]:
-    """Each stage of the search: phase, objective (the one it minimised), evaluations (running
-    total of the target's, or of its own for a smooth stage) and, where known, parameters."""
-    out = []
-    for p in (result.info.get("phases") or []) if result is not None else []:
-        row = {"phase": p["phase"], "objective": p.get("objective", "target"),
-               "fun": float(p["fun"]), "evaluations": int(p["nfev"])}  # fmt: skip
-        if "x" in p:
-            row["parameters"] = {k: float(v) for k, v in space.values(np.array(p["x"])).items()}
-        if "candidates" in p:
-            row["candidates"] = [
-                {"fun": float(c["fun"]),
-                 "parameters": {k: float(v) for k, v in space.values(np.array(c["x"])).items()}}
-                for c in p["candidates"]
-            ]  # fmt: skip
-        out.append(row)
-    return out
+) -> tuple[FitRecord, pd.DataFrame, BestPoint]:
+    """fit.json's content, errors.csv's table and the best point (x_best: unit cube), which
+    is simulated once here (fit_post)."""
+    best = evaluate_best(problem, x_best)
+    analysis = analyse_best(problem, best, run.result, run.opt, run.seed, run_dir,
+                            finished=run.status == "ok",
+                            fit_evaluations=int(run.evals.count))  # fmt: skip
+    summary, errors = fit_record(problem, best, analysis, run)
+    return summary, errors, best

@@ -127,16 +127,21 @@ class Objective:
 
     def evaluate(self, values: Sequence[Mapping[str, float]]) -> list[Evaluation]:
         """Score each parameter set (values: calibrated model name → value, SI)."""
-        k = len(values)
+        return self.score([self.signals(c, values) for c in self.conditions])
+
+    def score(self, signals: Sequence[Sequence[np.ndarray | str]]) -> list[Evaluation]:
+        """Score simulated signals: ``signals[i][k]`` is condition i's compared signals
+        (n_sensors, n) of parameter set k (:meth:`signals`), or its failure message."""
+        k = len(signals[0]) if signals else 0
         errors = np.zeros((k, len(self.labels)))
         sim = np.zeros((k, len(self.labels)))
         residuals = [[] for _ in range(k)]
         failed: dict[int, str] = {}
         col = 0
-        for c in self.conditions:
+        for c, sig in zip(self.conditions, signals, strict=True):
             nf = c.measured_features.shape[1]
             width = len(c.sensors) * nf
-            for i, x in enumerate(self.signals(c, values)):
+            for i, x in enumerate(sig):
                 if isinstance(x, str):
                     failed.setdefault(i, f"{c.label}: {x}")
                     continue

@@ -234,10 +234,13 @@ class ParameterSpace:
 
     def targets(self, x: Sequence[float] | np.ndarray) -> dict[str, float]:
         """Every driven model name -> value after ties (split) at the unit point x."""
+        return self.expand(self.values(x))
+
+    def expand(self, values: Mapping[str, float]) -> dict[str, float]:
+        """Every driven model name -> value after ties (split), from each parameter's value."""
         out: dict[str, float] = {}
-        vals = self.values(x)
         for p in self.parameters:
-            out.update(p.split_value(vals[p.name]))
+            out.update(p.split_value(values[p.name]))
         return out
 
     def at_bounds(self, x: Sequence[float] | np.ndarray, tol: float = 1e-6) -> list[str]:
