@@ -78,33 +78,12 @@ def intervals(
     their Jacobian in the unit cube). run_dir: where mcmc keeps its chain (None: nowhere); not
     finished (an interrupted fit): laplace only."""
     space, obj = problem.space, problem.objective
-    x, r = best.x, best.after.residuals
     spec = problem.calibrate.uncertainty
-    blocks = waveform_blocks(problem)
-    base = uq.laplace(space.free_names, x, J, r, space.from_unit, blocks=blocks,
+    x, r = best.x, best.after.residuals
+    base = uq.laplace(space.free_names, x, J, r, space.from_unit, blocks=waveform_blocks(problem),
                       undetermined=ident.undetermined)  # fmt: skip
     warns = list(base.warnings)
-    fs = [c.fs for c in obj.conditions if c.fs]
-    model = problem.scenarios[0].model
-    free = [space[n] for n in space.free_names]
-    lo_b, hi_b = np.array([p.lo for p in free]), np.array([p.hi for p in free])
-    bias = np.zeros(space.dim)
-    solver = obj.conditions[0].solver
-    if solver.integrator == "exact" and not solver.n_nonlinear:  # no step error to measure
-        base = base.replace(extra={"discretisation": {"dt": model.dt, "integrator": "exact",
-                                                      "bias_pct": None}})  # fmt: skip
-    elif fs and not obj.targets.kind.model:
-        bias = step_bias(problem, best, J)
-        base = uq.widen(base, bias, lo_b, hi_b)
-        pct = {n: round(100 * float(b), 6) for n, b in zip(space.free_names, bias, strict=True)}
-        base = base.replace(extra={"discretisation": {"dt": model.dt, "bias_pct": pct}})
-        if np.max(np.abs(bias)) > uq.DISCRETISATION_LIMIT:
-            worst = max(pct, key=lambda n: abs(pct[n]))
-            warns.append(
-                f"the step model.dt = {model.dt:g} s biases the estimates (up to "
-                f"{pct[worst]:+.2g} % on {worst}, from a rerun at dt/2); the intervals include "
-                "it, a smaller model.dt removes it"
-            )
+    base, bias = _discretisation(problem, best, J, base, warns)
     if obj.targets.metric == "modal":
         base, note = modal_jackknife(problem, x, base)
         base = base.replace(extra={**base.extra, "jackknife": note})
@@ -132,6 +111,55 @@ def intervals(
             reason = f"auto: {'; '.join(why)} (mcmc about {cost_s:.3g} s of {budget_s:.3g} s)"
     if method == "laplace":
         return base.replace(reason=reason, warnings=tuple(warns))
+    u, extra = _sample(problem, x, base, ident, residuals_batch, seed, run_dir, bias, warns)
+    return u.replace(reason=reason, warnings=tuple(warns), extra=extra)
+
+
+def _discretisation(
+    problem: Problem, best: BestPoint, J: np.ndarray, base: Uncertainty, warns: list[str]
+) -> tuple[Uncertainty, np.ndarray]:
+    """The Laplace intervals widened by the step model.dt's bias (none with the exact
+    integrator on a linear model); the bias (relative, per free parameter) too. A bias over
+    the limit adds its warning to ``warns``."""
+    space, obj = problem.space, problem.objective
+    model = problem.scenarios[0].model
+    free = [space[n] for n in space.free_names]
+    lo_b, hi_b = np.array([p.lo for p in free]), np.array([p.hi for p in free])
+    bias = np.zeros(space.dim)
+    solver = obj.conditions[0].solver
+    if solver.integrator == "exact" and not solver.n_nonlinear:  # no step error to measure
+        base = base.replace(extra={"discretisation": {"dt": model.dt, "integrator": "exact",
+                                                      "bias_pct": None}})  # fmt: skip
+    elif any(c.fs for c in obj.conditions) and not obj.targets.kind.model:
+        bias = step_bias(problem, best, J)
+        base = uq.widen(base, bias, lo_b, hi_b)
+        pct = {n: round(100 * float(b), 6) for n, b in zip(space.free_names, bias, strict=True)}
+        base = base.replace(extra={"discretisation": {"dt": model.dt, "bias_pct": pct}})
+        if np.max(np.abs(bias)) > uq.DISCRETISATION_LIMIT:
+            worst = max(pct, key=lambda n: abs(pct[n]))
+            warns.append(
+                f"the step model.dt = {model.dt:g} s biases the estimates (up to "
+                f"{pct[worst]:+.2g} % on {worst}, from a rerun at dt/2); the intervals include "
+                "it, a smaller model.dt removes it"
+            )
+    return base, bias
+
+
+def _sample(
+    problem: Problem,
+    x: np.ndarray,
+    base: Uncertainty,
+    ident: Identifiability,
+    residuals_batch: Callable[[np.ndarray], np.ndarray],
+    seed: Any,
+    run_dir: Path | None,
+    bias: np.ndarray,
+    warns: list[str],
+) -> tuple[Uncertainty, dict[str, Any]]:
+    """The mcmc intervals (the Laplace noise model, the bounds as the prior, the walkers
+    started from the Laplace fit, the chain kept in run_dir's mcmc_state.npz), widened by the
+    step bias; and the extra record. Non-convergence adds its warning to ``warns``."""
+    space, spec = problem.space, problem.calibrate.uncertainty
     m, s2 = base.n_residuals, base.noise_std**2
     beta = base.n_effective / m / max(s2, 1e-300)
 
@@ -155,14 +183,15 @@ def intervals(
             raise
         state.unlink()  # another run's chain (other optimum or settings): sample afresh
         post = mcmc.sample(log_prob_batch, np.asarray(x, dtype=float), checkpoint=state, **kw)
+    free = [space[n] for n in space.free_names]
+    lo_b, hi_b = np.array([p.lo for p in free]), np.array([p.hi for p in free])
     u = uq.from_samples(space.free_names, x, post.samples, space.from_unit, base)
     u = uq.widen(u, bias, lo_b, hi_b)
     rhat = np.nan_to_num(np.asarray(post.rhat, dtype=float), nan=np.inf)
     if rhat.size and rhat.max() > 1.1:
         warns.append(f"mcmc has not converged (max R-hat {rhat.max():.3g} > 1.1): raise "
                      "calibrate.uncertainty.n_steps")  # fmt: skip
-    extra = {**base.extra, "mcmc": post.to_dict()}
-    return u.replace(reason=reason, warnings=tuple(warns), extra=extra)
+    return u, {**base.extra, "mcmc": post.to_dict()}
 
 
 def step_bias(problem: Problem, best: BestPoint, J: np.ndarray) -> np.ndarray:
@@ -216,6 +245,38 @@ def global_confidence(
     x, r, f_best, floor = best.x, best.after.residuals, best.after.objective, best.floor
     names = list(unc.names)
     warns = list(unc.warnings)
+    unc = _tied(problem, unc, ident, warns)
+    cands = basins.end_points(phases)
+    jack = unc.extra.get("jackknife") or {}
+    local = None
+    if "estimates" in jack:  # the block estimates are candidates too, judged on the local std
+        cands += [(np.asarray(e, dtype=float), np.nan) for e in jack["estimates"]]
+        local = np.array([jack["local_unit_std"][n] for n in names])
+    blocks = waveform_blocks(problem)
+    if blocks is not None and sum(blocks) != r.size:
+        blocks = None
+    rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local, blocks, floor)
+    reasons = basins.rival_reasons(rivals, names, space.from_unit, x, f_best)
+    if rivals:
+        unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
+                           [rv.differs for rv in rivals], undetermined=True)  # fmt: skip
+    if modal is not None:
+        unc = _model_form(problem, best, unc, modal, warns)
+    if rivals:
+        unc = unc.replace(extra={**unc.extra, "basins": [
+            {"objective": rv.objective, "statistic": round(rv.statistic, 6),
+             "block_t": None if rv.block_t is None else round(rv.block_t, 4),
+             "parameters": dict(zip(names, map(float, space.from_unit(rv.x)), strict=True)),
+             "differs": list(rv.differs)} for rv in rivals]})  # fmt: skip
+    return unc.replace(warnings=tuple(warns)), reasons
+
+
+def _tied(problem: Problem, unc: Uncertainty, ident: Identifiability,
+          warns: list[str]) -> Uncertainty:  # fmt: skip
+    """A determined parameter tied to an undetermined one (|correlation| ≥ TIED) is not
+    determined either: its interval becomes its bounds (each one's warning into ``warns``)."""
+    space = problem.space
+    names = list(unc.names)
     corr = np.nan_to_num(np.asarray(ident.correlation, dtype=float))
     tied = {}
     for j, nm in enumerate(names):
@@ -237,41 +298,31 @@ def global_confidence(
         for nm, ties in tied.items():
             warns.append(f"{nm} is tied to the undetermined {', '.join(ties)} (|correlation| ≥ "
                          f"{TIED}): not determined either; its interval is its bounds")  # fmt: skip
-    cands = basins.end_points(phases)
-    jack = unc.extra.get("jackknife") or {}
-    local = None
-    if "estimates" in jack:  # the block estimates are candidates too, judged on the local std
-        cands += [(np.asarray(e, dtype=float), np.nan) for e in jack["estimates"]]
-        local = np.array([jack["local_unit_std"][n] for n in names])
-    blocks = waveform_blocks(problem)
-    if blocks is not None and sum(blocks) != r.size:
-        blocks = None
-    rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local, blocks, floor)
-    reasons = basins.rival_reasons(rivals, names, space.from_unit, x, f_best)
-    if rivals:
-        unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
-                           [rv.differs for rv in rivals], undetermined=True)  # fmt: skip
-    if modal is not None:
-        xm = _modal_estimate(modal, x)
-        gap = [nm for nm in basins.model_form_gap(unc, x, xm)
-               if _moves_modes(problem, best, xm, nm)]  # fmt: skip
-        if gap:
-            unc = basins.cover(unc, [xm], space.from_unit, [gap], undetermined=False)
-            vm = space.from_unit(xm)
-            vb = space.from_unit(x)
-            what = ", ".join(f"{nm} {vm[names.index(nm)]:.4g} against {vb[names.index(nm)]:.4g}"
-                             for nm in gap)  # fmt: skip
-            warns.append(f"model form: the identified modes alone give {what}, outside the local "
-                         "intervals; the intervals are widened to cover them (conditional on "
-                         "the model)")  # fmt: skip
-            unc = unc.replace(extra={**unc.extra, "model_form": list(gap)})
-    if rivals:
-        unc = unc.replace(extra={**unc.extra, "basins": [
-            {"objective": rv.objective, "statistic": round(rv.statistic, 6),
-             "block_t": None if rv.block_t is None else round(rv.block_t, 4),
-             "parameters": dict(zip(names, map(float, space.from_unit(rv.x)), strict=True)),
-             "differs": list(rv.differs)} for rv in rivals]})  # fmt: skip
-    return unc.replace(warnings=tuple(warns)), reasons
+    return unc
+
+
+def _model_form(
+    problem: Problem, best: BestPoint, unc: Uncertainty, modal: Any, warns: list[str]
+) -> Uncertainty:
+    """The intervals widened to cover the identified modes' own estimate (``modal``: the
+    stand-in's evaluation log) where it lies outside them for a parameter that moves the
+    modes (its warning into ``warns``)."""
+    space, x = problem.space, best.x
+    names = list(unc.names)
+    xm = _modal_estimate(modal, x)
+    gap = [nm for nm in basins.model_form_gap(unc, x, xm)
+           if _moves_modes(problem, best, xm, nm)]  # fmt: skip
+    if gap:
+        unc = basins.cover(unc, [xm], space.from_unit, [gap], undetermined=False)
+        vm = space.from_unit(xm)
+        vb = space.from_unit(x)
+        what = ", ".join(f"{nm} {vm[names.index(nm)]:.4g} against {vb[names.index(nm)]:.4g}"
+                         for nm in gap)  # fmt: skip
+        warns.append(f"model form: the identified modes alone give {what}, outside the local "
+                     "intervals; the intervals are widened to cover them (conditional on "
+                     "the model)")  # fmt: skip
+        unc = unc.replace(extra={**unc.extra, "model_form": list(gap)})
+    return unc
 
 
 def _modal_estimate(modal: Any, x: np.ndarray) -> np.ndarray:

@@ -221,6 +221,34 @@ def write_outputs(
     mac.csv (where the logs give them) and fit.json, each atomically, from the best point as
     evaluated once."""
     values = {k: v["value"] for k, v in summary["parameters"].items()}
+    cal = calibrated_config(problem, values, run_dir, _calibration_block(summary))
+    params = summary["parameters"]
+    buf = io.StringIO()
+    errors.to_csv(buf, index=False, float_format="%.6g")
+    atomic_write_text(run_dir / ERRORS_CSV, buf.getvalue())
+    atomic_write_text(
+        run_dir / ERRORS_MD, _markdown(errors, f"Errors: {problem.config.name}", params)
+    )
+    if summary["status"] == "failed":  # no calibrated values to use: no calibrated.yaml
+        (run_dir / CALIBRATED_YAML).unlink(missing_ok=True)
+    else:
+        atomic_write_text(run_dir / CALIBRATED_YAML, dump_yaml(cal))
+    buf = io.StringIO()
+    signals_frame(problem, best).to_csv(buf, index=False, float_format="%.7g")
+    atomic_write_text(run_dir / SIGNALS_CSV, buf.getvalue())
+    if summary["status"] != "failed":
+        from .fit_spectra import write_spectra
+
+        write_spectra(problem, run_dir, best.targets, best.model)
+    atomic_write_text(
+        run_dir / FIT_JSON, json.dumps(summary, indent=2, default=json_default, allow_nan=True)
+    )
+
+
+def _calibration_block(summary: FitRecord) -> dict[str, Any]:
+    """calibrated.yaml's ``calibration`` section: what fit.json says of the calibrated values
+    (status, objectives, values, errors, provenance, verdict, intervals)."""
+    values = {k: v["value"] for k, v in summary["parameters"].items()}
     calibration = {
         "status": summary["status"],
         "objective_before": summary["objective_before"],
@@ -257,25 +285,4 @@ def write_outputs(
         calibration["uncertainty"] = {
             k: u[k] for k in ("method", "reason", "n_effective", "noise_std", "warnings") if k in u
         }
-    calibration = json.loads(json.dumps(calibration, default=json_default))
-    cal = calibrated_config(problem, values, run_dir, calibration)
-    buf = io.StringIO()
-    errors.to_csv(buf, index=False, float_format="%.6g")
-    atomic_write_text(run_dir / ERRORS_CSV, buf.getvalue())
-    atomic_write_text(
-        run_dir / ERRORS_MD, _markdown(errors, f"Errors: {problem.config.name}", params)
-    )
-    if summary["status"] == "failed":  # no calibrated values to use: no calibrated.yaml
-        (run_dir / CALIBRATED_YAML).unlink(missing_ok=True)
-    else:
-        atomic_write_text(run_dir / CALIBRATED_YAML, dump_yaml(cal))
-    buf = io.StringIO()
-    signals_frame(problem, best).to_csv(buf, index=False, float_format="%.7g")
-    atomic_write_text(run_dir / SIGNALS_CSV, buf.getvalue())
-    if summary["status"] != "failed":
-        from .fit_spectra import write_spectra
-
-        write_spectra(problem, run_dir, best.targets, best.model)
-    atomic_write_text(
-        run_dir / FIT_JSON, json.dumps(summary, indent=2, default=json_default, allow_nan=True)
-    )
+    return json.loads(json.dumps(calibration, default=json_default))
