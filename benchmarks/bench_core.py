@@ -577,6 +577,8 @@ def worker_batch(repeat):
     import numba
     import numpy as np
 
+    from tbmcal.model.values import apply as apply_values
+    from tbmcal.model.values import read as read_value
     from tbmcal.simulation import Solver
 
     model, loads, sensors, t = problem(False)
@@ -584,7 +586,7 @@ def worker_batch(repeat):
     rng = np.random.default_rng(0)
     names = [s.name for s in model.springs[:12]]
     sets = [
-        model.with_values({n: model.value(n) * rng.uniform(0.7, 1.4) for n in names})
+        apply_values(model, {n: read_value(model, n) * rng.uniform(0.7, 1.4) for n in names})
         for _ in range(16)
     ]
     res = solver.run_batch(sets)

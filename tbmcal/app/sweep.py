@@ -184,7 +184,7 @@ def _as_number(p: SweepParam, v: float, cfg: Config) -> float | int:
 
 
 def _check_model_value(p: SweepParam, sc: Scenario, v: float, cfg: Config) -> None:
-    """Range checks for values set directly on the model (Model.with_values does none; a
+    """Range checks for values set directly on the model (model.values.apply does none; a
     template parameter that is not also a model value is checked by the template)."""
     from ..model.values import names
 

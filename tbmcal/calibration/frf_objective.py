@@ -24,9 +24,10 @@ import numpy as np
 from ..model import Model
 from ..simulation import Load, Sensor, load_matrix
 from ..simulation.sensors import output_matrices
+from .condition import Condition
 from .frf import MeasuredFRF, estimate_frf, model_frf
-from .metric_kinds import Targets
-from .objective import PENALTY, Condition, Evaluation, combine_errors
+from .objective import PENALTY, Evaluation, combine_errors
+from .targets import Targets
 
 WEIGHT_CAP = 100.0
 MIN_COHERENCE = 0.5

@@ -41,9 +41,10 @@ from ..model import Model
 from ..model.modal import undamped_modes
 from ..simulation import Sensor
 from ..simulation.sensors import output_matrices
+from .condition import Condition
 from .frf_objective import _failed
-from .metric_kinds import Targets
-from .objective import Condition, Evaluation, combine_errors
+from .objective import Evaluation, combine_errors
+from .targets import Targets
 
 if TYPE_CHECKING:
     from ..data.modes import MeasuredModes

@@ -20,11 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import ConfigError
-from ..model import Model
-from ..model.values import ModelFamily
-from ..simulation import Solver
-from .comparison import Comparison, Window
-from .metric_kinds import Targets
+from .condition import Condition
+from .targets import Targets
+
+__all__ = ["PENALTY", "Condition", "Evaluation", "Objective", "combine_errors"]
 
 PENALTY = 1.0e6
 
@@ -37,37 +36,6 @@ def combine_errors(errors: np.ndarray, weights: np.ndarray, kind: str) -> float:
     if kind == "relative_rms":
         return float(np.sqrt(np.sum(w * errors**2) / max(np.sum(w), 1e-300)))
     return float(np.max(w * np.abs(errors)))
-
-
-@dataclass
-class Condition:
-    """One operating condition (one measurement and its excitation), as data.
-
-    ``family`` gives the model for calibrated values (:meth:`make_model`); ``comparison``
-    turns the solver's outputs (n_out, n_steps) into the compared signals (n_sensors, n) at
-    ``fs`` Hz (:meth:`to_signals`: resampled to the log's rate, filtered, cut to the segment;
-    a :class:`~.comparison.Window` for published values); ``measured`` holds the measured
-    signals (or None for published values) and ``measured_features`` (n_sensors,
-    n_features); ``time`` the compared window (s).
-    """
-
-    label: str
-    solver: Solver
-    family: ModelFamily
-    sensors: list[str]
-    comparison: Comparison | Window
-    fs: float
-    measured: np.ndarray | None
-    measured_features: np.ndarray
-    time: np.ndarray | None = None  # (n,) s, the compared window
-
-    def make_model(self, values: Mapping[str, float]) -> tuple[Model, float | dict[str, float]]:
-        """The model for calibrated ``values`` and what the solver scales the loads by."""
-        return self.family.model_for(values)
-
-    def to_signals(self, y: np.ndarray) -> np.ndarray:
-        """The compared signals of the simulated sensor outputs ``y`` (n_sensors, n_steps)."""
-        return self.comparison.apply(y)
 
 
 @dataclass(frozen=True)

@@ -30,9 +30,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from .metric_kinds import Targets
 from .modal_objective import MAC_WEIGHT, UNPAIRED, assign, model_modes_at
 from .objective import PENALTY, Condition, Evaluation, Objective, combine_errors
+from .targets import Targets
 
 #: item kinds, in errors.csv's ``units`` column: RMS in the config's unit, ratios, modes (Hz)
 RMS, RATIO, MODE = "rms", "ratio", "mode"

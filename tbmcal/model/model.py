@@ -241,17 +241,3 @@ class Model:
     @property
     def is_nonlinear(self) -> bool:
         return any(s.nonlinear or s.has_error for s in self.springs)
-
-    # -- changing values (calibration): the names are model/values.py's ------------------------
-    def with_values(self, values: Mapping[str, float]) -> Model:
-        """A copy with spring, body and damping values replaced (name → SI value, see
-        :mod:`tbmcal.model.values`)."""
-        from .values import apply
-
-        return apply(self, values)
-
-    def value(self, name: str) -> float:
-        """The current value of a spring, body or damping name (SI)."""
-        from .values import read
-
-        return read(self, name)

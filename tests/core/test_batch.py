@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tbmcal.model import build_model
+from tbmcal.model.values import apply as apply_values
 from tbmcal.simulation import Sensor, Solver, sine_load, time_grid
 
 BACKLASH = {"name": "bl", "between": ["b1.x", "b2.x"], "k": 3e3, "backlash": 1e-3,
@@ -30,7 +31,7 @@ def _setup(h, damping, nonlinear=False):
 def test_batch_equals_separate_runs(h, damping, nonlinear):
     model, solver = _setup(h, damping, nonlinear)
     values = [{"k0x": 3e3, "g1": 900.0}, {"k1x": 7e3, "b2.mass": 2.5}, {"k2y": 4e3}]
-    models = [model.with_values(v) for v in values]
+    models = [apply_values(model, v) for v in values]
     scales = [1.0, 0.7, 1.3]
     batch = solver.run_batch(models, load_scales=scales)
     for m, s, rb in zip(models, scales, batch, strict=True):
@@ -42,7 +43,7 @@ def test_batch_equals_separate_runs(h, damping, nonlinear):
 
 def test_batch_with_mixed_damping_classes_runs_dense_for_all(h):
     model, solver = _setup(h, {"rayleigh": {"alpha": 0.3, "beta": 2e-4}})
-    models = [model, model.with_values({"k0x.c": 30.0})]  # the second is non-classical
+    models = [model, apply_values(model, {"k0x.c": 30.0})]  # the second is non-classical
     batch = solver.run_batch(models)
     assert [r.path for r in batch] == ["dense", "dense"]
     for m, rb in zip(models, batch, strict=True):
@@ -62,7 +63,7 @@ def test_batch_with_truncation_keeping_different_mode_counts(h):
     cut = 0.5 * (f[5] + f[6])
     _, solver0 = _setup(h, {"modal_zeta": 0.02})
     solver = Solver(model, solver0.loads, solver0.sensors, solver0.t, max_mode_hz=cut)
-    stiffer = model.with_values({"k0x": 3e4, "k0y": 3e4, "k0rz": 3e4})
+    stiffer = apply_values(model, {"k0x": 3e4, "k0y": 3e4, "k0rz": 3e4})
     counts = [int(np.sum(modal_analysis(m).frequencies_hz <= cut)) for m in (model, stiffer)]
     assert counts[0] != counts[1]
     batch = solver.run_batch([model, stiffer])
@@ -78,8 +79,8 @@ def test_diverging_set_is_reported_and_others_are_fine(h):
     t = time_grid(model.dt, 1.0)
     solver = Solver(model, [sine_load("f", {"b0.x": 1.0}, 10.0, 3.0, t)],
                     [Sensor("a", {"b2.x": 1.0})], t)  # fmt: skip
-    stiff = model.with_values({"k1x": 1e8})  # omega*dt >> 2
-    results = solver.run_batch([model, stiff, model.with_values({"k1x": 5e3})])
+    stiff = apply_values(model, {"k1x": 1e8})  # omega*dt >> 2
+    results = solver.run_batch([model, stiff, apply_values(model, {"k1x": 5e3})])
     assert [r.status for r in results] == ["ok", "diverged", "ok"]
     assert "stability limit" in results[1].message
     assert np.all(np.isfinite(results[0].outputs)) and np.all(np.isfinite(results[2].outputs))

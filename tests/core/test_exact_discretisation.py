@@ -17,6 +17,7 @@ from tbmcal.kernels import exact as ek
 from tbmcal.kernels import exact_ref as er
 from tbmcal.kernels import foh
 from tbmcal.model import build_model
+from tbmcal.model.values import apply as apply_values
 from tbmcal.simulation import Load, Sensor, Solver, load_matrix, load_series, sine_load, time_grid
 from tbmcal.simulation.sensors import output_matrices
 
@@ -108,7 +109,7 @@ def test_exact_kernel_reports_divergence_where_its_twin_does(h):
 def test_exact_batch_matches_twin_and_single_runs(h):
     model, loads, sensors, t = _small_problem(h, None, True)
     solver = Solver(model, loads, sensors, t)
-    sets = [model, model.with_values({"k1x": 6e3, "gap": 5e3}), model.with_values({"g2": 9e2})]
+    sets = [model, apply_values(model, {"k1x": 6e3, "gap": 5e3}), apply_values(model, {"g2": 9e2})]
     singles = [solver.run(m) for m in sets]
     batch = solver.run_batch(sets)
     for s, b in zip(singles, batch, strict=True):

@@ -101,7 +101,6 @@ def test_apply_and_read_round_trip_and_share_the_structure():
     assert mv.read(new, "k_ground.backlash") == 0.0 and mv.read(model, "modal_zeta") == 0.0
     assert new.gauge_matrix() is model.gauge_matrix()
     assert mv.read(model, "k_link") == 1e6  # the original is unchanged
-    assert new.with_values({"k_link": 3e6}).value("k_link") == 3e6  # the thin methods
     assert mv.apply(model, {"modal_zeta": 0.0}).damping.modal_zeta == 0.0  # a ratio: >= 0
 
 
@@ -167,7 +166,7 @@ def test_write_config_explicit_reloads_to_the_same_model():
     assert data["excitation"][0]["scale"] == 2.0 and "scale" not in data["excitation"][1]
     written = build_model(data["model"])
     direct = {k: v for k, v in values.items() if k != "load_scale"}
-    np.testing.assert_array_equal(written.matrices()[1], model.with_values(direct).matrices()[1])
+    np.testing.assert_array_equal(written.matrices()[1], mv.apply(model, direct).matrices()[1])
     with pytest.raises(KeyError):
         mv.write_config(data, {"k_nope": 1.0}, model)
 
@@ -196,12 +195,12 @@ def test_model_for_rebuilds_a_template_only_when_its_parameters_change(tmp_path,
     m1, scale = sc.model_for({"k_adl1": 2e9, "k_adl1_1.c": 10.0, "load_scale": 2.0})
     m2, _ = sc.model_for({"k_adl1": 2e9, "k_adl1_1.c": 20.0})
     assert len(built) == 1 and scale == 2.0
-    assert m1.value("k_adl1_1.c") == 10.0 and m2.value("k_adl1_1.c") == 20.0
-    assert m1.value("k_adl1_1") == m2.value("k_adl1_1") == pytest.approx(2e9 / 4)
+    assert mv.read(m1, "k_adl1_1.c") == 10.0 and mv.read(m2, "k_adl1_1.c") == 20.0
+    assert mv.read(m1, "k_adl1_1") == mv.read(m2, "k_adl1_1") == pytest.approx(2e9 / 4)
     m3, _ = sc.model_for({"k_adl1": 4e9})
-    assert len(built) == 2 and m3.value("k_adl1_1") == pytest.approx(1e9)
+    assert len(built) == 2 and mv.read(m3, "k_adl1_1") == pytest.approx(1e9)
     m4, _ = sc.model_for({"k_adl1_1": 7e8, "cutterhead.mass": 1e5})  # direct: no rebuild
-    assert len(built) == 2 and m4.value("k_adl1_1") == 7e8
+    assert len(built) == 2 and mv.read(m4, "k_adl1_1") == 7e8
     assert sc.model_for({"k_adl1": 4e9})[0] is m3 and len(built) == 2
     with pytest.raises(ConfigError, match="unknown template parameter 'k_nope'"):
         sc.model_for({"k_nope": 1.0})

@@ -20,8 +20,8 @@ from _helpers import CONFIGS, ROOT, run_cli
 from hygiene_cases import MASSES, STIFF, close_pair, lagged, lightly_damped, sine_driven
 
 from tbmcal.app.identify import identify
-from tbmcal.calibration.metric_kinds.base import MeasuredIO
 from tbmcal.calibration.metric_kinds.modal import condition_modes
+from tbmcal.calibration.targets import MeasuredIO
 from tbmcal.config.schema import config_from_dict
 from tbmcal.data import modes as modes_module
 from tbmcal.data.modes import identify_modes

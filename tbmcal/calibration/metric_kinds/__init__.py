@@ -1,10 +1,11 @@
 """The metrics of ``targets.metric``, one module each, registered here; and the reading of
 ``targets:``.
 
-A metric module defines ``METRIC``, a :class:`~.base.Metric`: its ``targets:`` keys (a
-subclass of :class:`~.base.Targets` when it has options of its own), its features, its report
-caption and how fitting, intervals, outputs and the verdict treat it. Adding a metric is one
-module here (and its test) plus its line in ``METRICS``.
+A metric module defines ``METRIC``, a :class:`~tbmcal.calibration.targets.Metric`: its
+``targets:`` keys (a subclass of :class:`~tbmcal.calibration.targets.Targets` when it has
+options of its own), its features, its report caption and how fitting, intervals, outputs and
+the verdict treat it. Adding a metric is one module here (and its test) plus its line in
+``_ALL``.
 """
 
 from __future__ import annotations
@@ -14,14 +15,14 @@ from typing import Any
 
 from ..._spec import from_mapping, keys_of
 from ...exceptions import ConfigError
+from ..targets import ERRORS, METRICS, MeasuredIO, Metric, Targets, metric_name
 from . import frf, modal, psd_bands, rainflow, rms, waveform
-from .base import ERRORS, MeasuredIO, Metric, Targets, metric_name
 
 __all__ = ["ERRORS", "METRICS", "MeasuredIO", "Metric", "Targets", "parse_targets"]
 
 _ALL = (rms, waveform, psd_bands, rainflow, frf, modal)
-#: every metric by name, in the order of the docs
-METRICS: dict[str, Metric] = {mod.METRIC.name: mod.METRIC for mod in _ALL}
+# every metric by name, in the order of the docs: the registry targets.METRICS, filled here
+METRICS.update({mod.METRIC.name: mod.METRIC for mod in _ALL})
 
 
 def parse_targets(data: Mapping[str, Any] | None, key: str = "targets") -> Targets:

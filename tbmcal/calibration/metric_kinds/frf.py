@@ -13,11 +13,11 @@ from typing import TYPE_CHECKING
 
 from ..._spec import option
 from ...exceptions import ConfigError
-from .base import Band, MeasuredIO, Metric, Targets, band, segment_length
+from ..targets import Band, MeasuredIO, Metric, Targets, band, segment_length
 
 if TYPE_CHECKING:
+    from ..condition import Condition
     from ..frf_objective import FrfObjective
-    from ..objective import Condition
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -14,12 +14,12 @@ from typing import TYPE_CHECKING
 
 from ..._spec import option
 from ...exceptions import FitWarning
-from .base import Band, MeasuredIO, Metric, Targets, band
+from ..targets import Band, MeasuredIO, Metric, Targets, band
 
 if TYPE_CHECKING:
     from ...data.modes import MeasuredModes
+    from ..condition import Condition
     from ..modal_objective import ModalObjective
-    from ..objective import Condition
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..._spec import option
 from ...exceptions import ConfigError
-from .base import Band, Metric, Targets, band
+from ..targets import Band, Metric, Targets, band
 
 
 def _bands(value: Any, key: str) -> tuple[Band, ...]:

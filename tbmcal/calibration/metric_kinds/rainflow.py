@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..._spec import option
-from .base import Metric, Targets
+from ..targets import Metric, Targets
 
 FEATURES = ("interval_peak", "interval_mean_amplitude")
 

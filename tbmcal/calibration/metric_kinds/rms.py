@@ -6,7 +6,7 @@ instead of a log.
 
 from __future__ import annotations
 
-from .base import Metric, Targets
+from ..targets import Metric, Targets
 
 METRIC = Metric(
     name="rms",

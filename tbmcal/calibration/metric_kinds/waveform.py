@@ -7,7 +7,7 @@ shows both RMS values. ``auto`` first searches the logs' FRF and modes.
 
 from __future__ import annotations
 
-from .base import Metric, Targets
+from ..targets import Metric, Targets
 
 METRIC = Metric(
     name="waveform",

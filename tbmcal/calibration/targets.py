@@ -1,6 +1,11 @@
 """What a metric is (:class:`Metric`) and the ``targets:`` keys every metric shares
 (:class:`Targets`); a metric with options of its own subclasses :class:`Targets`.
 
+A leaf of the calibration package: the objectives and the metric modules import it, it
+imports neither. :data:`METRICS`, the registry a Targets looks its metric up in, is filled by
+:mod:`tbmcal.calibration.metric_kinds`, which makes every Targets (``parse_targets``, or a
+registered metric's ``targets`` class).
+
 Nothing heavy is imported here (no numba, no scipy): the report reads the captions.
 """
 
@@ -12,17 +17,20 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..._spec import Segment, option
-from ..._validate import as_float, as_int, as_str, check_keys, suggestion
-from ...exceptions import ConfigError
+from .._spec import Segment, option
+from .._validate import as_float, as_int, as_str, check_keys, suggestion
+from ..exceptions import ConfigError
 
 if TYPE_CHECKING:
-    from ...simulation import Load, Sensor
-    from ..objective import Condition
+    from ..simulation import Load, Sensor
+    from .condition import Condition
 
 ERRORS = ("relative_abs_sum", "relative_rms", "max_relative")
 UNITS = ("g", "m/s2")
 Band = tuple[float, float]
+
+#: every registered metric by name (filled by :mod:`tbmcal.calibration.metric_kinds`)
+METRICS: dict[str, Metric] = {}
 
 
 @dataclass(frozen=True)
@@ -39,7 +47,7 @@ class MeasuredIO:
 
 
 def _rms_features(targets: Targets, x: np.ndarray, fs: float) -> np.ndarray:
-    from ..metrics import rms
+    from .metrics import rms
 
     return rms(x)[:, None]
 
@@ -79,8 +87,6 @@ class Metric:
 
 def metric_name(value: Any, key: str) -> str:
     """A registered metric's name (an option kind)."""
-    from . import METRICS
-
     if value not in METRICS:
         raise ConfigError(f"unknown metric '{value}'; {suggestion(str(value), METRICS)}", key=key)
     return value
@@ -174,7 +180,7 @@ def _modes(value: Any, key: str) -> Any:
     the fit, like ``targets.file``)."""
     if isinstance(value, str):
         return as_str(value, key)
-    from ...data.published import parse_modes
+    from ..data.published import parse_modes
 
     return parse_modes(value, key)
 
@@ -216,8 +222,6 @@ class Targets:
     @property
     def kind(self) -> Metric:
         """The metric's description in the registry."""
-        from . import METRICS
-
         return METRICS[self.metric]
 
     @property
