@@ -11,11 +11,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
-import numpy as np
-
 from .._spec import from_mapping, option
 from .._validate import suggestion
-from ..calibration.comparison import Comparison, Window
 from ..calibration.evaluations import Evaluations
 from ..calibration.metric_kinds import Targets, parse_targets
 from ..calibration.objective import PENALTY, Condition, Objective
@@ -85,7 +82,8 @@ def _units_factor(cfg: Config, targets: Targets) -> tuple[str, float]:
 
 
 def _condition(sc: Scenario, targets: Targets, label: str, factor: float) -> Condition:
-    """One condition of the objective; ``factor``: the config's acceleration unit in SI."""
+    """One condition of the objective, compared with the scenario's log or (none) with the
+    published values; ``factor``: the config's acceleration unit in SI."""
     m = sc.measurement
     if m is None:
         published = targets.published(factor) or {}
@@ -98,51 +96,12 @@ def _condition(sc: Scenario, targets: Targets, label: str, factor: float) -> Con
                 key="targets",
             )
         names = [s.name for s in sc.sensors if s.name in published or s.name in ratio_sensors]
-        dt = sc.model.dt
-        start, dur = targets.segment.start_s, targets.segment.duration_s
-        i0 = int(round(start / dt))
-        i1 = sc.t.size if dur is None else min(sc.t.size, i0 + int(round(dur / dt)) + 1)
-        if i1 - i0 < 2:
-            raise ConfigError(
-                f"targets.segment {start:g} s (+{dur}) leaves no samples of the "
-                f"{sc.t[-1]:.6g} s simulation",
-                key="targets.segment",
-            )
-        meas = np.array([[published.get(n, np.nan)] for n in names]).reshape(len(names), 1)
-        return Condition(
-            label,
-            sc.solver(),
-            sc.family,
-            names,
-            Window(i0, i1),
-            1.0 / dt,
-            None,
-            meas,
-            sc.t[i0:i1],
-        )
+        return Condition.from_published(label, sc.solver(), sc.family, names, published,
+                                        targets.segment)  # fmt: skip
     names, measured = sc.measured_sensors()
     if not names:
         raise ConfigError("no sensor has a 'channel' to compare with the log", key="sensors")
-    fs = m.fs
-    sim_sl, seg_sl = m.simulation, m.segment
-    n_sim = sim_sl.stop - sim_sl.start
-    seg = slice(seg_sl.start - sim_sl.start, seg_sl.stop - sim_sl.start)
-    measured = m.bandpass(measured, fs)[:, seg]
-    solver = sc.solver()
-    # resampling to the log's rate, the window, the filter and the segment: built once, applied
-    # per evaluation (DataError, key model.dt, when the simulation is shorter than the window)
-    comparison = Comparison(solver.t.size, 1.0 / sc.model.dt, fs, n_sim, seg, m.spec.filter)
-    return Condition(
-        label,
-        solver,
-        sc.family,
-        names,
-        comparison,
-        fs,
-        measured,
-        targets.features(measured, fs),
-        m.time[seg_sl],
-    )
+    return Condition.from_log(label, sc.solver(), sc.family, names, measured, m, targets)
 
 
 @dataclass

@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from .._io import atomic_write_text
+from ..calibration.comparison import LogComparison
 from ..config import Config, build_scenario, load_config
 from ..data.modes import MeasuredModes, identify_modes
 from ..exceptions import ConfigError, DataError
@@ -71,11 +72,11 @@ def identify(
             key="--fmax",
             file=c.file,
         )
-    seg = slice(m.segment.start - m.simulation.start, m.segment.stop - m.simulation.start)
-    y = m.bandpass(y, fs)[:, seg]
+    log = LogComparison(m)  # filtered and cut to the segment as a fit compares them
+    y = log.measured(y)
     # the same filter keeps the input-output relation; output-only, the measured excitation
     # still tells forced lines and channel lags
-    excitation = m.bandpass(u, fs)[:, seg] if u.size else None
+    excitation = log.measured(u) if u.size else None
     inputs = None if output_only else excitation
     try:
         modes = identify_modes(

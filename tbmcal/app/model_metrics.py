@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..calibration.comparison import LogComparison
 from ..calibration.metric_kinds import METRICS, MeasuredIO, Targets
 from ..calibration.metric_kinds.modal import condition_modes
 from ..calibration.objective import Condition
@@ -24,7 +25,8 @@ if TYPE_CHECKING:
 
 
 def measured_io(sc: Scenario, band_hz: tuple[float, float] | None = None) -> MeasuredIO:
-    """The compared sensors and the measured excitation of a scenario on its segment."""
+    """The compared sensors and the measured excitation of a scenario on its segment, filtered
+    as the fit compares them (calibration.comparison.LogComparison)."""
     m = sc.measurement
     if m is None:
         raise ConfigError("needs a measurement log", key="measurement")
@@ -32,13 +34,8 @@ def measured_io(sc: Scenario, band_hz: tuple[float, float] | None = None) -> Mea
     if not names:
         raise ConfigError("no sensor has a 'channel' to compare with the log", key="sensors")
     loads, u = sc.measured_inputs()
-    seg = slice(m.segment.start - m.simulation.start, m.segment.stop - m.simulation.start)
-    y = m.bandpass(y, m.fs)[:, seg]
-    u = m.bandpass(u, m.fs)[:, seg] if loads else np.zeros((0, y.shape[1]))
     by_name = {s.name: s for s in sc.sensors}
-    flt = m.spec.filter
-    band = band_hz or (flt.highpass_hz or 0.0, flt.lowpass_hz or 0.8 * 0.5 * m.fs)
-    return MeasuredIO(tuple(by_name[n] for n in names), y, tuple(loads), u, m.fs, band)
+    return LogComparison(m).io([by_name[n] for n in names], y, loads, u, band_hz)
 
 
 def model_objective(

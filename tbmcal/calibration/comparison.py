@@ -27,12 +27,17 @@ sensors interleaved): :func:`filtfilt_kernel` (the two ``sosfilt`` passes of
 :func:`csr_numpy`, are what the tests compare them with.
 
 The result equals the direct path to rounding (~1e-15 relative; bit for bit where no spline).
+
+:class:`LogComparison` holds both sides of one log: the measured signals go through the same
+filter and segment here, and it builds the :class:`Comparison` of the simulated ones. The
+objectives' conditions (:mod:`tbmcal.calibration.condition`) are made from it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -41,6 +46,11 @@ from scipy import signal as sps
 
 from ..data.signal import FilterSpec, resample_length, resample_plan, sinc_operator
 from ..exceptions import DataError
+from .targets import MeasuredIO
+
+if TYPE_CHECKING:
+    from ..data.measurement import Measurement
+    from ..simulation import Load, Sensor
 
 SPLINE_HALF_WIDTH = 36  # model samples each side of a spline output: 0.27**37 ~ 7e-22
 PROBE_CHUNK = 32  # probe signals run at a time (memory: chunk x n_model floats)
@@ -372,3 +382,64 @@ def _pruned(a: sp.csr_matrix) -> sp.csr_matrix:
     a.indptr = a.indptr.astype(np.int64)
     a.indices = a.indices.astype(np.int64)
     return a
+
+
+# -- both sides of one log -------------------------------------------------------------------------
+class LogComparison:
+    """How a log and the simulation of its condition are compared, both sides the same way:
+    at the log's rate ``fs`` (Hz), through the measurement's zero-phase filter, cut to its
+    segment.
+
+    ``measured(x)`` takes log-rate signals on the simulation window (n, n_sim: the rows of
+    ``Scenario.measured_sensors``/``measured_inputs``) to the compared (n, n_seg);
+    ``simulated(n_model, fs_model)`` builds the :class:`Comparison` that does the same to the
+    simulated sensor outputs on the model grid at each evaluation; ``io`` gives the linear
+    system's view (:class:`~tbmcal.calibration.targets.MeasuredIO`) of the model metrics."""
+
+    def __init__(self, measurement: Measurement):
+        m = measurement
+        self.measurement = m
+        self.fs = float(m.fs)
+        self.filter = m.spec.filter
+        self.n_sim = m.simulation.stop - m.simulation.start
+        #: the compared segment within the simulation window (log samples)
+        self.segment = slice(m.segment.start - m.simulation.start,
+                             m.segment.stop - m.simulation.start)  # fmt: skip
+
+    @property
+    def time(self) -> np.ndarray:
+        """The compared segment's times (s, from the log's first sample), (n_seg,)."""
+        return self.measurement.time[self.measurement.segment]
+
+    def measured(self, x: np.ndarray) -> np.ndarray:
+        """Log-rate signals on the simulation window (n, n_sim) filtered, then cut to the
+        segment: (n, n_seg)."""
+        return self.filter.apply(x, self.fs)[:, self.segment]
+
+    def simulated(self, n_model: int, fs_model: float) -> Comparison:
+        """The operator taking simulated outputs (n, n_model samples at fs_model Hz from the
+        simulation window's start) to what :meth:`measured` gives of a log (DataError, key
+        model.dt, when the simulation is shorter than the window)."""
+        return Comparison(n_model, fs_model, self.fs, self.n_sim, self.segment, self.filter)
+
+    def band_hz(self) -> tuple[float, float]:
+        """The filter's pass band (Hz): its high-pass (else 0) to its low-pass (else 0.8 of
+        Nyquist)."""
+        flt = self.filter
+        return (flt.highpass_hz or 0.0, flt.lowpass_hz or 0.8 * 0.5 * self.fs)
+
+    def io(
+        self,
+        sensors: Sequence[Sensor],
+        y: np.ndarray,
+        inputs: Sequence[Load],
+        u: np.ndarray,
+        band_hz: tuple[float, float] | None = None,
+    ) -> MeasuredIO:
+        """The compared sensors' signals y and the measured excitation u (each on the
+        simulation window, at fs) as a linear system on the segment, in ``band_hz`` (None:
+        :meth:`band_hz`)."""
+        y = self.measured(y)
+        u = self.measured(u) if inputs else np.zeros((0, y.shape[1]))
+        return MeasuredIO(tuple(sensors), y, tuple(inputs), u, self.fs,
+                          band_hz or self.band_hz())  # fmt: skip
