@@ -164,7 +164,8 @@ def template_scenario(case: str):
     import copy
     import warnings
 
-    from tbmcal.config import build_scenario, load_config
+    from tbmcal.app.scenario import build_scenario
+    from tbmcal.config import load_config
 
     cfg = load_config(TEMPLATE_CONFIG)
     data = copy.deepcopy(dict(cfg.data))

@@ -17,12 +17,13 @@ import numpy as np
 import pandas as pd
 
 from .._io import atomic_write_text
-from ..config import Config, Scenario, build_scenario, conditions_of, load_config
+from ..config import Config, load_config
 from ..config.yaml_io import load_yaml
 from ..exceptions import ConfigError, DataError, TbmcalError
 from ..model import Modes, modal_analysis
 from ..rundir_schema import CALIBRATED_YAML, FIT_JSON
 from ..simulation import SimulationResult, check_time_step
+from .scenario import Scenario, build_scenario, conditions_of
 
 
 def _config(config: str | Path | Config) -> Config:

@@ -17,7 +17,6 @@ import pandas as pd
 from .._io import atomic_write_text, json_default
 from ..calibration.objective import Objective
 from ..config import Config, dump_yaml
-from ..config.problem import set_load_levels
 from ..model import values as model_values
 from ..rundir_schema import (
     CALIBRATED_YAML,
@@ -29,6 +28,7 @@ from ..rundir_schema import (
     errors_columns,
 )
 from .fit_problem import Problem
+from .scenario import set_load_levels
 
 if TYPE_CHECKING:
     from .fit_post import BestPoint

@@ -18,9 +18,10 @@ from ..calibration.metric_kinds import Targets, parse_targets
 from ..calibration.objective import PENALTY, Condition, Objective
 from ..calibration.optimizers import get_optimizer, optimizer_section
 from ..calibration.space import ParameterSpace, ParameterSpec, read_parameters
-from ..config import Config, Scenario, build_scenario, conditions_of
+from ..config import Config
 from ..data.units import G0
 from ..exceptions import ConfigError, DataError
+from .scenario import Scenario, build_scenario, conditions_of
 
 UNCERTAINTY_METHODS = ("auto", "laplace", "mcmc")
 

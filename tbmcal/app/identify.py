@@ -22,10 +22,11 @@ import pandas as pd
 
 from .._io import atomic_write_text
 from ..calibration.comparison import LogComparison
-from ..config import Config, build_scenario, load_config
+from ..config import Config, load_config
 from ..data.modes import MeasuredModes, identify_modes
 from ..exceptions import ConfigError, DataError
 from . import commands
+from .scenario import build_scenario
 
 
 def identify(

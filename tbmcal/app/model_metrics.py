@@ -16,8 +16,8 @@ from ..calibration.comparison import LogComparison
 from ..calibration.metric_kinds import METRICS, MeasuredIO, Targets
 from ..calibration.metric_kinds.modal import condition_modes
 from ..calibration.objective import Condition
-from ..config import Scenario
 from ..exceptions import ConfigError
+from .scenario import Scenario
 
 if TYPE_CHECKING:
     from ..calibration.verdict import Verdict

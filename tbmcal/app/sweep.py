@@ -56,11 +56,12 @@ import numpy as np
 
 from .._io import atomic_write_bytes, atomic_write_text
 from .._progress import Progress
-from ..config import Config, Scenario, build_scenario, load_config
+from ..config import Config, load_config
 from ..exceptions import ConfigError, DataError
 from ..model import Model, modal_analysis
 from ..simulation import SimulationResult, check_time_step
 from .commands import band_upper_hz, check_param_names
+from .scenario import Scenario, build_scenario
 from .sweep_draws import DRAWS, parameter_sets
 from .sweep_names import SweepParam, parse_values, resolve_param
 

@@ -12,11 +12,12 @@ from dataclasses import dataclass
 from typing import Any
 
 from .._validate import nearest
-from ..config import Config, Scenario, build_scenario
+from ..config import Config
 from ..exceptions import ConfigError, TbmcalWarning
 from ..model import values as model_values
 from ..model.model import ROTATIONS
 from ..simulation.load_specs import INTEGER_KEYS, numeric_keys, spec_class
+from .scenario import Scenario, build_scenario
 
 _EXPLICIT = re.compile(r"^excitation\[(\d+)\]\.(.+)$")
 

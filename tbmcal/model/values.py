@@ -231,7 +231,7 @@ def write_config(data: dict, values: Mapping[str, float], model: Model) -> None:
     ``model.damping``; a template config's other values into ``model.parameters``, an explicit
     one's into its springs and bodies; ``load_scale`` multiplies every non-base excitation
     entry's ``scale`` (a generator's ``load_scale``). Levels are the caller's
-    (:func:`tbmcal.config.problem.set_load_levels`); KeyError for a name ``model`` lacks."""
+    (:func:`tbmcal.app.scenario.set_load_levels`); KeyError for a name ``model`` lacks."""
     spec = data["model"]
     own = model_names(model)
     for name, value in values.items():

@@ -12,7 +12,8 @@ import yaml
 from _helpers import CONFIGS, ROOT
 
 from tbmcal._spec import keys_of
-from tbmcal.config import build_scenario, config_from_dict
+from tbmcal.app.scenario import build_scenario
+from tbmcal.config import config_from_dict
 from tbmcal.config.schema import OutputSpec
 from tbmcal.config.sections import SensorSpec, SolverSpec
 from tbmcal.data import MeasurementSpec, parse_measurement_spec

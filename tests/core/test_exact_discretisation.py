@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from scipy.signal import cont2discrete, dlsim
 
-from tbmcal.config import build_scenario, load_config
+from tbmcal.app.scenario import build_scenario
+from tbmcal.config import load_config
 from tbmcal.kernels import exact as ek
 from tbmcal.kernels import exact_ref as er
 from tbmcal.kernels import foh

@@ -11,7 +11,8 @@ import pytest
 import yaml
 from _helpers import CONFIGS
 
-from tbmcal.config import build_scenario, config_from_dict
+from tbmcal.app.scenario import build_scenario
+from tbmcal.config import config_from_dict
 from tbmcal.exceptions import ConfigError
 
 BASE = yaml.safe_load((CONFIGS / "two_mass.yaml").read_text())

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from tbmcal.config import build_scenario, load_config
+from tbmcal.app.scenario import build_scenario
+from tbmcal.config import load_config
 from tbmcal.exceptions import ConfigError
 from tbmcal.model import build_model
 from tbmcal.model import values as mv

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tbmcal.app.commands import simulate
-from tbmcal.config import build_scenario
+from tbmcal.app.scenario import build_scenario
 from tbmcal.config.schema import config_from_dict
 from tbmcal.exceptions import ConfigError
 

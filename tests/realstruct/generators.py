@@ -326,7 +326,7 @@ def write_template_field_log(
     and the sensor rows. Here: classical damping ζ = 0.02 on every mode, and the response, the
     exact first-order-hold discretisation at the log's own step of the loads sampled there.
     The loads are not written: the fit does not know them."""
-    from tbmcal.config import build_scenario
+    from tbmcal.app.scenario import build_scenario
     from tbmcal.config.schema import config_from_dict
     from tbmcal.simulation.excitation import load_matrix, load_series
     from tbmcal.simulation.sensors import output_matrices

@@ -12,7 +12,8 @@ import yaml
 from _helpers import CONFIGS
 
 import tbmcal
-from tbmcal.config import build_scenario, load_config
+from tbmcal.app.scenario import build_scenario
+from tbmcal.config import load_config
 from tbmcal.data import G0
 
 CONFIG = CONFIGS / "b_field_machine.yaml"

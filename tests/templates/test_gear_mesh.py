@@ -32,7 +32,8 @@ import numpy as np
 import pytest
 from _helpers import CONFIGS
 
-from tbmcal.config import build_scenario, load_config
+from tbmcal.app.scenario import build_scenario
+from tbmcal.config import load_config
 from tbmcal.model import formulas
 from tbmcal.model.templates.main_drive import MAIN_DRIVE_PARAMS, mesh_gauge
 

@@ -8,7 +8,8 @@ import pytest
 import yaml
 from _helpers import CONFIGS, run_cli
 
-from tbmcal.config import build_scenario, load_config
+from tbmcal.app.scenario import build_scenario
+from tbmcal.config import load_config
 
 pytestmark = pytest.mark.filterwarnings("ignore::tbmcal.exceptions.TimeStepWarning")
 

@@ -17,14 +17,20 @@ import numpy as np
 from .._spec import from_mapping
 from .._validate import suggestion
 from ..calibration.metric_kinds import METRICS
+from ..config.excitation_spec import (
+    ChannelLoad,
+    ExcitationSpec,
+    FileLoad,
+    SineLoad,
+    read_excitation,
+)
+from ..config.schema import Config
+from ..config.sections import SensorSpec, SolverSpec, read_sensors, sensors_for
 from ..exceptions import ConfigError, DataError
 from ..model import Model, build_model
 from ..model import values as model_values
 from ..model.values import ModelFamily
 from ..simulation import Load, Sensor, Solver, time_grid
-from .excitation_spec import ChannelLoad, ExcitationSpec, FileLoad, SineLoad, read_excitation
-from .schema import Config
-from .sections import SensorSpec, SolverSpec, read_sensors, sensors_for
 
 if TYPE_CHECKING:
     from ..data.measurement import Measurement
