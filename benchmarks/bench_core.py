@@ -164,7 +164,8 @@ def template_scenario(case: str):
     import copy
     import warnings
 
-    from tbmcal.config import build_scenario, load_config
+    from tbmcal.app.scenario import build_scenario
+    from tbmcal.config import load_config
 
     cfg = load_config(TEMPLATE_CONFIG)
     data = copy.deepcopy(dict(cfg.data))
@@ -577,6 +578,8 @@ def worker_batch(repeat):
     import numba
     import numpy as np
 
+    from tbmcal.model.values import apply as apply_values
+    from tbmcal.model.values import read as read_value
     from tbmcal.simulation import Solver
 
     model, loads, sensors, t = problem(False)
@@ -584,7 +587,7 @@ def worker_batch(repeat):
     rng = np.random.default_rng(0)
     names = [s.name for s in model.springs[:12]]
     sets = [
-        model.with_values({n: model.value(n) * rng.uniform(0.7, 1.4) for n in names})
+        apply_values(model, {n: read_value(model, n) * rng.uniform(0.7, 1.4) for n in names})
         for _ in range(16)
     ]
     res = solver.run_batch(sets)

@@ -15,7 +15,7 @@ import copy
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +26,9 @@ from ..calibration.uncertainty import Uncertainty
 from ..exceptions import TbmcalError
 from ..model import modal_analysis
 from .fit_problem import Problem, build_problem
+
+if TYPE_CHECKING:
+    from .fit_post import BestPoint
 
 #: least-squares evaluations of a modal objective from the best point (cheap: no simulation)
 MODAL_POLISH_EVALS = 40
@@ -59,9 +62,8 @@ def waveform_blocks(problem: Problem) -> list[int] | None:
 
 def intervals(
     problem: Problem,
-    x: np.ndarray,
+    best: BestPoint,
     J: np.ndarray,
-    r: np.ndarray,
     ident: Identifiability,
     residuals_batch: Callable[[np.ndarray], np.ndarray],
     seed: Any,
@@ -72,35 +74,16 @@ def intervals(
 ) -> Uncertainty:
     """The parameters' intervals by ``calibrate.uncertainty.method`` (auto: laplace, and mcmc
     when the posterior may be far from Gaussian and sampling's predicted cost is within the
-    interval budget of a fit of ``fit_evaluations``). run_dir: where mcmc keeps its chain (None:
-    nowhere); not finished (an interrupted fit): laplace only."""
+    interval budget of a fit of ``fit_evaluations``) at the best point (its residuals r; J:
+    their Jacobian in the unit cube). run_dir: where mcmc keeps its chain (None: nowhere); not
+    finished (an interrupted fit): laplace only."""
     space, obj = problem.space, problem.objective
     spec = problem.calibrate.uncertainty
-    blocks = waveform_blocks(problem)
-    base = uq.laplace(space.free_names, x, J, r, space.from_unit, blocks=blocks,
+    x, r = best.x, best.after.residuals
+    base = uq.laplace(space.free_names, x, J, r, space.from_unit, blocks=waveform_blocks(problem),
                       undetermined=ident.undetermined)  # fmt: skip
     warns = list(base.warnings)
-    fs = [c.fs for c in obj.conditions if c.fs]
-    model = problem.scenarios[0].model
-    free = [space[n] for n in space.free_names]
-    lo_b, hi_b = np.array([p.lo for p in free]), np.array([p.hi for p in free])
-    bias = np.zeros(space.dim)
-    solver = obj.conditions[0].solver
-    if solver.integrator == "exact" and not solver.n_nonlinear:  # no step error to measure
-        base = base.replace(extra={"discretisation": {"dt": model.dt, "integrator": "exact",
-                                                      "bias_pct": None}})  # fmt: skip
-    elif fs and not obj.targets.kind.model:
-        bias = step_bias(problem, x, J, r)
-        base = uq.widen(base, bias, lo_b, hi_b)
-        pct = {n: round(100 * float(b), 6) for n, b in zip(space.free_names, bias, strict=True)}
-        base = base.replace(extra={"discretisation": {"dt": model.dt, "bias_pct": pct}})
-        if np.max(np.abs(bias)) > uq.DISCRETISATION_LIMIT:
-            worst = max(pct, key=lambda n: abs(pct[n]))
-            warns.append(
-                f"the step model.dt = {model.dt:g} s biases the estimates (up to "
-                f"{pct[worst]:+.2g} % on {worst}, from a rerun at dt/2); the intervals include "
-                "it, a smaller model.dt removes it"
-            )
+    base, bias = _discretisation(problem, best, J, base, warns)
     if obj.targets.metric == "modal":
         base, note = modal_jackknife(problem, x, base)
         base = base.replace(extra={**base.extra, "jackknife": note})
@@ -128,6 +111,55 @@ def intervals(
             reason = f"auto: {'; '.join(why)} (mcmc about {cost_s:.3g} s of {budget_s:.3g} s)"
     if method == "laplace":
         return base.replace(reason=reason, warnings=tuple(warns))
+    u, extra = _sample(problem, x, base, ident, residuals_batch, seed, run_dir, bias, warns)
+    return u.replace(reason=reason, warnings=tuple(warns), extra=extra)
+
+
+def _discretisation(
+    problem: Problem, best: BestPoint, J: np.ndarray, base: Uncertainty, warns: list[str]
+) -> tuple[Uncertainty, np.ndarray]:
+    """The Laplace intervals widened by the step model.dt's bias (none with the exact
+    integrator on a linear model); the bias (relative, per free parameter) too. A bias over
+    the limit adds its warning to ``warns``."""
+    space, obj = problem.space, problem.objective
+    model = problem.scenarios[0].model
+    free = [space[n] for n in space.free_names]
+    lo_b, hi_b = np.array([p.lo for p in free]), np.array([p.hi for p in free])
+    bias = np.zeros(space.dim)
+    solver = obj.conditions[0].solver
+    if solver.integrator == "exact" and not solver.n_nonlinear:  # no step error to measure
+        base = base.replace(extra={"discretisation": {"dt": model.dt, "integrator": "exact",
+                                                      "bias_pct": None}})  # fmt: skip
+    elif any(c.fs for c in obj.conditions) and not obj.targets.kind.model:
+        bias = step_bias(problem, best, J)
+        base = uq.widen(base, bias, lo_b, hi_b)
+        pct = {n: round(100 * float(b), 6) for n, b in zip(space.free_names, bias, strict=True)}
+        base = base.replace(extra={"discretisation": {"dt": model.dt, "bias_pct": pct}})
+        if np.max(np.abs(bias)) > uq.DISCRETISATION_LIMIT:
+            worst = max(pct, key=lambda n: abs(pct[n]))
+            warns.append(
+                f"the step model.dt = {model.dt:g} s biases the estimates (up to "
+                f"{pct[worst]:+.2g} % on {worst}, from a rerun at dt/2); the intervals include "
+                "it, a smaller model.dt removes it"
+            )
+    return base, bias
+
+
+def _sample(
+    problem: Problem,
+    x: np.ndarray,
+    base: Uncertainty,
+    ident: Identifiability,
+    residuals_batch: Callable[[np.ndarray], np.ndarray],
+    seed: Any,
+    run_dir: Path | None,
+    bias: np.ndarray,
+    warns: list[str],
+) -> tuple[Uncertainty, dict[str, Any]]:
+    """The mcmc intervals (the Laplace noise model, the bounds as the prior, the walkers
+    started from the Laplace fit, the chain kept in run_dir's mcmc_state.npz), widened by the
+    step bias; and the extra record. Non-convergence adds its warning to ``warns``."""
+    space, spec = problem.space, problem.calibrate.uncertainty
     m, s2 = base.n_residuals, base.noise_std**2
     beta = base.n_effective / m / max(s2, 1e-300)
 
@@ -151,34 +183,35 @@ def intervals(
             raise
         state.unlink()  # another run's chain (other optimum or settings): sample afresh
         post = mcmc.sample(log_prob_batch, np.asarray(x, dtype=float), checkpoint=state, **kw)
+    free = [space[n] for n in space.free_names]
+    lo_b, hi_b = np.array([p.lo for p in free]), np.array([p.hi for p in free])
     u = uq.from_samples(space.free_names, x, post.samples, space.from_unit, base)
     u = uq.widen(u, bias, lo_b, hi_b)
     rhat = np.nan_to_num(np.asarray(post.rhat, dtype=float), nan=np.inf)
     if rhat.size and rhat.max() > 1.1:
         warns.append(f"mcmc has not converged (max R-hat {rhat.max():.3g} > 1.1): raise "
                      "calibrate.uncertainty.n_steps")  # fmt: skip
-    extra = {**base.extra, "mcmc": post.to_dict()}
-    return u.replace(reason=reason, warnings=tuple(warns), extra=extra)
+    return u, {**base.extra, "mcmc": post.to_dict()}
 
 
-def step_bias(problem: Problem, x: np.ndarray, J: np.ndarray, r: np.ndarray) -> np.ndarray:
+def step_bias(problem: Problem, best: BestPoint, J: np.ndarray) -> np.ndarray:
     """Relative bias (n,) the step model.dt puts on each free parameter's estimate: the residuals
     rerun at dt/2 give the discretisation error of the signals (Richardson, second order:
     e(dt) ≈ 4/3 (r(dt) − r(dt/2))), mapped to the parameters by the Jacobian's pseudo-inverse.
     From the Newmark period error of the highest mode below Nyquist when the rerun fails."""
     space, obj = problem.space, problem.objective
+    x, r = best.x, best.after.residuals
     dt = problem.scenarios[0].model.dt
     try:
         data = copy.deepcopy(dict(problem.config.data))
         data["model"]["dt"] = dt / 2
         fine = build_problem(replace(problem.config, data=data))
-        ev = fine.objective.evaluate([space.targets(x)])[0]
+        ev = fine.objective.evaluate([best.targets])[0]
         if not ev.ok or ev.residuals.shape != r.shape:
             raise ValueError(ev.message or "another residual size")
     except (TbmcalError, ValueError, KeyError, TypeError):
-        model = problem.scenarios[0].model_for(space.targets(x))[0]
         fs = min(c.fs for c in obj.conditions)
-        rel = uq.discretisation_bias(dt, modal_analysis(model).frequencies_hz, 0.5 * fs)
+        rel = uq.discretisation_bias(dt, modal_analysis(best.model).frequencies_hz, 0.5 * fs)
         return np.full(space.dim, rel)
     shift = np.linalg.pinv(J) @ (4.0 / 3.0 * (r - ev.residuals))
     v0 = space.from_unit(x)
@@ -197,23 +230,58 @@ def global_confidence(
     problem: Problem,
     unc: Uncertainty,
     ident: Identifiability,
-    x: np.ndarray,
-    r: np.ndarray,
-    f_best: float,
+    best: BestPoint,
     phases: list[dict[str, Any]],
     residuals_batch: Callable[[np.ndarray], np.ndarray],
     modal: Any = None,
-    floor: float | None = None,
 ) -> tuple[Uncertainty, list[str]]:
     """The local intervals ``unc`` made global (calibration.basins): parameters tied to an
     undetermined one, or moved by another basin that fits within the noise, are not determined
     (their intervals cover both); the estimate on the identified modes alone (``modal``: the
     modal stand-in problem of a waveform or PSD target), where it lies outside the local
-    interval, widens it (model form); ``floor``: the waveform's noise floor (the model-form
-    rule of calibration.basins). Returns the intervals and the verdict's reasons."""
+    interval, widens it (model form); the best point's noise floor (a waveform's) feeds the
+    model-form rule of calibration.basins. Returns the intervals and the verdict's reasons."""
     space = problem.space
+    x, r, f_best, floor = best.x, best.after.residuals, best.after.objective, best.floor
     names = list(unc.names)
     warns = list(unc.warnings)
+    unc = _tied(problem, unc, ident, warns)
+    cands = basins.end_points(phases)
+    jack = unc.extra.get("jackknife") or {}
+    local = None
+    if "estimates" in jack:  # the block estimates are candidates too, judged on the local std
+        cands += [(np.asarray(e, dtype=float), np.nan) for e in jack["estimates"]]
+        local = np.array([jack["local_unit_std"][n] for n in names])
+    blocks = waveform_blocks(problem)
+    if blocks is not None and sum(blocks) != r.size:
+        blocks = None
+    rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local, blocks, floor)
+    form = [rv for rv in rivals if rv.by_form]
+    if modal is not None and form:  # the identified modes must not prefer the best either
+        F = np.asarray(modal.evaluate_batch(np.array([x] + [rv.x for rv in form])), dtype=float)
+        rejected = {id(rv) for rv, f in zip(form, F[1:], strict=True) if not f <= F[0]}
+        rivals = [rv for rv in rivals if id(rv) not in rejected]
+    reasons = basins.rival_reasons(rivals, names, space.from_unit, x, f_best)
+    if rivals:
+        unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
+                           [rv.differs for rv in rivals], undetermined=True)  # fmt: skip
+    if modal is not None:
+        unc = _model_form(problem, best, unc, modal, warns)
+    if rivals:
+        unc = unc.replace(extra={**unc.extra, "basins": [
+            {"objective": rv.objective, "statistic": round(rv.statistic, 6),
+             "block_t": None if rv.block_t is None else round(rv.block_t, 4),
+             "parameters": dict(zip(names, map(float, space.from_unit(rv.x)), strict=True)),
+             "differs": list(rv.differs)} for rv in rivals]})  # fmt: skip
+    return unc.replace(warnings=tuple(warns)), reasons
+
+
+def _tied(problem: Problem, unc: Uncertainty, ident: Identifiability,
+          warns: list[str]) -> Uncertainty:  # fmt: skip
+    """A determined parameter tied to an undetermined one (|correlation| ≥ TIED) is not
+    determined either: its interval becomes its bounds (each one's warning into ``warns``)."""
+    space = problem.space
+    names = list(unc.names)
     corr = np.nan_to_num(np.asarray(ident.correlation, dtype=float))
     tied = {}
     for j, nm in enumerate(names):
@@ -235,45 +303,31 @@ def global_confidence(
         for nm, ties in tied.items():
             warns.append(f"{nm} is tied to the undetermined {', '.join(ties)} (|correlation| ≥ "
                          f"{TIED}): not determined either; its interval is its bounds")  # fmt: skip
-    cands = basins.end_points(phases)
-    jack = unc.extra.get("jackknife") or {}
-    local = None
-    if "estimates" in jack:  # the block estimates are candidates too, judged on the local std
-        cands += [(np.asarray(e, dtype=float), np.nan) for e in jack["estimates"]]
-        local = np.array([jack["local_unit_std"][n] for n in names])
-    blocks = waveform_blocks(problem)
-    if blocks is not None and sum(blocks) != r.size:
-        blocks = None
-    rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local, blocks, floor)
-    form = [rv for rv in rivals if rv.by_form]
-    if modal is not None and form:  # the identified modes must not prefer the best either
-        F = np.asarray(modal.evaluate_batch(np.array([x] + [rv.x for rv in form])), dtype=float)
-        rejected = {id(rv) for rv, f in zip(form, F[1:], strict=True) if not f <= F[0]}
-        rivals = [rv for rv in rivals if id(rv) not in rejected]
-    reasons = basins.rival_reasons(rivals, names, space.from_unit, x, f_best)
-    if rivals:
-        unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
-                           [rv.differs for rv in rivals], undetermined=True)  # fmt: skip
-    if modal is not None:
-        xm = _modal_estimate(modal, x)
-        gap = [nm for nm in basins.model_form_gap(unc, x, xm) if _moves_modes(problem, x, xm, nm)]
-        if gap:
-            unc = basins.cover(unc, [xm], space.from_unit, [gap], undetermined=False)
-            vm = space.from_unit(xm)
-            vb = space.from_unit(x)
-            what = ", ".join(f"{nm} {vm[names.index(nm)]:.4g} against {vb[names.index(nm)]:.4g}"
-                             for nm in gap)  # fmt: skip
-            warns.append(f"model form: the identified modes alone give {what}, outside the local "
-                         "intervals; the intervals are widened to cover them (conditional on "
-                         "the model)")  # fmt: skip
-            unc = unc.replace(extra={**unc.extra, "model_form": list(gap)})
-    if rivals:
-        unc = unc.replace(extra={**unc.extra, "basins": [
-            {"objective": rv.objective, "statistic": round(rv.statistic, 6),
-             "block_t": None if rv.block_t is None else round(rv.block_t, 4),
-             "parameters": dict(zip(names, map(float, space.from_unit(rv.x)), strict=True)),
-             "differs": list(rv.differs)} for rv in rivals]})  # fmt: skip
-    return unc.replace(warnings=tuple(warns)), reasons
+    return unc
+
+
+def _model_form(
+    problem: Problem, best: BestPoint, unc: Uncertainty, modal: Any, warns: list[str]
+) -> Uncertainty:
+    """The intervals widened to cover the identified modes' own estimate (``modal``: the
+    stand-in's evaluation log) where it lies outside them for a parameter that moves the
+    modes (its warning into ``warns``)."""
+    space, x = problem.space, best.x
+    names = list(unc.names)
+    xm = _modal_estimate(modal, x)
+    gap = [nm for nm in basins.model_form_gap(unc, x, xm)
+           if _moves_modes(problem, best, xm, nm)]  # fmt: skip
+    if gap:
+        unc = basins.cover(unc, [xm], space.from_unit, [gap], undetermined=False)
+        vm = space.from_unit(xm)
+        vb = space.from_unit(x)
+        what = ", ".join(f"{nm} {vm[names.index(nm)]:.4g} against {vb[names.index(nm)]:.4g}"
+                         for nm in gap)  # fmt: skip
+        warns.append(f"model form: the identified modes alone give {what}, outside the local "
+                     "intervals; the intervals are widened to cover them (conditional on "
+                     "the model)")  # fmt: skip
+        unc = unc.replace(extra={**unc.extra, "model_form": list(gap)})
+    return unc
 
 
 def _modal_estimate(modal: Any, x: np.ndarray) -> np.ndarray:
@@ -286,15 +340,16 @@ def _modal_estimate(modal: Any, x: np.ndarray) -> np.ndarray:
     return np.clip(np.asarray(r.x, dtype=float), 0.0, 1.0)
 
 
-def _moves_modes(problem: Problem, x: np.ndarray, xm: np.ndarray, name: str) -> bool:
-    """Whether setting parameter ``name`` to its modal estimate changes the model's natural
-    frequencies (a load scale or a damping ratio does not: the modes say nothing of it)."""
+def _moves_modes(problem: Problem, best: BestPoint, xm: np.ndarray, name: str) -> bool:
+    """Whether setting parameter ``name`` to its modal estimate changes the best model's
+    natural frequencies (a load scale or a damping ratio does not: the modes say nothing of
+    it)."""
     space = problem.space
     j = list(space.free_names).index(name)
-    x2 = np.array(x, dtype=float)
+    x2 = np.array(best.x, dtype=float)
     x2[j] = xm[j]
     sc = problem.scenarios[0]
-    f0 = modal_analysis(sc.model_for(space.targets(x))[0]).frequencies_hz
+    f0 = modal_analysis(best.model).frequencies_hz
     f1 = modal_analysis(sc.model_for(space.targets(x2))[0]).frequencies_hz
     return f0.shape != f1.shape or bool(np.any(np.abs(f1 - f0) > 1e-9 * np.abs(f0).max()))
 

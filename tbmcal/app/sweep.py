@@ -56,11 +56,12 @@ import numpy as np
 
 from .._io import atomic_write_bytes, atomic_write_text
 from .._progress import Progress
-from ..config import Config, Scenario, build_scenario, load_config
+from ..config import Config, load_config
 from ..exceptions import ConfigError, DataError
 from ..model import Model, modal_analysis
 from ..simulation import SimulationResult, check_time_step
 from .commands import band_upper_hz, check_param_names
+from .scenario import Scenario, build_scenario
 from .sweep_draws import DRAWS, parameter_sets
 from .sweep_names import SweepParam, parse_values, resolve_param
 
@@ -184,7 +185,7 @@ def _as_number(p: SweepParam, v: float, cfg: Config) -> float | int:
 
 
 def _check_model_value(p: SweepParam, sc: Scenario, v: float, cfg: Config) -> None:
-    """Range checks for values set directly on the model (Model.with_values does none; a
+    """Range checks for values set directly on the model (model.values.apply does none; a
     template parameter that is not also a model value is checked by the template)."""
     from ..model.values import names
 
