@@ -110,19 +110,9 @@ ONE_STORY_GAP = (
 )
 
 
-THREE_STORY_GAP = (
-    "known gap (issue 19, left open): the 3-story's sine record (Sine_1.0) fitted cold ends "
-    "with k1 1986, k2 5372, k3 3650 N/m, verdict good (objective 0.666 against a noise floor "
-    "0.485), where Bonus gives 2236 / 3392 / 4924 and Northridge 2230 / 2898 / 8401: k1 -11 %, "
-    "k2 +85 %, k3 -57 % flagged. Its warm fit from Northridge's values is the other basin with "
-    "mode 3 out of band (suspect). Before each run reported its own end point, the search "
-    "never saw the 1986 basin and the batch passed"
-)
-
-
 @pytest.mark.parametrize(
     "building",
-    [pytest.param("three_story", marks=pytest.mark.xfail(reason=THREE_STORY_GAP)),
+    ["three_story",
      pytest.param("one_story", marks=pytest.mark.xfail(reason=ONE_STORY_GAP))],
 )  # fmt: skip
 def test_a_batch_over_one_buildings_records_flags_no_stiffness_drift(building, tmp_path):
