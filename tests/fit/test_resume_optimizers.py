@@ -14,14 +14,16 @@ import time
 
 import pandas as pd
 import pytest
-from _helpers import CONFIGS, ROOT, run_cli, stage_points, target_rows
+from _helpers import CONFIGS, ROOT, run_cli, stage_points
 
 CONFIG = str(CONFIGS / "synthetic_recovery.yaml")
-#: optimizer -> (extra arguments, target rows of history.csv after which the run is killed)
+#: optimizer -> (extra arguments, history.csv rows after which the run is killed)
 CASES = {
     "optuna": (["--optimizer", "optuna", "--max-evals", "60"], 25),
     "least-squares": (["--optimizer", "least-squares"], 30),
-    "auto": ([], 12),
+    # killed among its stand-ins' rows (3782 of 3812): the target's 30 take about a second,
+    # too short to catch reliably on a loaded machine
+    "auto": ([], 1000),
 }
 
 
@@ -29,11 +31,18 @@ def _args(name, out):
     return ["fit", CONFIG, *CASES[name][0], "--quiet", "--out", str(out)]
 
 
+def _rows(path):
+    try:
+        return max(len(path.read_text().splitlines()) - 1, 0)
+    except FileNotFoundError:
+        return 0
+
+
 def _kill_after(name, out, sig):
     proc = subprocess.Popen([sys.executable, "-m", "tbmcal.cli", *_args(name, out)], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     deadline = time.monotonic() + 300
-    while target_rows(out / "history.csv") < CASES[name][1]:
+    while _rows(out / "history.csv") < CASES[name][1]:
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline
         time.sleep(0.005)
@@ -72,7 +81,7 @@ def test_killed_fit_resumes_to_the_uninterrupted_result(tmp_path, uninterrupted,
         assert code == -signal.SIGKILL
         assert json.loads((out / "fit.json").read_text())["status"] == "running"
     done = pd.read_csv(out / "history.csv")
-    assert target_rows(out / "history.csv") >= CASES[name][1]
+    assert len(done) >= CASES[name][1]
 
     proc = run_cli(*_args(name, out), "--resume")
     assert proc.returncode == 0, proc.stderr
