@@ -214,20 +214,17 @@ class Staged(Optimizer):
                 near = CONTINUE * best.fun
                 going = [r for r in sorted(runs, key=lambda r: r.fun)
                          if r.status == STATUS_MAX_EVALS and r.fun <= near]  # fmt: skip
-                for i, r0 in enumerate(going):
-                    tr.phase = f"local[best{i}]"
-                    r = run(r0.x, tr.remaining // (len(going) - i))
-                    best = r if r.fun < best.fun else best
                 # budget left: the other unfinished probes continue too, the best first (a
                 # basin whose probe started higher can end lower: the 3-story's 38.9 Hz mode)
                 rest = [r for r in sorted(runs, key=lambda r: r.fun)
                         if r.status == STATUS_MAX_EVALS and r.fun > near]  # fmt: skip
-                for i, r0 in enumerate(rest):
-                    if tr.remaining <= 0:
-                        break
-                    tr.phase = f"local[more{i}]"
-                    r = run(r0.x, tr.remaining // (len(rest) - i))
-                    best = r if r.fun < best.fun else best
+                for label, group in (("best", going), ("more", rest)):
+                    for i, r0 in enumerate(group):
+                        if tr.remaining <= 0:
+                            break
+                        tr.phase = f"local[{label}{i}]"
+                        r = run(r0.x, tr.remaining // (len(group) - i))
+                        best = r if r.fun < best.fun else best
             if best is not None:
                 status, message = best.status, best.message
         except BudgetExhausted:
