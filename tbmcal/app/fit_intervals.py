@@ -265,6 +265,12 @@ def global_confidence(
     if rivals:
         unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
                            [rv.differs for rv in rivals], undetermined=True)  # fmt: skip
+    wide = basins.too_wide(unc)  # before the model-form widening: the data's own intervals
+    if wide:
+        und = tuple(u or any(w.startswith(f"{nm}'s ") for w in wide)
+                    for nm, u in zip(names, unc.undetermined, strict=True))  # fmt: skip
+        unc = unc.replace(undetermined=und, std=np.where(und, np.nan, unc.std))
+        reasons += wide
     if modal is not None:
         unc = _model_form(problem, best, unc, modal, warns)
     if rivals:
@@ -318,7 +324,10 @@ def _model_form(
     gap = [nm for nm in basins.model_form_gap(unc, x, xm)
            if _moves_modes(problem, best, xm, nm)]  # fmt: skip
     if gap:
-        unc = basins.cover(unc, [xm], space.from_unit, [gap], undetermined=False)
+        # both sides: two estimators of the same stiffness disagree by |x - xm|, and nothing
+        # says which one carries the model's error; the waveform's own estimate is no better
+        mirror = np.clip(2.0 * np.asarray(x, dtype=float) - xm, 0.0, 1.0)
+        unc = basins.cover(unc, [xm, mirror], space.from_unit, [gap, gap], undetermined=False)
         vm = space.from_unit(xm)
         vb = space.from_unit(x)
         what = ", ".join(f"{nm} {vm[names.index(nm)]:.4g} against {vb[names.index(nm)]:.4g}"
