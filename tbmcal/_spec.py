@@ -7,16 +7,18 @@ names the key path, what was expected and what was found::
 
     @dataclass(frozen=True)
     class Output:
-        dir: str | None = option(None, "str")
-        plots: bool = option(True, "bool")
+        dir: str | None = option(None, Kind.STR)
+        plots: bool = option(True, Kind.BOOL)
 
     out = from_mapping(Output, data.get("output"), "output")
 
-Kinds: ``float`` (finite), ``float+`` (> 0), ``float0`` (>= 0), ``unit`` (0 < x <= 1),
-``fraction`` (0 < x < 1), ``int0`` / ``int1`` (integers >= 0 / >= 1), ``seed``
-(0 .. 2**32 - 1), ``str`` (non-empty), ``bool``, ``map`` (any mapping, copied), ``floats`` (a
-list of numbers), a tuple of allowed strings, another spec class (a nested section), or a
-callable ``parse(value, key) -> value`` for anything else. A YAML ``null`` means the default.
+Kinds (:data:`OptionKind`): a number's :class:`~tbmcal.value_rules.Rule` (``Rule.POSITIVE``:
+> 0, ``Rule.FRACTION``: 0 <= x < 1, ``Rule.COUNT``: an integer >= 1, ...), a :class:`Kind`
+(``STR`` non-empty, ``BOOL``, ``MAP`` any mapping, copied, ``FLOATS`` a list of numbers,
+``SEED`` 0 .. 2**32 - 1), a tuple of allowed strings, another spec class (a nested section), or
+a callable ``parse(value, key) -> value`` for anything else. The older string spellings
+(:data:`LEGACY_KINDS`: ``"float+"`` and the like) still work, each the rule or kind it names.
+A YAML ``null`` means the default.
 A spec may define ``validate(self, key)`` for rules between fields; it runs after the fields
 are read.
 """
@@ -27,20 +29,54 @@ import dataclasses
 import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from enum import Enum
+from typing import Any, Literal, TypeVar
 
-from ._validate import as_float, as_int, as_str, check_keys, suggestion
+from ._validate import as_float, as_str, check_keys, suggestion
 from .exceptions import ConfigError
+from .value_rules import Rule
 
 T = TypeVar("T")
 
 SEED_MAX = 2**32 - 1  # numpy's SeedSequence/RandomState take 0 .. 2**32 - 1
 
 
-def option(default: Any = dataclasses.MISSING, kind: Any = "str", *, key: str | None = None,
-           factory: Callable[[], Any] | None = None) -> Any:  # fmt: skip
+class Kind(Enum):
+    """The kinds of a config value that are not numbers (those are a :class:`Rule`)."""
+
+    STR = "str"
+    BOOL = "bool"
+    MAP = "map"
+    FLOATS = "floats"
+    SEED = "seed"
+
+
+#: the older string spellings of the kinds → the rule or kind each names ("fraction" there is
+#: 0 < x < 1, :attr:`Rule.OPEN_FRACTION`; the one fraction of the rules is 0 <= x < 1)
+LEGACY_KINDS: dict[str, Rule | Kind] = {
+    "float": Rule.FINITE,
+    "float+": Rule.POSITIVE,
+    "float0": Rule.NONNEGATIVE,
+    "unit": Rule.UNIT,
+    "fraction": Rule.OPEN_FRACTION,
+    "int0": Rule.WHOLE,
+    "int1": Rule.COUNT,
+    **{k.value: k for k in Kind},
+}
+LegacyKind = Literal[
+    "float", "float+", "float0", "unit", "fraction", "int0", "int1", "str", "bool", "map",
+    "floats", "seed",
+]  # fmt: skip
+#: what ``option(kind=...)`` takes
+OptionKind = Rule | Kind | LegacyKind | tuple[str, ...] | type | Callable[[Any, str], Any]
+
+
+def option(default: Any = dataclasses.MISSING, kind: OptionKind = Kind.STR, *,
+           key: str | None = None, factory: Callable[[], Any] | None = None) -> Any:  # fmt: skip
     """A config key of a spec: its default (absent: required), its kind, and its name in the
     file when that is not the field's name."""
+    if isinstance(kind, str):
+        kind = LEGACY_KINDS[kind]
     meta = {"kind": kind, "key": key}
     if factory is not None:
         return dataclasses.field(default_factory=factory, metadata=meta)
@@ -74,7 +110,7 @@ def from_mapping(cls: type[T], data: Any, key: str) -> T:
             if _required(f):
                 raise ConfigError(f"missing required key '{k}'", key=path)
             continue
-        kw[f.name] = parse(data[k], f.metadata.get("kind", "str"), path)
+        kw[f.name] = parse(data[k], f.metadata.get("kind", Kind.STR), path)
     obj = cls(**kw)
     check = getattr(obj, "validate", None)
     if check is not None:
@@ -88,12 +124,18 @@ class Segment:
     ``measurement.segment`` counts from the log's first sample, ``targets.segment`` (no log)
     from the simulation's start."""
 
-    start_s: float = option(0.0, "float0")
-    duration_s: float | None = option(None, "float+")
+    start_s: float = option(0.0, Rule.NONNEGATIVE)
+    duration_s: float | None = option(None, Rule.POSITIVE)
 
 
-def parse(value: Any, kind: Any, key: str) -> Any:
+def parse(value: Any, kind: OptionKind, key: str) -> Any:
     """One value of the given kind (see the module docstring)."""
+    if isinstance(kind, str):
+        kind = LEGACY_KINDS[kind]
+    if isinstance(kind, Rule):
+        return kind.check(value, key)
+    if isinstance(kind, Kind):
+        return _parse_kind(value, kind, key)
     if isinstance(kind, tuple):
         if value not in kind:
             raise ConfigError(
@@ -106,34 +148,24 @@ def parse(value: Any, kind: Any, key: str) -> Any:
         return from_mapping(kind, value, key)
     if callable(kind):
         return kind(value, key)
-    if kind == "str":
+    raise TypeError(f"unknown option kind {kind!r}")  # a programming error, not a config one
+
+
+def _parse_kind(value: Any, kind: Kind, key: str) -> Any:
+    if kind is Kind.STR:
         return as_str(value, key)
-    if kind == "bool":
+    if kind is Kind.BOOL:
         if not isinstance(value, bool):
             raise ConfigError(f"expected true or false, found {value!r}", key=key)
         return value
-    if kind == "map":
+    if kind is Kind.MAP:
         if not isinstance(value, Mapping):
             raise ConfigError(f"expected a mapping, found {value!r}", key=key)
         return dict(value)
-    if kind == "floats":
+    if kind is Kind.FLOATS:
         if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__iter__"):
             raise ConfigError(f"expected a list of numbers, found {value!r}", key=key)
         return tuple(as_float(v, f"{key}[{i}]") for i, v in enumerate(value))
-    if kind == "seed":
-        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= SEED_MAX:
-            raise ConfigError(f"expected a whole number 0 .. {SEED_MAX}, found {value!r}", key=key)
-        return int(value)
-    if kind in ("int0", "int1"):
-        return as_int(value, key, minimum=int(kind[-1]))
-    if kind in ("float", "float+", "float0", "unit", "fraction"):
-        x = as_float(value, key, positive=kind in ("float+", "unit", "fraction"),
-                     nonnegative=kind == "float0")  # fmt: skip
-        if kind == "unit" and x > 1:
-            raise ConfigError(
-                f"must be in (0, 1] (a fraction of the range), found {value!r}", key=key
-            )
-        if kind == "fraction" and x >= 1:
-            raise ConfigError(f"must be in (0, 1), found {value!r}", key=key)
-        return x
-    raise TypeError(f"unknown option kind {kind!r}")  # a programming error, not a config one
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= SEED_MAX:
+        raise ConfigError(f"expected a whole number 0 .. {SEED_MAX}, found {value!r}", key=key)
+    return int(value)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .._io import atomic_write_text
-from .._spec import from_mapping, option
+from .._spec import Kind, Rule, from_mapping, option
 from .._validate import as_int, as_str
 from ..config import Config
 from ..data.files import file_sha256
@@ -190,14 +190,16 @@ class BatchOptions:
     files, which files make one log (``files``: {prefix: name with ``{log}``}) and what differs
     for a given log (``overrides``: {log name: config changes})."""
 
-    pattern: str = option("*.csv", "str")
+    pattern: str = option("*.csv", Kind.STR)
     warm_start: str = option("reference", WARM_MODES)
-    reference: str | None = option(None, "str")
-    drift_min_pct: float = option(0.0, "float0")
-    drift_z: float = option(3.0, "float+")
-    threshold_pct: float | None = option(None, "float0")  # deprecated alias of drift_min_pct
-    fallback_ratio: float = option(2.0, "float+")
-    poll_s: float = option(30.0, "float+")
+    reference: str | None = option(None, Kind.STR)
+    drift_min_pct: float = option(0.0, Rule.NONNEGATIVE)
+    drift_z: float = option(3.0, Rule.POSITIVE)
+    threshold_pct: float | None = option(
+        None, Rule.NONNEGATIVE
+    )  # deprecated alias of drift_min_pct
+    fallback_ratio: float = option(2.0, Rule.POSITIVE)
+    poll_s: float = option(30.0, Rule.POSITIVE)
     warm_optimizer: Mapping[str, Any] | str | None = option(None, _warm_optimizer)
     files: Mapping[str, str] | None = option(None, _file_templates)
     overrides: Mapping[str, Mapping[str, Any]] | None = option(None, _overrides)

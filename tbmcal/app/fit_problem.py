@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
-from .._spec import from_mapping, option
+from .._spec import Kind, Rule, from_mapping, option
 from .._validate import suggestion
 from ..calibration.evaluations import Evaluations
 from ..calibration.metric_kinds import Targets, parse_targets
@@ -33,8 +33,8 @@ class UncertaintySpec:
     the free parameters; None: the sampler's default), n_steps (MCMC steps per walker)."""
 
     method: str = option("auto", UNCERTAINTY_METHODS)
-    n_walkers: int | None = option(None, "int1")
-    n_steps: int = option(1000, "int1")
+    n_walkers: int | None = option(None, Rule.COUNT)
+    n_steps: int = option(1000, Rule.COUNT)
 
     def validate(self, key: str, dim: int | None = None) -> None:
         """ConfigError for an odd n_walkers, or fewer than 2 × ``dim`` free parameters."""
@@ -59,7 +59,7 @@ class CalibrateSpec:
 
     parameters: dict[str, ParameterSpec] = option(kind=read_parameters, factory=dict)
     optimizer: dict[str, Any] = option(kind=optimizer_section, factory=lambda: {"name": "auto"})
-    seed: int | None = option(None, "seed")
+    seed: int | None = option(None, Kind.SEED)
     uncertainty: UncertaintySpec = option(kind=_uncertainty, factory=UncertaintySpec)
 
 

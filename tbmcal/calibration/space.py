@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from tbmcal._spec import from_mapping, option
+from tbmcal._spec import Kind, Rule, from_mapping, option
 from tbmcal._validate import as_float, as_str, suggestion
 from tbmcal.exceptions import ConfigError
 
@@ -330,9 +330,9 @@ class ParameterSpec:
 
     bounds: tuple[float, float] | None = option(None, _bounds)
     scale: str = option("linear", _SCALES)
-    initial: float | None = option(None, "float")
-    value: float | None = option(None, "float")
-    fixed: bool = option(False, "bool")
+    initial: float | None = option(None, Rule.FINITE)
+    value: float | None = option(None, Rule.FINITE)
+    fixed: bool = option(False, Kind.BOOL)
     drives: tuple[str, ...] = option((), _drives)
     split: str | None = option(None, _SPLITS)
 

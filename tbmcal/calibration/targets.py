@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .._spec import Segment, option
+from .._spec import Kind, Segment, option
 from .._validate import as_float, as_int, as_str, check_keys, suggestion
 from ..exceptions import ConfigError
 
@@ -201,7 +201,7 @@ class Targets:
     weights: Mapping[str, float] = option(kind=_weights, factory=dict)
     units: str | None = option(None, _unit)
     rms: Mapping[str, float] | None = option(None, _published)
-    file: str | None = option(None, "str")
+    file: str | None = option(None, Kind.STR)
     segment: Segment = option(kind=Segment, factory=Segment)
     #: published modes (a tuple of PublishedMode), or a file of them until the fit reads it
     modes: Any = option(None, _modes)

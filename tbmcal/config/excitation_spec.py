@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .._spec import from_mapping, keys_of, option
+from .._spec import Kind, Rule, from_mapping, keys_of, option
 from .._validate import as_float, check_keys, suggestion
 from ..data.units import normalize_unit, si_factor, unit_quantity, units_for
 from ..exceptions import ConfigError
@@ -55,8 +55,8 @@ class _Entry:
     dof: Any = option(None, _model_ref)
     gauge: dict[Any, float] | None = option(None, _gauge)
     base: str | None = option(None, _direction)
-    units: str | None = option(None, "str")
-    scale: float = option(1.0, "float")
+    units: str | None = option(None, Kind.STR)
+    scale: float = option(1.0, Rule.FINITE)
 
     def validate(self, key: str) -> None:
         if sum(v is not None for v in (self.dof, self.gauge, self.base)) != 1:
@@ -110,9 +110,9 @@ class FileLoad(_UnitEntry):
     """``file`` + ``column``: a column of a CSV load file, its time (s) in ``time_column``
     (default: the first column)."""
 
-    file: str = option(kind="str")
-    column: str = option(kind="str")
-    time_column: str | None = option(None, "str")
+    file: str = option(kind=Kind.STR)
+    column: str = option(kind=Kind.STR)
+    time_column: str | None = option(None, Kind.STR)
 
     @property
     def label(self) -> str:
@@ -124,7 +124,7 @@ class ChannelLoad(_Entry):
     """``channel``: a channel of the measurement log (``units`` default: the log's unit for
     it), put onto the model grid as ``interpolate`` says (:data:`INTERPOLATIONS`)."""
 
-    channel: str = option(kind="str")
+    channel: str = option(kind=Kind.STR)
     interpolate: str = option("linear", INTERPOLATIONS)
 
     @property
@@ -136,9 +136,9 @@ class ChannelLoad(_Entry):
 class Sine:
     """``sine``: amplitude (in the entry's units), frequency_hz (Hz, >= 0), phase_deg (deg)."""
 
-    amplitude: float = option(kind="float")
-    frequency_hz: float = option(kind="float0")
-    phase_deg: float = option(0.0, "float")
+    amplitude: float = option(kind=Rule.FINITE)
+    frequency_hz: float = option(kind=Rule.NONNEGATIVE)
+    phase_deg: float = option(0.0, Rule.FINITE)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .._spec import from_mapping, option, parse
+from .._spec import Kind, from_mapping, option, parse
 from .._validate import as_str, check_keys
 from ..exceptions import ConfigError, DataError
 from .yaml_io import load_yaml
@@ -32,7 +32,7 @@ TOP_KEYS = (
 class OutputSpec:
     """``output``: ``dir``, the run directory (relative: to the config's folder, inside it)."""
 
-    dir: str | None = option(None, "str")
+    dir: str | None = option(None, Kind.STR)
 
     def validate(self, key: str) -> None:
         d = self.dir
@@ -197,7 +197,7 @@ def config_from_dict(data: Mapping[str, Any], base_dir: str | Path | None = None
 
 def check_seed(value: Any, key: str) -> int:
     """A seed: an integer 0 .. 2**32 - 1 (ConfigError naming ``key`` otherwise)."""
-    return parse(value, "seed", key)
+    return parse(value, Kind.SEED, key)
 
 
 def check_top_values(data: Mapping[str, Any]) -> None:

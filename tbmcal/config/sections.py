@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .._spec import from_mapping, option
+from .._spec import Kind, Rule, from_mapping, option
 from ..data.units import check_unit
 from ..exceptions import ConfigError
 from ..model import Model
@@ -20,7 +20,7 @@ class SolverSpec:
     """``model.solver``: the solution path and the highest mode kept (Hz; None: every mode)."""
 
     path: str = option("auto", ("auto", "modal", "dense"))
-    max_mode_hz: float | None = option(None, "float+")
+    max_mode_hz: float | None = option(None, Rule.POSITIVE)
 
 
 def _model_ref(value: Any, key: str) -> Any:
@@ -38,14 +38,14 @@ class SensorSpec:
     """One ``sensors`` entry: a reading of ``dof`` or of a ``gauge`` {dof: coefficient},
     compared with the log's ``channel`` (in ``units``, times ``sign``) when it has one."""
 
-    name: str = option(kind="str")
-    channel: str | None = option(None, "str")
+    name: str = option(kind=Kind.STR)
+    channel: str | None = option(None, Kind.STR)
     dof: Any = option(None, _model_ref)
-    gauge: Mapping[str, Any] | None = option(None, "map")
+    gauge: Mapping[str, Any] | None = option(None, Kind.MAP)
     quantity: str = option("acceleration", QUANTITIES)
-    relative: bool = option(False, "bool")
+    relative: bool = option(False, Kind.BOOL)
     units: str | None = option(None, _acceleration_unit)
-    sign: float = option(1.0, "float")
+    sign: float = option(1.0, Rule.FINITE)
 
     def validate(self, key: str) -> None:
         if (self.dof is None) == (self.gauge is None):

@@ -45,7 +45,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .._spec import Segment, from_mapping, option, parse
+from .._spec import Kind, Rule, Segment, from_mapping, option, parse
 from .._validate import as_str
 from ..exceptions import ConfigError
 from .signal import FilterSpec
@@ -128,9 +128,9 @@ def _detrend(value: Any, key: str) -> str:
 class _FilterKeys:
     """The keys of a ``filter:`` mapping (Hz; order of the Butterworth prototype)."""
 
-    highpass_hz: float | None = option(None, "float+")
-    lowpass_hz: float | None = option(None, "float+")
-    order: int = option(4, "int1")
+    highpass_hz: float | None = option(None, Rule.POSITIVE)
+    lowpass_hz: float | None = option(None, Rule.POSITIVE)
+    order: int = option(4, Rule.COUNT)
 
     def validate(self, key: str) -> None:
         hp, lp = self.highpass_hz, self.lowpass_hz
@@ -150,7 +150,7 @@ class Gaps:
     (None: 10 samples)."""
 
     mode: str = option(kind=_gap_mode)
-    max_s: float | None = option(None, "float+")
+    max_s: float | None = option(None, Rule.POSITIVE)
 
 
 def _gaps(value: Any, key: str) -> Gaps:
@@ -165,7 +165,7 @@ class ChannelOptions:
     """Per-channel options: sign (1 | -1), offset_s (s, later by that much), units."""
 
     sign: float = option(1.0, _sign)
-    offset_s: float = option(0.0, "float")
+    offset_s: float = option(0.0, Rule.FINITE)
     units: str | None = option(None, _any_unit)
 
 
@@ -182,8 +182,8 @@ class AlignSpec:
     """Channels to align on ``reference`` by cross-correlation within ``max_lag_s`` (s), in
     the band of ``filter`` (default: the configured filter)."""
 
-    reference: str = option(kind="str")
-    max_lag_s: float = option(1.0, "float+")
+    reference: str = option(kind=Kind.STR)
+    max_lag_s: float = option(1.0, Rule.POSITIVE)
     channels: tuple[str, ...] | None = option(None, _names("channel"))
     filter: FilterSpec | None = option(None, _filter)
 
@@ -196,22 +196,22 @@ class MeasurementSpec:
     the log is read."""
 
     file: Mapping[str, str] = option(kind=_files)
-    time_column: str | None = option(None, "str")
-    sample_rate_hz: float | None = option(None, "float+")
+    time_column: str | None = option(None, Kind.STR)
+    sample_rate_hz: float | None = option(None, Rule.POSITIVE)
     time_scale: float | str | None = option(None, _time_scale)
     delimiter: str | None = option(None, _delimiter)
     columns: tuple[str, ...] | None = option(None, _names("column"))
-    group: str | None = option(None, "str")
+    group: str | None = option(None, Kind.STR)
     units: str | None = option(None, _acceleration_unit)
     segment: Segment = option(kind=Segment, factory=Segment)
     filter: FilterSpec = option(kind=_filter, factory=FilterSpec)
     gaps: Gaps = option(kind=_gaps, factory=lambda: Gaps(mode="fail"))
     detrend: str = option("none", _detrend)
-    warmup_s: float | None = option(None, "float0")
+    warmup_s: float | None = option(None, Rule.NONNEGATIVE)
     channels: Mapping[str, ChannelOptions] = option(kind=_channels, factory=dict)
     align: AlignSpec | None = option(None, AlignSpec)
-    time_tolerance: float = option(0.05, "float+")
-    clip_fraction: float = option(0.01, "float+")
+    time_tolerance: float = option(0.05, Rule.POSITIVE)
+    clip_fraction: float = option(0.01, Rule.POSITIVE)
 
     def validate(self, key: str) -> None:
         if self.time_column is not None and self.sample_rate_hz is not None:

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .._spec import from_mapping, option
+from .._spec import Kind, Rule, from_mapping, option
 from .._validate import as_float, as_str, check_keys, suggestion
 from ..exceptions import ConfigError
 from . import templates
@@ -68,22 +68,6 @@ def _gauge(value: Any, key: str) -> dict[Any, float]:
     return {dof: as_float(c, f"{key}.{dof}") for dof, c in value.items()}
 
 
-def _eps(value: Any, key: str) -> float:
-    """The mesh stiffness variation, 0 <= eps < 1."""
-    eps = as_float(value, key, nonnegative=True)
-    if eps >= 1.0:
-        raise ConfigError(f"eps must be < 1 (stiffness stays positive), found {eps}", key=key)
-    return eps
-
-
-def _zeta(value: Any, key: str) -> float:
-    """A modal damping ratio, 0 <= zeta < 1."""
-    zeta = as_float(value, key, nonnegative=True)
-    if zeta >= 1.0:
-        raise ConfigError(f"modal_zeta must be < 1, found {zeta}", key=key)
-    return zeta
-
-
 def _integrator(value: Any, key: str) -> str:
     name = as_str(value, key)
     if name not in INTEGRATORS:
@@ -132,9 +116,9 @@ class BodySpec:
 class MeshErrorSpec:
     """A sinusoidal mesh error: amplitude (m), frequency (Hz), phase (deg)."""
 
-    amplitude: float = option(kind="float")
-    frequency_hz: float = option(kind="float0")
-    phase_deg: float = option(0.0, "float")
+    amplitude: float = option(kind=Rule.FINITE)
+    frequency_hz: float = option(kind=Rule.NONNEGATIVE)
+    phase_deg: float = option(0.0, Rule.FINITE)
 
 
 def _mesh_errors(value: Any, key: str) -> tuple[MeshErrorSpec, ...]:
@@ -146,9 +130,9 @@ class MeshSpec:
     """A time-varying mesh stiffness k·(1 + eps·cos(2π f t + phase)) (f in Hz, phase in deg)
     and its mesh errors."""
 
-    eps: float = option(0.0, _eps)
-    frequency_hz: float = option(0.0, "float0")
-    phase_deg: float = option(0.0, "float")
+    eps: float = option(0.0, Rule.FRACTION)
+    frequency_hz: float = option(0.0, Rule.NONNEGATIVE)
+    phase_deg: float = option(0.0, Rule.FINITE)
     errors: tuple[MeshErrorSpec, ...] = option((), _mesh_errors)
 
     def validate(self, key: str) -> None:
@@ -163,12 +147,12 @@ class SpringSpec:
     """A spring-damper on ``between: [a, b]`` or a ``gauge`` {dof: coefficient} (references as
     given): k (N/m), c (N·s/m), backlash (half clearance, m), mesh stiffness."""
 
-    name: str = option(kind="str")
+    name: str = option(kind=Kind.STR)
     between: tuple[Any, Any] | None = option(None, _between)
     gauge: Mapping[Any, float] | None = option(None, _gauge)
-    k: float = option(kind="float0")
-    c: float = option(0.0, "float0")
-    backlash: float | None = option(None, "float0")
+    k: float = option(kind=Rule.NONNEGATIVE)
+    c: float = option(0.0, Rule.NONNEGATIVE)
+    backlash: float | None = option(None, Rule.NONNEGATIVE)
     mesh: MeshSpec | None = option(None, MeshSpec)
 
     def validate(self, key: str) -> None:
@@ -190,8 +174,8 @@ def _springs(value: Any, key: str) -> tuple[SpringSpec, ...]:
 class RayleighSpec:
     """Rayleigh damping C += alpha·M + beta·K: alpha in 1/s, beta in s."""
 
-    alpha: float = option(0.0, "float0")
-    beta: float = option(0.0, "float0")
+    alpha: float = option(0.0, Rule.NONNEGATIVE)
+    beta: float = option(0.0, Rule.NONNEGATIVE)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -199,15 +183,15 @@ class DampingSpec:
     """Global damping: Rayleigh and/or a modal damping ratio (None: none)."""
 
     rayleigh: RayleighSpec = option(kind=RayleighSpec, factory=RayleighSpec)
-    modal_zeta: float | None = option(None, _zeta)
+    modal_zeta: float | None = option(None, Rule.FRACTION)
 
 
 @dataclass(frozen=True, kw_only=True)
 class NewmarkSpec:
     """Newmark-β constants: 0 <= beta <= 0.5, gamma >= 0.5."""
 
-    beta: float = option(0.25, "float0")
-    gamma: float = option(0.5, "float+")
+    beta: float = option(0.25, Rule.NONNEGATIVE)
+    gamma: float = option(0.5, Rule.POSITIVE)
 
     def validate(self, key: str) -> None:
         if self.beta > 0.5 or self.gamma < 0.5:
@@ -228,15 +212,15 @@ class ModelSpec:
     springs and damping are in place. ``dt`` and ``duration_s`` in s.
     """
 
-    template: str | None = option(None, "str")
-    parameters: Mapping[str, Any] = option(kind="map", factory=dict)
+    template: str | None = option(None, Kind.STR)
+    parameters: Mapping[str, Any] = option(kind=Kind.MAP, factory=dict)
     bodies: tuple[BodySpec, ...] | None = option(None, _bodies)
     springs: tuple[SpringSpec, ...] | None = option(None, _springs)
     damping: DampingSpec | None = option(None, DampingSpec)
-    dt: float = option(0.005, "float+")
+    dt: float = option(0.005, Rule.POSITIVE)
     newmark: NewmarkSpec | None = option(None, NewmarkSpec)
     integrator: str | None = option(None, _integrator)
-    duration_s: float | None = option(None, "float+")
+    duration_s: float | None = option(None, Rule.POSITIVE)
 
     def validate(self, key: str) -> None:
         if self.template is not None:

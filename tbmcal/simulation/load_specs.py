@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .._spec import from_mapping, keys_of, option
+from .._spec import Kind, Rule, from_mapping, keys_of, option
 from .._validate import as_float, as_str
 from ..exceptions import ConfigError
 
@@ -104,18 +104,18 @@ def _numbers(nonnegative: bool) -> Any:
 class Rock:
     """Rock strength (MPa)."""
 
-    ucs_mpa: float = option(100.0, "float+")
-    tensile_mpa: float = option(8.0, "float+")
+    ucs_mpa: float = option(100.0, Rule.POSITIVE)
+    tensile_mpa: float = option(8.0, Rule.POSITIVE)
 
 
 @dataclass(frozen=True, kw_only=True)
 class Cutter:
     """Disc cutter geometry (m) and the CSM constants C and ψ; spacing None: from the layout."""
 
-    radius_m: float = option(0.2413, "float+")
-    tip_width_m: float = option(0.019, "float+")
-    spacing_m: float | None = option(None, "float+")
-    c: float = option(2.12, "float+")
+    radius_m: float = option(0.2413, Rule.POSITIVE)
+    tip_width_m: float = option(0.019, Rule.POSITIVE)
+    spacing_m: float | None = option(None, Rule.POSITIVE)
+    c: float = option(2.12, Rule.POSITIVE)
     psi: float = option(0.2, _interval(-0.2, 0.2))
 
 
@@ -123,10 +123,10 @@ class Cutter:
 class Layout:
     """The cutters on the face: a multi-arm spiral, or explicit radii (m) and angles (deg)."""
 
-    count: int = option(55, "int1")
-    face_radius_m: float = option(4.265, "float+")
-    arms: int = option(6, "int1")
-    twist_deg: float = option(30.0, "float")
+    count: int = option(55, Rule.COUNT)
+    face_radius_m: float = option(4.265, Rule.POSITIVE)
+    arms: int = option(6, Rule.COUNT)
+    twist_deg: float = option(30.0, Rule.FINITE)
     radii_m: tuple[float, ...] | None = option(None, _numbers(nonnegative=True))
     angles_deg: tuple[float, ...] | None = option(None, _numbers(nonnegative=False))
 
@@ -146,9 +146,9 @@ class Layout:
 class Impacts:
     """Occasional cutter impacts: Poisson rate (1/s), peak factor, half-sine duration (s)."""
 
-    rate_hz: float = option(0.2, "float0")
-    factor: float = option(2.0, "float0")
-    duration_s: float = option(0.02, "float+")
+    rate_hz: float = option(0.2, Rule.NONNEGATIVE)
+    factor: float = option(2.0, Rule.NONNEGATIVE)
+    duration_s: float = option(0.02, Rule.POSITIVE)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -156,12 +156,12 @@ class Composite:
     """A soft/hard face: soft rock beyond a straight interface at ``interface_m`` (m) from the
     centre, or covering ``soft_share`` of the face, toward ``direction_deg``."""
 
-    interface_m: float | None = option(None, "float")
+    interface_m: float | None = option(None, Rule.FINITE)
     soft_share: float | None = option(None, _interval(0.0, 1.0, open_lo=True, open_hi=True))
-    direction_deg: float = option(90.0, "float")
-    soft_ucs_mpa: float = option(60.0, "float+")
-    soft_tensile_mpa: float | None = option(None, "float+")
-    hard_coefficient: float = option(1.2438, "float+")
+    direction_deg: float = option(90.0, Rule.FINITE)
+    soft_ucs_mpa: float = option(60.0, Rule.POSITIVE)
+    soft_tensile_mpa: float | None = option(None, Rule.POSITIVE)
+    hard_coefficient: float = option(1.2438, Rule.POSITIVE)
 
     def validate(self, key: str) -> None:
         if (self.interface_m is None) == (self.soft_share is None):
@@ -180,20 +180,20 @@ class Composite:
 class Rms:
     """RMS levels (kN, kN·m); None: [A] table 4 at the penetration."""
 
-    torque_knm: float | None = option(None, "float0")
-    axial_kn: float | None = option(None, "float0")
-    lateral_kn: float | None = option(None, "float0")
-    vertical_kn: float | None = option(None, "float0")
-    overturning_y_knm: float | None = option(None, "float0")
-    overturning_x_knm: float | None = option(None, "float0")
+    torque_knm: float | None = option(None, Rule.NONNEGATIVE)
+    axial_kn: float | None = option(None, Rule.NONNEGATIVE)
+    lateral_kn: float | None = option(None, Rule.NONNEGATIVE)
+    vertical_kn: float | None = option(None, Rule.NONNEGATIVE)
+    overturning_y_knm: float | None = option(None, Rule.NONNEGATIVE)
+    overturning_x_knm: float | None = option(None, Rule.NONNEGATIVE)
 
 
 @dataclass(frozen=True, kw_only=True)
 class TorqueLaw:
     """Mean torque T_L = a·p + b (kN·m, p in mm/rev)."""
 
-    a_knm: float = option(TORQUE_LAW[0], "float")
-    b_knm: float = option(TORQUE_LAW[1], "float")
+    a_knm: float = option(TORQUE_LAW[0], Rule.FINITE)
+    b_knm: float = option(TORQUE_LAW[1], Rule.FINITE)
 
 
 def _torque_law(value: Any, key: str) -> TorqueLaw | None:
@@ -209,8 +209,8 @@ def _torque_law(value: Any, key: str) -> TorqueLaw | None:
 class Fluctuation:
     """Fluctuation of torque and axial force, as a fraction of their mean."""
 
-    torque: float = option(0.03, "float0")
-    axial: float = option(0.09, "float0")
+    torque: float = option(0.03, Rule.NONNEGATIVE)
+    axial: float = option(0.09, Rule.NONNEGATIVE)
 
 
 # -- the generator entries -------------------------------------------------------------------
@@ -220,22 +220,22 @@ class CutterheadLoads:
 
     generator: str = option("cutterhead_loads", ("cutterhead_loads",))
     mode: str = option("cutters", MODES)
-    penetration_mm: float = option(5.0, "float+")
-    rpm: float = option(5.0, "float+")
-    seed: int = option(0, "int0")
-    body: str = option("cutterhead", "str")
+    penetration_mm: float = option(5.0, Rule.POSITIVE)
+    rpm: float = option(5.0, Rule.POSITIVE)
+    seed: int = option(0, Rule.WHOLE)
+    body: str = option("cutterhead", Kind.STR)
     components: tuple[str, ...] = option(COMPONENTS, _components)
     motors: int | None = option(None, _motor_count)
     motor_dofs: tuple[str, ...] | None = option(None, _motor_dofs)
-    ring_teeth: int = option(174, "int1")
-    pinion_teeth: int = option(14, "int1")
-    reducer_ratio: float = option(22.0, "float+")
+    ring_teeth: int = option(174, Rule.COUNT)
+    pinion_teeth: int = option(14, Rule.COUNT)
+    reducer_ratio: float = option(22.0, Rule.POSITIVE)
     gear_efficiency: float = option(1.0, _interval(0.0, 1.0, open_lo=True))
     motor_balance: str = option("mean", _motor_balance)
-    motor_ripple: float = option(0.01, "float0")
-    load_scale: float = option(1.0, "float0")
-    include_mean: bool = option(True, "bool")
-    ramp_s: float = option(1.0, "float0")
+    motor_ripple: float = option(0.01, Rule.NONNEGATIVE)
+    load_scale: float = option(1.0, Rule.NONNEGATIVE)
+    include_mean: bool = option(True, Kind.BOOL)
+    ramp_s: float = option(1.0, Rule.NONNEGATIVE)
     band_hz: tuple[float, float] = option((0.2, 80.0), _band)
 
     def validate(self, key: str) -> None:
@@ -260,8 +260,8 @@ class CutterLoads(CutterheadLoads):
     """``mode: cutters``: every disc cutter's CSM force, fluctuation and impacts."""
 
     mode: str = option("cutters", ("cutters",))
-    fluctuation: float = option(0.35, "float0")
-    face_offset_m: float = option(0.8, "float")
+    fluctuation: float = option(0.35, Rule.NONNEGATIVE)
+    face_offset_m: float = option(0.8, Rule.FINITE)
     rock: Rock = option(kind=Rock, factory=Rock)
     cutter: Cutter = option(kind=Cutter, factory=Cutter)
     layout: Layout = option(kind=Layout, factory=Layout)
@@ -312,14 +312,14 @@ class ActuatorImpacts:
     """An ``actuator_impacts`` entry: peak forces (kN) of the axial and horizontal actuators,
     Poisson rate (1/s), half-sine duration (s), peak spread (fraction)."""
 
-    body: str = option("cutterhead", "str")
-    seed: int = option(0, "int0")
-    rate_hz: float = option(2.0, "float+")
-    duration_s: float = option(0.02, "float+")
+    body: str = option("cutterhead", Kind.STR)
+    seed: int = option(0, Rule.WHOLE)
+    rate_hz: float = option(2.0, Rule.POSITIVE)
+    duration_s: float = option(0.02, Rule.POSITIVE)
     spread: float = option(0.5, _interval(0.0, 1.0))
-    axial_kn: float | None = option(None, "float+")
-    horizontal_kn: float | None = option(None, "float+")
-    load_scale: float = option(1.0, "float0")
+    axial_kn: float | None = option(None, Rule.POSITIVE)
+    horizontal_kn: float | None = option(None, Rule.POSITIVE)
+    load_scale: float = option(1.0, Rule.NONNEGATIVE)
 
     def validate(self, key: str) -> None:
         if self.axial_kn is None and self.horizontal_kn is None:
