@@ -9,47 +9,38 @@ maps every parameter name to its default value. Parameters and defaults: docs/te
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 from ..._validate import suggestion
 from ...exceptions import ConfigError
-from ._common import Param, resolve
-from .main_drive import (
-    MAIN_DRIVE_PARAMS,
-    REDUCED_PARAMS,
-    build_main_drive,
-    build_reduced,
-    mesh_gauge,
-)
+from . import main_drive, reduced
+from ._common import Param, Template, resolve
+from .main_drive import mesh_gauge
+
+#: the templates by name (:func:`register_template` adds one)
+TEMPLATES: dict[str, Template] = {}
 
 
-@dataclass(frozen=True)
-class Template:
-    """A named template: its parameters and the function building the explicit form."""
+def register_template(
+    name: str,
+    build: Callable[[dict[str, Any], str], dict[str, Any]],
+    parameters: Mapping[str, Param] | None = None,
+    description: str = "",
+    *,
+    replace: bool = False,
+) -> Template:
+    """Add template ``name`` (config ``model.template: NAME``): ``build(values, key)`` turns
+    its resolved ``parameters`` (name → :class:`Param`; none by default) into the explicit form
+    ``{"bodies": [...], "springs": [...]}`` (a ConfigError naming ``key.parameters.NAME`` for a
+    bad value). ValueError when the name is taken, unless ``replace``."""
+    if name in TEMPLATES and not replace:
+        raise ValueError(f"a template '{name}' is already registered")
+    TEMPLATES[name] = Template(name, description, {} if parameters is None else parameters, build)
+    return TEMPLATES[name]
 
-    name: str
-    description: str
-    parameters: Mapping[str, Param]
-    build: Callable[[dict[str, Any], str], dict[str, Any]]
 
-
-TEMPLATES: dict[str, Template] = {
-    "tbm_main_drive": Template(
-        "tbm_main_drive",
-        "coupled main drive ([A], [B]; docs/templates.md): cutterhead, ring gear, N pinions and "
-        "motors, support shell, main beam front and middle, gripper; 56 DOFs for N = 8",
-        MAIN_DRIVE_PARAMS,
-        build_main_drive,
-    ),
-    "tbm_reduced": Template(
-        "tbm_reduced",
-        "cutterhead, shield, main beam front and middle, gripper: axial, lateral, vertical "
-        "and overturning DOFs (20), for test beds and quick studies",
-        REDUCED_PARAMS,
-        build_reduced,
-    ),
-}
+register_template(main_drive.NAME, main_drive.build, main_drive.PARAMS, main_drive.DESCRIPTION)
+register_template(reduced.NAME, reduced.build, reduced.PARAMS, reduced.DESCRIPTION)
 
 
 def _template(name: str, key: str) -> Template:
@@ -88,4 +79,13 @@ def describe(name: str, *, key: str = "model") -> list[dict[str, Any]]:
     ]
 
 
-__all__ = ["TEMPLATES", "Template", "defaults", "describe", "expand", "mesh_gauge"]
+__all__ = [
+    "TEMPLATES",
+    "Param",
+    "Template",
+    "defaults",
+    "describe",
+    "expand",
+    "mesh_gauge",
+    "register_template",
+]

@@ -1,7 +1,7 @@
 """Shared machinery of the templates: typed parameters, spring and gauge helpers, damping.
 
-A template is a set of named :class:`Param` (with defaults) plus a function that turns the
-resolved parameter values into the explicit model form (bodies, springs, damping).
+A :class:`Template` is a set of named :class:`Param` (with defaults) plus a function that turns
+the resolved parameter values into the explicit model form (bodies, springs, damping).
 """
 
 from __future__ import annotations
@@ -9,21 +9,27 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
-from ..._validate import as_float, as_int, suggestion
+from ..._validate import as_float, suggestion
 from ...exceptions import ConfigError
+from ...value_rules import Rule
 
 GROUND = "ground"
 ROTATIONS = ("rx", "ry", "rz")
+
+
+#: the kinds of a template parameter that is not a number: a flag, a list of angles (deg)
+Flag = Literal["bool", "angles"]
 
 
 @dataclass(frozen=True)
 class Param:
     """One template parameter.
 
-    ``kind``: ``"positive"`` (> 0), ``"nonnegative"`` (>= 0), ``"float"``, ``"fraction"``
-    (0 <= v < 1), ``"int"`` (>= 1), ``"bool"``, ``"angles"`` (list of degrees).
+    ``kind``: a number's :class:`~tbmcal.value_rules.Rule` (``Rule.POSITIVE``: > 0,
+    ``Rule.NONNEGATIVE``, ``Rule.FINITE``, ``Rule.FRACTION``: 0 <= v < 1, ``Rule.COUNT``: an
+    integer >= 1), or ``"bool"``, ``"angles"`` (a list of degrees).
     ``derived``: default computed from the other (resolved) parameters when the user does not
     give this one (e.g. ``k_adl1_1 = k_adl1/4``, ``k_cyl`` from bore and stroke).
     """
@@ -32,8 +38,24 @@ class Param:
     default: Any
     unit: str
     doc: str
-    kind: str = "positive"
+    kind: Rule | Flag = Rule.POSITIVE
     derived: Callable[[dict[str, Any]], Any] | None = field(default=None, compare=False)
+
+    @property
+    def numeric(self) -> bool:
+        """Whether the parameter is a number (a calibration may set it)."""
+        return isinstance(self.kind, Rule)
+
+
+@dataclass(frozen=True)
+class Template:
+    """A named template: its parameters and the function building the explicit form from the
+    resolved values and the config key (``build(values, key) -> dict``)."""
+
+    name: str
+    description: str
+    parameters: Mapping[str, Param]
+    build: Callable[[dict[str, Any], str], dict[str, Any]]
 
 
 def _coerce(p: Param, value: Any, key: str) -> Any:
@@ -41,16 +63,11 @@ def _coerce(p: Param, value: Any, key: str) -> Any:
         if not isinstance(value, bool):
             raise ConfigError(f"expected true or false, found {value!r}", key=key)
         return value
-    if p.kind == "int":
-        return as_int(value, key, minimum=1)
     if p.kind == "angles":
         if not isinstance(value, list | tuple) or not value:
             raise ConfigError(f"expected a list of angles in degrees, found {value!r}", key=key)
         return [as_float(v, f"{key}[{i}]") for i, v in enumerate(value)]
-    x = as_float(value, key, positive=p.kind == "positive", nonnegative=p.kind in ("nonnegative",))
-    if p.kind == "fraction" and not 0.0 <= x < 1.0:
-        raise ConfigError(f"must be in [0, 1), found {value!r}", key=key)
-    return x
+    return p.kind.check(value, key)
 
 
 def resolve(
