@@ -135,7 +135,7 @@ def build_problem(cfg: Config) -> Problem:
     try:
         sensors = [s.name for s in scenarios[0].sensors]
         targets = _targets_spec(cfg, targets, sensors, factor)
-        names = scenarios[0].value_names()
+        names = scenarios[0].value_rules()
         if scenarios[0].model.template:
             _check_template_names(scenarios[0], params)
         space = ParameterSpace.from_specs(params, known_names=names)

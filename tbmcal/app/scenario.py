@@ -29,7 +29,7 @@ from ..config.sections import SensorSpec, SolverSpec, read_sensors, sensors_for
 from ..exceptions import ConfigError, DataError
 from ..model import Model, build_model
 from ..model import values as model_values
-from ..model.values import ModelFamily
+from ..model.values import ModelFamily, ValueName
 from ..simulation import Load, Sensor, Solver, time_grid
 
 if TYPE_CHECKING:
@@ -127,6 +127,10 @@ class Scenario:
         """Every name a calibration may set: model values, load_scale, excitation levels,
         template parameters (:func:`tbmcal.model.values.names`)."""
         return list(model_values.names(self.model, self.level_names()))
+
+    def value_rules(self) -> dict[str, ValueName]:
+        """:meth:`value_names` → each one's ValueName (its unit and rule)."""
+        return model_values.names(self.model, self.level_names())
 
 
 def _located(exc: ConfigError | DataError, cfg: Config) -> ConfigError | DataError:

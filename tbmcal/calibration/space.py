@@ -23,13 +23,16 @@ from __future__ import annotations
 import math
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from tbmcal._spec import Kind, Rule, from_mapping, option
 from tbmcal._validate import as_float, as_str, suggestion
 from tbmcal.exceptions import ConfigError
+
+if TYPE_CHECKING:
+    from tbmcal.model.values import ValueName
 
 __all__ = ["Parameter", "ParameterSpace", "ParameterSpec", "read_parameters"]
 
@@ -106,7 +109,7 @@ class ParameterSpace:
         parameters: Any,
         *,
         key: str = "calibrate.parameters",
-        known_names: Collection[str] | None = None,
+        known_names: Collection[str] | Mapping[str, ValueName] | None = None,
     ) -> ParameterSpace:
         """The space of a ``calibrate.parameters`` mapping (:func:`read_parameters`, then
         :meth:`from_specs`); ConfigError names the key path."""
@@ -118,17 +121,23 @@ class ParameterSpace:
         specs: Mapping[str, ParameterSpec],
         *,
         key: str = "calibrate.parameters",
-        known_names: Collection[str] | None = None,
+        known_names: Collection[str] | Mapping[str, ValueName] | None = None,
     ) -> ParameterSpace:
         """The space of parameter specs read by :func:`read_parameters`.
 
         ``known_names``: the model names a parameter may drive (springs, body properties,
-        template parameters); an unknown one is an error suggesting the nearest. Bounds that
-        let a positive quantity reach zero, and a name driven twice, are errors too.
+        template parameters); an unknown one is an error suggesting the nearest. Given as the
+        model's ValueNames (:func:`tbmcal.model.values.names`), each name's declared rule
+        checks the bounds (:func:`value_kind`). Bounds that let a positive quantity reach zero
+        (a fraction reach 1), and a name driven twice, are errors too.
         """
         if not specs:
             raise ConfigError("no parameters to calibrate", key=key)
-        known = set(known_names) if known_names is not None else None
+        known: Collection[str] | None = None  # a mapping keeps its declared rules
+        if isinstance(known_names, Mapping):
+            known = known_names
+        elif known_names is not None:
+            known = set(known_names)
         out: list[Parameter] = []
         driven_by: dict[str, str] = {}
         for name, spec in specs.items():
@@ -254,56 +263,87 @@ class ParameterSpace:
             raise ValueError(f"expected shape (..., {self.dim}), found {arr.shape}")
 
 
-#: the physical kind of a model name whose value has a sign rule
-_WHAT = {"positive": "> 0", "nonnegative": ">= 0"}
+#: what a model name is, by its ValueName's field (spring, body) or kind
+_WHAT = {
+    "k": "a stiffness",
+    "c": "a damping coefficient",
+    "backlash": "a backlash clearance",
+    "mass": "a mass",
+    "damping": "a damping value",
+    "load_scale": "a load scale",
+    "level": "an excitation level",
+}
 
 
-def value_kind(target: str, known: Collection[str] | None) -> tuple[str, str] | None:
-    """(rule, what) for a model name a parameter drives: rule ``positive`` (stiffness, mass,
-    inertia: > 0) or ``nonnegative`` (damping, backlash: >= 0), what the quantity is; None
-    when the name has no sign rule (load_scale, a signed template parameter)."""
+def value_kind(
+    target: str, known: Collection[str] | Mapping[str, ValueName] | None
+) -> tuple[Rule, str] | None:
+    """(rule, what) for a model name a parameter drives: the rule its values obey and what the
+    quantity is ("a stiffness"); None when it has no sign rule (a signed template parameter).
+
+    With ``known`` a mapping name → :class:`~tbmcal.model.values.ValueName` (what
+    :func:`tbmcal.model.values.names` gives), a name it holds takes the rule the model
+    declares. Any other name (``known`` only names, or None) is read by its suffix: ``.k``, or
+    a name with a ``NAME.k``, a stiffness (> 0); ``.c``, ``.backlash`` and the damping names
+    >= 0; ``.mass``, ``.inertia.*`` > 0; else a parameter of a template, by its rule.
+    """
+    declared = known.get(target) if isinstance(known, Mapping) else None
+    if declared is not None:
+        return _declared_kind(declared)
     head, _, rest = target.partition(".")
     if target in ("modal_zeta", "rayleigh.alpha", "rayleigh.beta"):
-        return "nonnegative", "a damping value"
-    if rest == "c":
-        return "nonnegative", "a damping coefficient"
-    if rest == "backlash":
-        return "nonnegative", "a backlash clearance"
-    if rest == "k" or (not rest and known is not None and f"{target}.k" in known):
-        return "positive", "a stiffness"
-    if rest == "mass":
-        return "positive", "a mass"
+        return Rule.FRACTION if target == "modal_zeta" else Rule.NONNEGATIVE, "a damping value"
+    if rest in ("c", "backlash"):
+        return Rule.NONNEGATIVE, _WHAT[rest]
+    if rest in ("k", "mass") or (not rest and known is not None and f"{target}.k" in known):
+        return Rule.POSITIVE, _WHAT[rest or "k"]
     if rest.startswith("inertia."):
-        return "positive", "an inertia"
+        return Rule.POSITIVE, "an inertia"
     if not rest and (known is None or target in known):
         from tbmcal.model.templates import TEMPLATES
 
         for t in TEMPLATES.values():
             p = t.parameters.get(target)
-            if p is not None and p.kind in ("positive", "nonnegative", "fraction", "int"):
-                rule = "positive" if p.kind in ("positive", "int") else "nonnegative"
-                return rule, f"a template parameter ({p.unit})" if p.unit else "a value"
+            if p is not None and isinstance(p.kind, Rule) and not p.kind.signed:
+                return p.kind, f"a template parameter ({p.unit})" if p.unit else "a value"
     return None
+
+
+def _declared_kind(v: ValueName) -> tuple[Rule, str] | None:
+    """(rule, what) of a name the model declares; None for a signed one."""
+    if v.rule.signed:
+        return None
+    if v.kind == "template":
+        return v.rule, f"a template parameter ({v.unit})" if v.unit else "a value"
+    if v.field.startswith("inertia."):
+        return v.rule, "an inertia"
+    return v.rule, _WHAT.get(v.field) or _WHAT.get(v.kind) or "a value"
+
+
+def _within(rule: Rule, x: float) -> bool:
+    """Whether a bound ``x`` obeys ``rule`` (a whole-number rule: only its lower end)."""
+    return x >= rule.lo if rule.integer else rule.admits(x)
 
 
 def _check_sign(p: Parameter, target: str, bounded: bool, key: str,
                 known: Collection[str] | None) -> None:  # fmt: skip
-    """Bounds (or, not ``bounded``, a fixed value) that let a positive quantity go negative
-    (or zero): an error now, not a failed fit later."""
+    """Bounds (or, not ``bounded``, a fixed value) that let a quantity break its rule (a
+    positive one reach zero, a fraction reach 1): an error now, not a failed fit later."""
     kind = value_kind(target, known)
     if kind is None:
         return
     rule, what = kind
-    lo = p.lo / len(p.targets_names) if p.split == "equal" else p.lo
-    if lo > 0 or (rule == "nonnegative" and lo == 0):
+    n = len(p.targets_names) if p.split == "equal" else 1
+    low_ok = _within(rule, p.lo / n)
+    if low_ok and _within(rule, p.hi / n):
         return
     about = "" if target == p.name else f" ('{target}' it drives)"
     k = f"{key}.bounds" if bounded else f"{key}.value"
     found = f"[{p.lo:g}, {p.hi:g}]" if bounded else f"{p.lo:g}"
     raise ConfigError(
-        f"{what}{about} must be {_WHAT[rule]}, but the "
+        f"{what}{about} must be {rule}, but the "
         f"{'bounds reach' if bounded else 'value is'} {found}; "
-        "give a range above zero",
+        f"give a range {'above zero' if not low_ok else rule}",
         key=k,
     )
 

@@ -22,22 +22,21 @@ from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-import numpy as np
-
 from ..exceptions import ConfigError
+from ..value_rules import Rule
 from .build import build_model
 from .model import ROTATIONS, Model
 
 #: a name's kind is one of these, set on the model directly (apply), or "template" (set by
 #: rebuilding the template), "load_scale" or "level" (set on the loads)
 DIRECT = ("spring", "body", "damping")
-POSITIVE, NONNEGATIVE, FINITE = "> 0", ">= 0", "finite"
+POSITIVE, NONNEGATIVE, FINITE = Rule.POSITIVE, Rule.NONNEGATIVE, Rule.FINITE
 LOAD_SCALE = "load_scale"
-#: damping names → the Damping field each sets, its unit
+#: damping names → the Damping field each sets, its unit, its rule (model.damping's specs)
 DAMPING = {
-    "modal_zeta": ("modal_zeta", "-"),
-    "rayleigh.alpha": ("rayleigh_alpha", "1/s"),
-    "rayleigh.beta": ("rayleigh_beta", "s"),
+    "modal_zeta": ("modal_zeta", "-", Rule.FRACTION),
+    "rayleigh.alpha": ("rayleigh_alpha", "1/s", NONNEGATIVE),
+    "rayleigh.beta": ("rayleigh_beta", "s", NONNEGATIVE),
 }
 SPRING_FIELDS = ("k", "c", "backlash")
 #: a key's unit by the suffix of its last part (generator keys, excitation levels)
@@ -61,9 +60,10 @@ class ValueName:
 
     ``target`` is the spring or body it belongs to ("" otherwise); ``field`` what it sets: a
     spring's ``k``/``c``/``backlash``, ``mass`` or ``inertia.rx``, a Damping field, the
-    template parameter, "" for the loads. ``rule``: values must be > 0, >= 0 or only finite;
-    ``integer``: whole numbers. ``in_template``: a parameter of the model's template (config
-    key ``model.parameters.NAME``); ``numeric``: False for a template's flags and lists.
+    template parameter, "" for the loads. ``rule``: the :class:`~tbmcal.value_rules.Rule` its
+    values obey (> 0, >= 0, in [0, 1), only finite); ``integer``: whole numbers.
+    ``in_template``: a parameter of the model's template (config key
+    ``model.parameters.NAME``); ``numeric``: False for a template's flags and lists.
     """
 
     name: str
@@ -71,7 +71,7 @@ class ValueName:
     target: str
     field: str
     unit: str
-    rule: str
+    rule: Rule
     integer: bool = False
     in_template: bool = False
     numeric: bool = True
@@ -84,8 +84,7 @@ class ValueName:
     def check(self, value: float) -> float:
         """``value`` as a float; a ConfigError (key: the name) if it breaks the rule."""
         x = float(value)
-        positive = self.rule == POSITIVE
-        if not np.isfinite(x) or (self.rule != FINITE and (x < 0 or (positive and x == 0))):
+        if not self.rule.admits(x):
             raise ConfigError(f"must be {self.rule} and finite, found {x:g}", key=self.name)
         return x
 
@@ -111,30 +110,21 @@ def _body_names(model: Model) -> Iterable[ValueName]:
             yield ValueName(f"{b.name}.{f}", "body", b.name, f, "kg·m²", POSITIVE)
 
 
-#: a template parameter's kind (templates/_common.Param) → its rule
-_TEMPLATE_RULES = {
-    "positive": POSITIVE,
-    "int": POSITIVE,
-    "nonnegative": NONNEGATIVE,
-    "fraction": NONNEGATIVE,
-}
-
-
 def _catalogue(model: Model) -> dict[str, ValueName]:
-    names = [ValueName(n, "damping", "", f, unit, NONNEGATIVE) for n, (f, unit) in DAMPING.items()]
+    names = [ValueName(n, "damping", "", f, unit, r) for n, (f, unit, r) in DAMPING.items()]
     names += [*_spring_names(model), *_body_names(model)]
     out = {v.name: v for v in names}
     if model.template:
         from .templates import TEMPLATES
 
         for name, p in TEMPLATES[model.template].parameters.items():
-            rule = _TEMPLATE_RULES.get(p.kind, FINITE)
+            rule = p.kind if isinstance(p.kind, Rule) else FINITE
             out[name] = replace(
                 out.get(name) or ValueName(name, "template", "", name, p.unit, rule),
                 unit=p.unit,
-                integer=p.kind == "int",
+                integer=rule.integer,
                 in_template=True,
-                numeric=p.kind not in ("bool", "angles"),
+                numeric=p.numeric,
             )
     return out
 
@@ -149,12 +139,15 @@ def model_names(model: Model) -> Mapping[str, ValueName]:
     return names
 
 
+_LOAD_SCALE = ValueName(LOAD_SCALE, "load_scale", "", "", "-", NONNEGATIVE)
+
+
 def names(model: Model, levels: Iterable[str] = ()) -> dict[str, ValueName]:
     """Every name a calibration of ``model`` may set: the model's, ``load_scale`` and the
     excitation ``levels`` (names, kN), then the template parameters that set nothing else."""
     own = model_names(model)
     out = {n: v for n, v in own.items() if v.kind != "template"}
-    out[LOAD_SCALE] = ValueName(LOAD_SCALE, "load_scale", "", "", "-", NONNEGATIVE)
+    out[LOAD_SCALE] = _LOAD_SCALE
     for n in levels:
         out[n] = ValueName(n, "level", "", "", suffix_unit(n), NONNEGATIVE)
     out.update({n: v for n, v in own.items() if v.kind == "template"})
@@ -231,7 +224,8 @@ def write_config(data: dict, values: Mapping[str, float], model: Model) -> None:
     ``model.damping``; a template config's other values into ``model.parameters``, an explicit
     one's into its springs and bodies; ``load_scale`` multiplies every non-base excitation
     entry's ``scale`` (a generator's ``load_scale``). Levels are the caller's
-    (:func:`tbmcal.app.scenario.set_load_levels`); KeyError for a name ``model`` lacks."""
+    (:func:`tbmcal.app.scenario.set_load_levels`); KeyError for a name ``model`` lacks,
+    ConfigError for a value that breaks its rule (the config would not load again)."""
     spec = data["model"]
     own = model_names(model)
     for name, value in values.items():
@@ -240,12 +234,13 @@ def write_config(data: dict, values: Mapping[str, float], model: Model) -> None:
         v = own.get(name)
         if v is None:
             raise KeyError(name)
-        _write_model_value(spec, v, float(value))
+        _write_model_value(spec, v, v.check(value))
     if LOAD_SCALE in values:
+        scale = _LOAD_SCALE.check(values[LOAD_SCALE])
         for e in data.get("excitation") or []:
             if "base" not in e:
                 key = "load_scale" if "generator" in e else "scale"
-                e[key] = float(e.get(key, 1.0)) * float(values[LOAD_SCALE])
+                e[key] = float(e.get(key, 1.0)) * scale
 
 
 def _write_model_value(spec: dict, v: ValueName, value: float) -> None:

@@ -15,6 +15,7 @@ from tbmcal.exceptions import ConfigError
 from tbmcal.model import build_model
 from tbmcal.model import values as mv
 from tbmcal.model.templates import TEMPLATES
+from tbmcal.value_rules import Rule
 
 EXPLICIT = {
     "bodies": [
@@ -54,9 +55,9 @@ def test_names_parse_into_kind_target_unit_and_rule():
         "k_twist",
         "k",
         "N·m/rad",
-        "> 0",
+        Rule.POSITIVE,
     )
-    assert names["k_twist.c"].unit == "N·m·s/rad" and names["k_twist.c"].rule == ">= 0"
+    assert names["k_twist.c"].unit == "N·m·s/rad" and names["k_twist.c"].rule is Rule.NONNEGATIVE
     assert names["k_ground.backlash"].unit == "m"
     assert names["frame.inertia.rz"].field == "inertia.rz" and "frame.inertia.rx" not in names
     assert names["head.mass"].unit == "kg" and names["rayleigh.alpha"].unit == "1/s"
@@ -75,7 +76,7 @@ def test_template_parameters_that_are_model_values_are_set_directly():
     assert names["k_adl1"].kind == "template" and names["k_adl1"].unit == "N/m"
     assert names["n_cutters"].integer and names["n_cutters"].kind == "template"
     assert "k_adl1_1.c" in names and not names["k_adl1_1.c"].in_template
-    numeric = [n for n, p in TEMPLATES["tbm_reduced"].parameters.items() if p.kind != "bool"]
+    numeric = [n for n, p in TEMPLATES["tbm_reduced"].parameters.items() if p.numeric]
     assert mv.template_names(model) == numeric  # the template's order
     storable = set(mv.storable(model, ["impact_axial_kn"]))
     assert {"k_adl1", "k_adl1_1", "modal_zeta", "load_scale", "impact_axial_kn"} <= storable
