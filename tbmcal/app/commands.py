@@ -300,11 +300,11 @@ def check(config: str | Path | Config) -> CheckSummary:
                 s.measured_sensors()  # reads and validates every compared channel
             except (ConfigError, DataError) as exc:
                 raise exc.located(file=c.file) from None
-        if cfg.data.get("calibrate") is not None:  # what fit builds: check passes iff fit starts
+        if cfg.given("calibrate"):  # what fit builds: check passes iff fit starts
             from .fit_problem import preflight
 
             preflight(cfg)
-        if cfg.data.get("batch") is not None:
+        if cfg.given("batch"):
             from .batch_worker import batch_options
 
             batch_options(cfg)

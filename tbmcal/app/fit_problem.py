@@ -64,8 +64,13 @@ class CalibrateSpec:
 
 
 def calibrate_spec(cfg: Config) -> CalibrateSpec:
-    """The config's ``calibrate`` section read (ConfigError naming the key path otherwise)."""
-    return from_mapping(CalibrateSpec, cfg.data.get("calibrate"), "calibrate")
+    """The config's ``calibrate`` section read, once per config (ConfigError naming the key
+    path otherwise)."""
+    return cfg.parsed("calibrate", _read_calibrate)
+
+
+def _read_calibrate(section: Any) -> CalibrateSpec:
+    return from_mapping(CalibrateSpec, section, "calibrate")
 
 
 def _units_factor(cfg: Config, targets: Targets) -> tuple[str, float]:
@@ -127,7 +132,7 @@ def build_problem(cfg: Config) -> Problem:
             raise ConfigError(
                 "nothing to calibrate: add calibrate.parameters", key="calibrate.parameters"
             )
-        targets = parse_targets(cfg.data.get("targets"))
+        targets = cfg.parsed("targets", parse_targets)
         unit, factor = _units_factor(cfg, targets)
     except (ConfigError, DataError) as exc:
         raise exc.located(file=cfg.file) from None

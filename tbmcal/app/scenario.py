@@ -159,7 +159,7 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
         if check:  # a rule that needs the log: the band below its Nyquist frequency
             measurement.check_band()
     scenario.measurement = measurement
-    entries = scenario.excitation = read_excitation(data.get("excitation"))
+    entries = scenario.excitation = cfg.parsed("excitation", read_excitation)
     if params:  # (after the excitation: its levels are among the names)
         model, scale = scenario.model_for(params)
         scenario.model = model
@@ -229,7 +229,7 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
                 key="excitation",
             )
     scenario.loads = loads
-    scenario.sensor_specs = read_sensors(data.get("sensors"))
+    scenario.sensor_specs = cfg.parsed("sensors", read_sensors)
     scenario.sensors = sensors_for(model, scenario.sensor_specs)
     return scenario
 

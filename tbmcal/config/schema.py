@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import hashlib
 import os
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields
+from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from .._spec import Kind, from_mapping, option, parse
 from .._validate import as_str, check_keys
@@ -48,20 +49,44 @@ class OutputSpec:
             )
 
 
+T = TypeVar("T")
+_PARSED = "_parsed"  # the sections read by Config.parsed, kept in the instance's __dict__
+
+
 @dataclass(frozen=True)
 class Config:
-    """A loaded config: the raw mapping, where it came from and its sha256."""
+    """A loaded config: the raw mapping, where it came from and its sha256.
+
+    ``data`` is the file as given; a section's typed form is read from it once
+    (:meth:`parsed`, :attr:`output`) and kept, so treat ``data`` as read-only (a changed config
+    is a new one: :meth:`with_data`)."""
 
     data: Mapping[str, Any]
     path: Path | None = None
     sha256: str = ""
 
+    def __getstate__(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}  # not the parsed sections
+
+    def given(self, section: str) -> bool:
+        """Whether the top-level ``section`` is given (present and not null)."""
+        return self.data.get(section) is not None
+
+    def parsed(self, section: str, read: Callable[[Any], T]) -> T:
+        """``read(the section as given, None when absent)``: the section's typed form, read
+        once for this config and kept (``read`` raises ConfigError naming the key path)."""
+        memo = self.__dict__.setdefault(_PARSED, {})
+        if (section, read) not in memo:
+            memo[section, read] = read(self.data.get(section))
+        return memo[section, read]
+
     @property
     def name(self) -> str:
         return str(self.data.get("name") or (self.path.stem if self.path else "run"))
 
-    @property
+    @cached_property
     def output(self) -> OutputSpec:
+        """The ``output`` section (read once)."""
         return from_mapping(OutputSpec, self.data.get("output"), "output")
 
     @property
