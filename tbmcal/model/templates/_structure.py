@@ -11,6 +11,7 @@ estimates, listed with their reasoning in docs/templates.md.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 from ...value_rules import Rule
@@ -20,6 +21,20 @@ from ._common import Param, body, dof_masses, four_point, prune, spring
 
 def _split(total: str, parts: int = 4):
     return lambda v: v[total] / parts
+
+
+def _points(total: str, what: str) -> list[Param]:
+    """The stiffnesses (N/m) of the four points of ``total``, each total/4 by default."""
+    return [
+        Param(
+            f"{total}_{j}",
+            None,
+            "N/m",
+            f"{what} point {j} (default total/4)",
+            derived=_split(total),
+        )  # fmt: skip
+        for j in range(1, 5)
+    ]
 
 
 def _k_cyl(v: dict[str, Any]) -> float:
@@ -73,40 +88,13 @@ STRUCTURE = [
     ),
     P("k_mb_radial", 6.0e8, "N/m", "main bearing radial, x and y each ([B] 5-7e8)"),
     P("k_mb_axial", 1.0e10, "N/m", "main bearing axial, total of 4 points at a_r (est.)"),
-    *[
-        P(
-            f"k_mb_axial_{j}",
-            None,
-            "N/m",
-            f"main bearing axial point {j} (default total/4)",
-            derived=_split("k_mb_axial"),
-        )
-        for j in range(1, 5)
-    ],
+    *_points("k_mb_axial", "main bearing axial"),
     P("k_adl1", 3.02e9, "N/m", "shell ↔ beam front axial, total of 4 points ([A] 4×7.55e8)"),
-    *[
-        P(
-            f"k_adl1_{j}",
-            None,
-            "N/m",
-            f"shell ↔ beam front axial point {j} (default total/4)",
-            derived=_split("k_adl1"),
-        )
-        for j in range(1, 5)
-    ],
+    *_points("k_adl1", "shell ↔ beam front axial"),
     P("k_hdl1", 1.40e9, "N/m", "shell ↔ beam front lateral ([A])"),
     P("k_vdl1", 1.40e9, "N/m", "shell ↔ beam front vertical (est. = k_hdl1)"),
     P("k_al1l2", 2.9e9, "N/m", "beam front ↔ middle axial, total of 4 points ([A] 4×7.25e8)"),
-    *[
-        P(
-            f"k_al1l2_{j}",
-            None,
-            "N/m",
-            f"beam front ↔ middle axial point {j} (default total/4)",
-            derived=_split("k_al1l2"),
-        )
-        for j in range(1, 5)
-    ],
+    *_points("k_al1l2", "beam front ↔ middle axial"),
     P("k_hl1l2", 1.44e9, "N/m", "beam front ↔ middle lateral ([A])"),
     P("k_vl1l2", 1.44e9, "N/m", "beam front ↔ middle vertical (est. = k_hl1l2)"),
     P("k_shield_rock", 1.0e9, "N/m", "shield-rock contact, x and y each ([D] 5.49e8-1.56e9)"),
@@ -165,8 +153,30 @@ STRUCTURE = [
 ]
 
 
+#: a spring adder: add(name, gauge, k, zeta, **extra) (see :func:`structure`)
+Add = Callable[..., None]
+
+
 def structure(v: dict[str, Any], head_dofs: list[str], drive: bool) -> tuple[list, list]:
     """Bodies and springs from the cutterhead back to the gripper (shared by both templates)."""
+    bodies = _bodies(v, head_dofs, drive)
+    masses = dof_masses(bodies)
+    dofs = set(masses)
+    z_s = 0.0 if v["modal_zeta"] > 0 else v["zeta"]
+    z_c = 0.0 if v["modal_zeta"] > 0 else v["zeta_contact"]
+    springs: list[dict[str, Any]] = []
+
+    def add(name: str, gauge: dict[str, float], k: float, zeta: float, **extra: Any) -> None:
+        springs.append(spring(name, prune(gauge, dofs), k, zeta, masses, **extra))
+
+    _front(v, add, drive, z_s, z_c)
+    _rear(v, add, z_s, z_c)
+    return bodies, springs
+
+
+def _bodies(v: dict[str, Any], head_dofs: list[str], drive: bool) -> list[dict[str, Any]]:
+    """The cutterhead (with ``head_dofs``), the drive train's bodies when ``drive``, the shell,
+    the main beam front and middle, the gripper."""
     bodies = [
         body(
             "cutterhead",
@@ -203,15 +213,12 @@ def structure(v: dict[str, Any], head_dofs: list[str], drive: bool) -> tuple[lis
         body("beam_middle", v["beam_middle.mass"], ["x", "y", "z"]),
         body("gripper", v["gripper.mass"], ["x", "z"]),
     ]
-    masses = dof_masses(bodies)
-    dofs = set(masses)
-    z_s = 0.0 if v["modal_zeta"] > 0 else v["zeta"]
-    z_c = 0.0 if v["modal_zeta"] > 0 else v["zeta_contact"]
-    springs: list[dict[str, Any]] = []
+    return bodies
 
-    def add(name: str, gauge: dict[str, float], k: float, zeta: float, **extra: Any) -> None:
-        springs.append(spring(name, prune(gauge, dofs), k, zeta, masses, **extra))
 
+def _front(v: dict[str, Any], add: Add, drive: bool, z_s: float, z_c: float) -> None:
+    """Cutter-rock contact, main bearing, shield-rock contact, shell ↔ beam front flange
+    (``z_s``, ``z_c``: the structural and the contact damping ratios)."""
     # cutter-rock contact at the face
     add("k_rock_axial", {"cutterhead.z": 1.0}, v["k_rock_axial"], z_c)
     add("k_rock_tilt_x", {"cutterhead.rx": 1.0}, v["k_rock_tilt"], z_c)
@@ -238,6 +245,10 @@ def structure(v: dict[str, Any], head_dofs: list[str], drive: bool) -> tuple[lis
         add(f"k_adl1_{j}", g, v[f"k_adl1_{j}"], z_s)
     add("k_hdl1", {"shield.x": 1.0, "beam_front.x": -1.0}, v["k_hdl1"], z_s)
     add("k_vdl1", {"shield.y": 1.0, "beam_front.y": -1.0}, v["k_vdl1"], z_s)
+
+
+def _rear(v: dict[str, Any], add: Add, z_s: float, z_c: float) -> None:
+    """Main beam front ↔ middle, thrust cylinders, saddle and gripper shoes."""
     # main beam front ↔ middle
     for j, g in enumerate(four_point("beam_front", "beam_middle", v["a_l2"], v["a_l2q"]), 1):
         add(f"k_al1l2_{j}", g, v[f"k_al1l2_{j}"], z_s)
@@ -262,7 +273,6 @@ def structure(v: dict[str, Any], head_dofs: list[str], drive: bool) -> tuple[lis
     add("k_saddle_z", {"beam_middle.z": 1.0, "gripper.z": -1.0}, v["k_saddle_z"], z_s)
     add("k_gripper_rock_x", {"gripper.x": 1.0}, v["k_gripper_rock_x"], z_c)
     add("k_gripper_rock_z", {"gripper.z": 1.0}, v["k_gripper_rock_z"], z_c)
-    return bodies, springs
 
 
 #: derived stiffnesses both templates check are > 0

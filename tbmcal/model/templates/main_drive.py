@@ -151,24 +151,9 @@ def mesh_gauge(
 
 def _drive(v: dict[str, Any], bodies: list, springs: list, key: str) -> None:
     """Ring gear, pinions and motors: flange, meshes, bearings, shafts, speed control."""
+    _check_drive(v, key)
     n = v["n_pinions"]
     az = v["pinion_azimuths_deg"]
-    if len(az) != n:
-        raise ConfigError(
-            f"expected {n} azimuths (n_pinions), found {len(az)}",
-            key=f"{key}.parameters.pinion_azimuths_deg",
-        )
-    if not 0.0 < v["pressure_angle_deg"] < 45.0:
-        raise ConfigError(
-            f"must be in (0, 45) degrees, found {v['pressure_angle_deg']}",
-            key=f"{key}.parameters.pressure_angle_deg",
-        )
-    if v["internal_mesh"] and v["ring_teeth"] <= v["pinion_teeth"]:
-        raise ConfigError(
-            f"an internal ring gear needs more teeth than the pinion "
-            f"({v['ring_teeth']} <= {v['pinion_teeth']})",
-            key=f"{key}.parameters.ring_teeth",
-        )
     masses = dof_masses(bodies)
     dofs = set(masses)
     modal = v["modal_zeta"] > 0
@@ -201,41 +186,8 @@ def _drive(v: dict[str, Any], bodies: list, springs: list, key: str) -> None:
     for i, phi in enumerate(az, start=1):
         p, r = f"pinion_{i}", "ring"
         g = mesh_gauge(phi, v["pressure_angle_deg"], r_bp, r_br, v["internal_mesh"])
-        gauge = {
-            f"{p}.x": g["p.x"],
-            f"{p}.y": g["p.y"],
-            f"{p}.rz": g["p.rz"],
-            f"{r}.x": g["r.x"],
-            f"{r}.y": g["r.y"],
-            f"{r}.rz": g["r.rz"],
-        }
-        extra: dict[str, Any] = {}
-        if v["backlash_m"] > 0:
-            extra["backlash"] = v["backlash_m"]
-        # The ring turns in +rz past pinions fixed in the shell: a ring tooth (or the ring's
-        # run-out) reaches the pinion at azimuth φ a time φ/Ω later, so that mesh lags by
-        # z_r·φ in mesh phase (φ in ring phase). With 174 teeth and 8 pinions 45° apart the
-        # meshes are staggered by 21.75 teeth (a quarter pitch): docs/templates.md, "Gear mesh".
-        phase = (-v["ring_teeth"] * phi) % 360.0
-        errors = [
-            {"amplitude": v["mesh_error_pinion_m"], "frequency_hz": f_pinion, "phase_deg": 0.0},
-            {
-                "amplitude": v["mesh_error_ring_m"],
-                "frequency_hz": f_ring,
-                "phase_deg": -phi % 360.0,
-            },
-            {"amplitude": v["mesh_error_profile_m"], "frequency_hz": f_mesh, "phase_deg": phase},
-        ]
-        errors = [e for e in errors if e["amplitude"] > 0]
-        if v["mesh_eps"] > 0 or errors:
-            mesh: dict[str, Any] = {
-                "eps": v["mesh_eps"],
-                "frequency_hz": f_mesh,
-                "phase_deg": phase,
-            }
-            if errors:
-                mesh["errors"] = errors
-            extra["mesh"] = mesh
+        gauge = {f"{p if d[0] == 'p' else r}.{d[2:]}": c for d, c in g.items()}  # p. → pinion_i
+        extra = _mesh_extra(v, phi, f_ring, f_pinion, f_mesh)
         add(f"mesh_{i}", gauge, v["k_mesh"], z_m, **extra)
     for i in range(1, n + 1):
         p = f"pinion_{i}"
@@ -251,6 +203,62 @@ def _drive(v: dict[str, Any], bodies: list, springs: list, key: str) -> None:
         ctrl = spring(f"motor_ctrl_{i}", {f"motor_{i}.rz": 1.0}, k_ctrl, 0.0, masses)
         ctrl["c"] = 0.0 if modal else float(c_ctrl)
         springs.append(ctrl)
+
+
+def _mesh_extra(
+    v: dict[str, Any], phi: float, f_ring: float, f_pinion: float, f_mesh: float
+) -> dict[str, Any]:
+    """Backlash and the varying stiffness and errors of the mesh of the pinion at azimuth
+    ``phi`` (deg; the ring, pinion and mesh frequencies in Hz)."""
+    extra: dict[str, Any] = {}
+    if v["backlash_m"] > 0:
+        extra["backlash"] = v["backlash_m"]
+    # The ring turns in +rz past pinions fixed in the shell: a ring tooth (or the ring's
+    # run-out) reaches the pinion at azimuth φ a time φ/Ω later, so that mesh lags by
+    # z_r·φ in mesh phase (φ in ring phase). With 174 teeth and 8 pinions 45° apart the
+    # meshes are staggered by 21.75 teeth (a quarter pitch): docs/templates.md, "Gear mesh".
+    phase = (-v["ring_teeth"] * phi) % 360.0
+    errors = [
+        {"amplitude": v["mesh_error_pinion_m"], "frequency_hz": f_pinion, "phase_deg": 0.0},
+        {
+            "amplitude": v["mesh_error_ring_m"],
+            "frequency_hz": f_ring,
+            "phase_deg": -phi % 360.0,
+        },
+        {"amplitude": v["mesh_error_profile_m"], "frequency_hz": f_mesh, "phase_deg": phase},
+    ]
+    errors = [e for e in errors if e["amplitude"] > 0]
+    if v["mesh_eps"] > 0 or errors:
+        mesh: dict[str, Any] = {
+            "eps": v["mesh_eps"],
+            "frequency_hz": f_mesh,
+            "phase_deg": phase,
+        }
+        if errors:
+            mesh["errors"] = errors
+        extra["mesh"] = mesh
+    return extra
+
+
+def _check_drive(v: dict[str, Any], key: str) -> None:
+    """The drive train's rules between parameters (ConfigError naming the parameter)."""
+    n, az = v["n_pinions"], v["pinion_azimuths_deg"]
+    if len(az) != n:
+        raise ConfigError(
+            f"expected {n} azimuths (n_pinions), found {len(az)}",
+            key=f"{key}.parameters.pinion_azimuths_deg",
+        )
+    if not 0.0 < v["pressure_angle_deg"] < 45.0:
+        raise ConfigError(
+            f"must be in (0, 45) degrees, found {v['pressure_angle_deg']}",
+            key=f"{key}.parameters.pressure_angle_deg",
+        )
+    if v["internal_mesh"] and v["ring_teeth"] <= v["pinion_teeth"]:
+        raise ConfigError(
+            f"an internal ring gear needs more teeth than the pinion "
+            f"({v['ring_teeth']} <= {v['pinion_teeth']})",
+            key=f"{key}.parameters.ring_teeth",
+        )
 
 
 def build_main_drive(v: dict[str, Any], key: str) -> dict[str, Any]:
