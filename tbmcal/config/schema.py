@@ -74,7 +74,8 @@ class Config:
 
     def parsed(self, section: str, read: Callable[[Any], T]) -> T:
         """``read(the section as given, None when absent)``: the section's typed form, read
-        once for this config and kept (``read`` raises ConfigError naming the key path)."""
+        once for this config and kept by (``section``, ``read``), so give a module-level
+        ``read`` (it raises ConfigError naming the key path)."""
         memo = self.__dict__.setdefault(_PARSED, {})
         if (section, read) not in memo:
             memo[section, read] = read(self.data.get(section))
