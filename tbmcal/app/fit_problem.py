@@ -76,9 +76,7 @@ def _read_calibrate(section: Any) -> CalibrateSpec:
 def _units_factor(cfg: Config, targets: Targets) -> tuple[str, float]:
     """The acceleration unit the user reads (measurement.units, or targets.units) and its SI
     factor."""
-    m = cfg.data.get("measurement")
-    m = m[0] if isinstance(m, list) and m else m
-    unit = (m or {}).get("units") if isinstance(m, Mapping) else None
+    unit = cfg.measurements[0].get("units") if cfg.measurements else None
     unit = unit or targets.units or "m/s2"
     if unit not in ("g", "m/s2"):
         raise ConfigError(

@@ -90,6 +90,14 @@ class Config:
         """The ``output`` section (read once)."""
         return from_mapping(OutputSpec, self.data.get("output"), "output")
 
+    @cached_property
+    def measurements(self) -> tuple[Mapping[str, Any], ...]:
+        """The ``measurement`` entries that are mappings: the one given, or those of its list
+        (none when absent; the entries are checked where they are read)."""
+        ms = self.data.get("measurement")
+        entries = ms if isinstance(ms, list) else [ms] if ms else []
+        return tuple(m for m in entries if isinstance(m, Mapping))
+
     @property
     def base_dir(self) -> Path:
         return self.path.parent if self.path else Path.cwd()
@@ -169,10 +177,7 @@ class Config:
         for i, e in enumerate(self.data.get("excitation") or []):
             if isinstance(e, Mapping) and "file" in e:
                 refs.append((e["file"], f"excitation[{i}].file"))
-        ms = self.data.get("measurement")
-        for m in ms if isinstance(ms, list) else [ms] if ms else []:
-            if not isinstance(m, Mapping):
-                continue
+        for m in self.measurements:
             f = m.get("file")
             if isinstance(f, Mapping):
                 refs += [(v, "measurement.file") for v in f.values()]
