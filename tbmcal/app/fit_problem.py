@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
-from .._spec import from_mapping, option
+from .._spec import Kind, Rule, from_mapping, option
 from .._validate import suggestion
 from ..calibration.evaluations import Evaluations
 from ..calibration.metric_kinds import Targets, parse_targets
@@ -33,8 +33,8 @@ class UncertaintySpec:
     the free parameters; None: the sampler's default), n_steps (MCMC steps per walker)."""
 
     method: str = option("auto", UNCERTAINTY_METHODS)
-    n_walkers: int | None = option(None, "int1")
-    n_steps: int = option(1000, "int1")
+    n_walkers: int | None = option(None, Rule.COUNT)
+    n_steps: int = option(1000, Rule.COUNT)
 
     def validate(self, key: str, dim: int | None = None) -> None:
         """ConfigError for an odd n_walkers, or fewer than 2 × ``dim`` free parameters."""
@@ -59,21 +59,24 @@ class CalibrateSpec:
 
     parameters: dict[str, ParameterSpec] = option(kind=read_parameters, factory=dict)
     optimizer: dict[str, Any] = option(kind=optimizer_section, factory=lambda: {"name": "auto"})
-    seed: int | None = option(None, "seed")
+    seed: int | None = option(None, Kind.SEED)
     uncertainty: UncertaintySpec = option(kind=_uncertainty, factory=UncertaintySpec)
 
 
 def calibrate_spec(cfg: Config) -> CalibrateSpec:
-    """The config's ``calibrate`` section read (ConfigError naming the key path otherwise)."""
-    return from_mapping(CalibrateSpec, cfg.data.get("calibrate"), "calibrate")
+    """The config's ``calibrate`` section read, once per config (ConfigError naming the key
+    path otherwise)."""
+    return cfg.parsed("calibrate", _read_calibrate)
+
+
+def _read_calibrate(section: Any) -> CalibrateSpec:
+    return from_mapping(CalibrateSpec, section, "calibrate")
 
 
 def _units_factor(cfg: Config, targets: Targets) -> tuple[str, float]:
     """The acceleration unit the user reads (measurement.units, or targets.units) and its SI
     factor."""
-    m = cfg.data.get("measurement")
-    m = m[0] if isinstance(m, list) and m else m
-    unit = (m or {}).get("units") if isinstance(m, Mapping) else None
+    unit = cfg.measurements[0].get("units") if cfg.measurements else None
     unit = unit or targets.units or "m/s2"
     if unit not in ("g", "m/s2"):
         raise ConfigError(
@@ -127,7 +130,7 @@ def build_problem(cfg: Config) -> Problem:
             raise ConfigError(
                 "nothing to calibrate: add calibrate.parameters", key="calibrate.parameters"
             )
-        targets = parse_targets(cfg.data.get("targets"))
+        targets = cfg.parsed("targets", parse_targets)
         unit, factor = _units_factor(cfg, targets)
     except (ConfigError, DataError) as exc:
         raise exc.located(file=cfg.file) from None
@@ -135,7 +138,7 @@ def build_problem(cfg: Config) -> Problem:
     try:
         sensors = [s.name for s in scenarios[0].sensors]
         targets = _targets_spec(cfg, targets, sensors, factor)
-        names = scenarios[0].value_names()
+        names = scenarios[0].value_rules()
         if scenarios[0].model.template:
             _check_template_names(scenarios[0], params)
         space = ParameterSpace.from_specs(params, known_names=names)

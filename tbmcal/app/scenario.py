@@ -29,7 +29,7 @@ from ..config.sections import SensorSpec, SolverSpec, read_sensors, sensors_for
 from ..exceptions import ConfigError, DataError
 from ..model import Model, build_model
 from ..model import values as model_values
-from ..model.values import ModelFamily
+from ..model.values import ModelFamily, ValueName
 from ..simulation import Load, Sensor, Solver, time_grid
 
 if TYPE_CHECKING:
@@ -128,6 +128,10 @@ class Scenario:
         template parameters (:func:`tbmcal.model.values.names`)."""
         return list(model_values.names(self.model, self.level_names()))
 
+    def value_rules(self) -> dict[str, ValueName]:
+        """:meth:`value_names` → each one's ValueName (its unit and rule)."""
+        return model_values.names(self.model, self.level_names())
+
 
 def _located(exc: ConfigError | DataError, cfg: Config) -> ConfigError | DataError:
     return exc.located(file=cfg.file)
@@ -155,7 +159,7 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
         if check:  # a rule that needs the log: the band below its Nyquist frequency
             measurement.check_band()
     scenario.measurement = measurement
-    entries = scenario.excitation = read_excitation(data.get("excitation"))
+    entries = scenario.excitation = cfg.parsed("excitation", read_excitation)
     if params:  # (after the excitation: its levels are among the names)
         model, scale = scenario.model_for(params)
         scenario.model = model
@@ -225,7 +229,7 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
                 key="excitation",
             )
     scenario.loads = loads
-    scenario.sensor_specs = read_sensors(data.get("sensors"))
+    scenario.sensor_specs = cfg.parsed("sensors", read_sensors)
     scenario.sensors = sensors_for(model, scenario.sensor_specs)
     return scenario
 

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import os
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields
+from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-from .._spec import from_mapping, option, parse
+from .._spec import Kind, from_mapping, option, parse
 from .._validate import as_str, check_keys
 from ..exceptions import ConfigError, DataError
 from .yaml_io import load_yaml
@@ -32,7 +33,7 @@ TOP_KEYS = (
 class OutputSpec:
     """``output``: ``dir``, the run directory (relative: to the config's folder, inside it)."""
 
-    dir: str | None = option(None, "str")
+    dir: str | None = option(None, Kind.STR)
 
     def validate(self, key: str) -> None:
         d = self.dir
@@ -48,21 +49,54 @@ class OutputSpec:
             )
 
 
+T = TypeVar("T")
+_PARSED = "_parsed"  # the sections read by Config.parsed, kept in the instance's __dict__
+
+
 @dataclass(frozen=True)
 class Config:
-    """A loaded config: the raw mapping, where it came from and its sha256."""
+    """A loaded config: the raw mapping, where it came from and its sha256.
+
+    ``data`` is the file as given; a section's typed form is read from it once
+    (:meth:`parsed`, :attr:`output`) and kept, so treat ``data`` as read-only (a changed config
+    is a new one: :meth:`with_data`)."""
 
     data: Mapping[str, Any]
     path: Path | None = None
     sha256: str = ""
 
+    def __getstate__(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}  # not the parsed sections
+
+    def given(self, section: str) -> bool:
+        """Whether the top-level ``section`` is given (present and not null)."""
+        return self.data.get(section) is not None
+
+    def parsed(self, section: str, read: Callable[[Any], T]) -> T:
+        """``read(the section as given, None when absent)``: the section's typed form, read
+        once for this config and kept by (``section``, ``read``), so give a module-level
+        ``read`` (it raises ConfigError naming the key path)."""
+        memo = self.__dict__.setdefault(_PARSED, {})
+        if (section, read) not in memo:
+            memo[section, read] = read(self.data.get(section))
+        return memo[section, read]
+
     @property
     def name(self) -> str:
         return str(self.data.get("name") or (self.path.stem if self.path else "run"))
 
-    @property
+    @cached_property
     def output(self) -> OutputSpec:
+        """The ``output`` section (read once)."""
         return from_mapping(OutputSpec, self.data.get("output"), "output")
+
+    @cached_property
+    def measurements(self) -> tuple[Mapping[str, Any], ...]:
+        """The ``measurement`` entries that are mappings: the one given, or those of its list
+        (none when absent; the entries are checked where they are read)."""
+        ms = self.data.get("measurement")
+        entries = ms if isinstance(ms, list) else [ms] if ms else []
+        return tuple(m for m in entries if isinstance(m, Mapping))
 
     @property
     def base_dir(self) -> Path:
@@ -143,10 +177,7 @@ class Config:
         for i, e in enumerate(self.data.get("excitation") or []):
             if isinstance(e, Mapping) and "file" in e:
                 refs.append((e["file"], f"excitation[{i}].file"))
-        ms = self.data.get("measurement")
-        for m in ms if isinstance(ms, list) else [ms] if ms else []:
-            if not isinstance(m, Mapping):
-                continue
+        for m in self.measurements:
             f = m.get("file")
             if isinstance(f, Mapping):
                 refs += [(v, "measurement.file") for v in f.values()]
@@ -197,7 +228,7 @@ def config_from_dict(data: Mapping[str, Any], base_dir: str | Path | None = None
 
 def check_seed(value: Any, key: str) -> int:
     """A seed: an integer 0 .. 2**32 - 1 (ConfigError naming ``key`` otherwise)."""
-    return parse(value, "seed", key)
+    return parse(value, Kind.SEED, key)
 
 
 def check_top_values(data: Mapping[str, Any]) -> None:
