@@ -25,7 +25,6 @@ from .. import __version__
 from ..calibration.evaluations import Evaluations
 from ..calibration.identifiability import Identifiability, analyse, jacobian
 from ..calibration.objective import PENALTY, Condition, Evaluation, Objective
-from ..calibration.optimizers.staged import Staged
 from ..calibration.result import OptimizeResult
 from ..calibration.space import ParameterSpace
 from ..calibration.uncertainty import Uncertainty
@@ -173,7 +172,7 @@ def analyse_best(
 def _modal(problem: Problem, opt: Any) -> Evaluations | None:
     """The identified modes as an objective for the global confidence: the staged strategy's
     own, else (a local or warm search of a waveform or PSD target) built here."""
-    modal = opt.smooth.get("modal") if isinstance(opt, Staged) else None
+    modal = opt.stand_ins().get("modal")
     objective = problem.objective
     if modal is None and objective.targets.kind.smooth_first:
         stand_in = modal_stand_in(problem.scenarios, objective.conditions, objective.targets)

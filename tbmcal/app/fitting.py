@@ -32,10 +32,7 @@ from ..calibration.evaluations import Evaluations
 from ..calibration.objective import (
     PENALTY,
 )
-from ..calibration.optimizers import Optimizer, get_optimizer
-from ..calibration.optimizers.least_squares import LeastSquares
-from ..calibration.optimizers.optuna_search import OptunaSearch, drop_study
-from ..calibration.optimizers.staged import Staged
+from ..calibration.optimizers import REGISTRY, Optimizer, get_optimizer, optimizer_class
 from ..calibration.result import OptimizeResult
 from ..config import Config, load_config
 from ..config.storage import check_storage_file, resolve_storage
@@ -106,18 +103,21 @@ def _optimizer(
     run_dir: Path | None,
 ) -> Optimizer:
     """The optimizer to run: the config's ``opt_spec``, or ``optimizer`` (a name or an
-    instance), with the max_evals and optuna storage overrides (a fit that writes keeps its
-    optuna study in the run directory's study.db by default)."""
+    instance), with the max_evals and storage overrides (a fit that writes keeps an optimizer's
+    persistent state, optuna's study, in the run directory's study.db by default)."""
     if isinstance(optimizer, Optimizer):
         opt_spec = optimizer.settings()
     elif optimizer:
         opt_spec = {"name": optimizer}
+    name = opt_spec.get("name")
+    # an unknown name: the base class's defaults here, get_optimizer's error below
+    cls = optimizer_class(name) if isinstance(name, str) and name in REGISTRY else Optimizer
     if max_evals is not None:
-        n_trials = opt_spec.get("name") == "optuna" and "n_trials" in opt_spec
-        opt_spec["n_trials" if n_trials else "max_evals"] = int(max_evals)
-    if opt_spec.get("name") == "optuna":
+        key = next((k for k in cls.budget_options if k in opt_spec), "max_evals")
+        opt_spec[key] = int(max_evals)
+    if cls.storage_option is not None:
         own = f"sqlite:///{(run_dir / STUDY_DB).resolve()}" if run_dir is not None else None
-        opt_spec["storage"] = storage or opt_spec.get("storage") or own
+        opt_spec[cls.storage_option] = storage or opt_spec.get(cls.storage_option) or own
     if isinstance(optimizer, Optimizer) and opt_spec == optimizer.settings():
         return optimizer
     return get_optimizer(opt_spec)
@@ -199,7 +199,7 @@ def _prepare(
     given = storage or opt_spec.get("storage")  # (not the run directory's own study.db)
     try:
         opt = _optimizer(opt_spec, optimizer, max_evals, storage, run_dir)
-        if isinstance(opt, OptunaSearch) and given and opt.storage == given:
+        if given and opt.storage_url() == given:
             check_storage_file(given, "--storage" if storage else "calibrate.optimizer.storage")
     except ConfigError as exc:
         raise exc.located(file=None if storage else cfg.file) from None
@@ -240,8 +240,7 @@ def _begin(
     if not resume:  # the earlier run's files go first (see RESET_FILES)
         for path in [run_dir / name for name in RESET_FILES] if run_dir else []:
             path.unlink(missing_ok=True)
-        if isinstance(opt, OptunaSearch):
-            _fresh_study(opt, run_dir)
+        _fresh_storage(opt, run_dir)
     meas_sha = [sc.measurement.sha256 for sc in problem.scenarios if sc.measurement is not None]
     state: FitState = {
         "config_sha256": cfg.sha256,
@@ -282,7 +281,7 @@ def _search(
         resume=resume,
         residuals=True,
         penalty=PENALTY,
-        store_residuals=isinstance(opt, (LeastSquares, Staged)),
+        store_residuals=opt.stores_residuals,
     )
     evals.stage = opt.name
     bar, logs = _progress(opt, evals, progress)
@@ -314,17 +313,15 @@ def _progress(
     """The fit's progress line over every stage (the staged strategy's stand-ins first, each
     within its budget, then the target's max_evals), and the logs by stage; the stand-ins'
     evaluations go into history.csv too. Announces a cold kernel cache's one-time compile."""
-    from ..calibration.optimizers.staged import stand_in_budget
     from ..kernels import COMPILE_S, jit_cache_cold
 
     logs: dict[str, Evaluations] = {}
-    if isinstance(opt, Staged):
-        for name, log in opt.smooth.items():
-            if isinstance(log, Evaluations):
-                log.attach(evals, name)
-                logs[name] = log
+    for name, log in opt.stand_ins().items():
+        if isinstance(log, Evaluations):
+            log.attach(evals, name)
+            logs[name] = log
     logs["target"] = evals
-    cap = stand_in_budget(opt.max_evals, opt.options.smooth_evals) if len(logs) > 1 else 0
+    cap = opt.stand_in_evals() if len(logs) > 1 else 0
     budgets = {k: cap if k != "target" else opt.max_evals for k in logs}
     clock = StageClock(budgets, {k: log.count for k, log in logs.items()})
     bar = Progress("fit", clock.total, "evaluations", enabled)
@@ -373,20 +370,21 @@ def _finished_output(run_dir: Path, old: Mapping[str, Any]) -> FitResult:
     return FitResult.from_summary(cast(FitRecord, old), errors, run_dir=run_dir, note=note)
 
 
-def _fresh_study(opt: OptunaSearch, run_dir: Path | None) -> None:
-    """A fresh (not resumed) optuna fit starts a new study: the run directory's study.db is
-    removed, a study of the same name in another storage is replaced (with a warning)."""
-    if opt.storage is None:  # in memory (write=False): always fresh
+def _fresh_storage(opt: Optimizer, run_dir: Path | None) -> None:
+    """A fresh (not resumed) fit of an optimizer with a persistent storage (optuna's study)
+    starts anew: the run directory's study.db is removed, what another storage holds under
+    the optimizer's name is replaced (with a warning)."""
+    url = opt.storage_url()
+    if url is None:  # none, or in memory (write=False): always fresh
         return
-    if run_dir is not None and opt.storage == f"sqlite:///{(run_dir / STUDY_DB).resolve()}":
+    if run_dir is not None and url == f"sqlite:///{(run_dir / STUDY_DB).resolve()}":
         for suffix in ("", "-journal", "-wal", "-shm"):
             (run_dir / f"{STUDY_DB}{suffix}").unlink(missing_ok=True)
         return
-    n = drop_study(opt.storage, opt.study_name)
-    if n:
+    replaced = opt.drop_stored()
+    if replaced:
         warnings.warn(
-            f"a fresh fit: replaced study '{opt.study_name}' ({n} trials) in {opt.storage}; "
-            "--resume continues a study instead",
+            f"a fresh fit: replaced {replaced} in {url}; --resume continues a study instead",
             TbmcalWarning,
             stacklevel=4,
         )

@@ -25,10 +25,9 @@ Deterministic for a given seed.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -36,15 +35,7 @@ from scipy.stats import qmc
 
 from ..._spec import option
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
-from .base import (
-    BudgetExhausted,
-    IterationState,
-    Optimizer,
-    OptimizerOptions,
-    StopRequested,
-    Tracker,
-    has_residuals,
-)
+from .base import Optimizer, OptimizerOptions, Start, StopRequested, Tracker, guarded, has_residuals
 from .hooke_jeeves import HookeJeeves
 from .least_squares import LeastSquares
 
@@ -94,77 +85,82 @@ class GlobalRefine(Optimizer):
             return int(self.options.n_screen)
         return 2 ** math.ceil(math.log2(max(16, 10 * n)))
 
-    def minimize(
-        self,
-        problem: Any,
-        *,
-        x0: np.ndarray | None = None,
-        max_evals: int | None = None,
-        seed: int | None = None,
-        callback: Callable[[IterationState], Any] | None = None,
-        checkpoint: str | Path | None = None,
-    ) -> OptimizeResult:
-        x0, budget, seed = self._start(problem, x0, max_evals, seed)
-        n, o = int(problem.dim), self.options
-        tr = Tracker(problem, budget, callback=callback, phase="screen")
+    def search(self, start: Start) -> OptimizeResult:
+        tr = start.tracker("screen")
         phases: list[dict[str, Any]] = []
-        status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
-        try:
-            m = min(self.screen_size(n), max(budget // 2, 1))  # half the budget at most: the
-            # local searches need the rest (a 512-point dense screen took all of a 300 budget)
-            pts, vals = self._screen(tr, x0, m, seed)
-            phases.append({"phase": o.screen, "nfev": tr.nfev, "fun": tr.best_f})
-            step = o.step if o.step is not None else 0.5 * max(m, 1) ** (-1.0 / n)
-            hj = HookeJeeves(max_evals=budget, step=min(max(step, 1e-3), 1.0),
-                             shrink=o.shrink, tol=o.tol, stall=o.stall)  # fmt: skip
-            starts = self._starts(pts, vals)
-            refine = self._refiner(problem)
-            reserve = tr.remaining // 5 if refine is not None else 0
-            hj_end = tr.nfev + tr.remaining - reserve  # the local phases end here
-            explore = (hj_end - tr.nfev) // 2  # half for the starts, half to finish the best
-            explore_end = tr.nfev + explore
-            best_run: OptimizeResult | None = None
-            for i, s in enumerate(starts):
-                share = (explore_end - tr.nfev) // (len(starts) - i)
-                tr.phase = f"hooke-jeeves[{i}]"
-                with _limit(tr, max(share, 0)):
-                    run = hj.run(tr, s, checkpoint=checkpoint)
-                phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": run.fun,
-                               "x": run.x.tolist(), "status": run.status})  # fmt: skip
-                if run.status == STATUS_CALLBACK:
-                    raise StopRequested
-                if best_run is None or run.fun < best_run.fun:
-                    best_run = run
-            if best_run is not None and best_run.status == STATUS_MAX_EVALS:
-                # the best start ran out of its share: continue it with its current step
-                tr.phase = "hooke-jeeves[best]"
-                cont = HookeJeeves(max_evals=budget, step=min(best_run.info["step"], 1.0),
-                                   shrink=o.shrink, tol=o.tol, stall=o.stall)  # fmt: skip
-                with _limit(tr, max(hj_end - tr.nfev, 0)):
-                    run = cont.run(tr, best_run.x.copy(), checkpoint=checkpoint)
-                phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": run.fun,
-                               "status": run.status})  # fmt: skip
-                if run.status == STATUS_CALLBACK:
-                    raise StopRequested
-                best_run = run
-            if best_run is not None:
-                status, message = best_run.status, best_run.message
-                if status == STATUS_MAX_EVALS:
-                    message = f"evaluation budget spent (max_evals={budget})"
-            if refine is not None and tr.remaining > 0 and tr.best_x is not None:
-                tr.phase = "refine"
-                r = refine.run(tr, tr.best_x.copy())
-                phases.append({"phase": r.optimizer, "nfev": tr.nfev, "fun": r.fun,
-                               "status": r.status})  # fmt: skip
-                if r.status == STATUS_CALLBACK:
-                    raise StopRequested
-                if r.status != STATUS_MAX_EVALS:
-                    status, message = r.status, r.message
-        except BudgetExhausted:
-            status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
-        except StopRequested:
-            status, message = STATUS_CALLBACK, "stopped by the callback"
+        status, message = guarded(tr, lambda: self._phases(start, tr, phases))
         return tr.result(status, message, self.name, phases=phases)
+
+    def _phases(self, start: Start, tr: Tracker, phases: list[dict[str, Any]]) -> tuple[int, str]:
+        """Screen, local searches, refinement (module doc); each phase into ``phases``."""
+        n, o, budget = tr.dim, self.options, start.budget
+        m = min(self.screen_size(n), max(budget // 2, 1))  # half the budget at most: the
+        # local searches need the rest (a 512-point dense screen took all of a 300 budget)
+        pts, vals = self._screen(tr, start.x0, m, start.seed)
+        phases.append({"phase": o.screen, "nfev": tr.nfev, "fun": tr.best_f})
+        step = o.step if o.step is not None else 0.5 * max(m, 1) ** (-1.0 / n)
+        hj = HookeJeeves(max_evals=budget, step=min(max(step, 1e-3), 1.0),
+                         shrink=o.shrink, tol=o.tol, stall=o.stall)  # fmt: skip
+        starts = self._starts(pts, vals)
+        refine = self._refiner(start.problem)
+        reserve = tr.remaining // 5 if refine is not None else 0
+        hj_end = tr.nfev + tr.remaining - reserve  # the local phases end here
+        best_run = self._local(tr, hj, starts, hj_end, start, phases)
+        status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
+        if best_run is not None:
+            status, message = best_run.status, best_run.message
+            if status == STATUS_MAX_EVALS:
+                message = f"evaluation budget spent (max_evals={budget})"
+        if refine is not None and tr.remaining > 0 and tr.best_x is not None:
+            tr.phase = "refine"
+            r = refine.run(tr, tr.best_x.copy())
+            phases.append({"phase": r.optimizer, "nfev": tr.nfev, "fun": r.fun,
+                           "status": r.status})  # fmt: skip
+            if r.status == STATUS_CALLBACK:
+                raise StopRequested
+            if r.status != STATUS_MAX_EVALS:
+                status, message = r.status, r.message
+        return status, message
+
+    def _local(
+        self,
+        tr: Tracker,
+        hj: HookeJeeves,
+        starts: list[np.ndarray],
+        hj_end: int,
+        start: Start,
+        phases: list[dict[str, Any]],
+    ) -> OptimizeResult | None:
+        """Hooke-Jeeves from each start, then the best continued (module doc, step 3): the
+        best run (None: no start)."""
+        o = self.options
+        explore = (hj_end - tr.nfev) // 2  # half for the starts, half to finish the best
+        explore_end = tr.nfev + explore
+        best_run: OptimizeResult | None = None
+        for i, s in enumerate(starts):
+            share = (explore_end - tr.nfev) // (len(starts) - i)
+            tr.phase = f"hooke-jeeves[{i}]"
+            with _limit(tr, max(share, 0)):
+                run = hj.run(tr, s, checkpoint=start.checkpoint)
+            phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": run.fun,
+                           "x": run.x.tolist(), "status": run.status})  # fmt: skip
+            if run.status == STATUS_CALLBACK:
+                raise StopRequested
+            if best_run is None or run.fun < best_run.fun:
+                best_run = run
+        if best_run is not None and best_run.status == STATUS_MAX_EVALS:
+            # the best start ran out of its share: continue it with its current step
+            tr.phase = "hooke-jeeves[best]"
+            cont = HookeJeeves(max_evals=start.budget, step=min(best_run.info["step"], 1.0),
+                               shrink=o.shrink, tol=o.tol, stall=o.stall)  # fmt: skip
+            with _limit(tr, max(hj_end - tr.nfev, 0)):
+                run = cont.run(tr, best_run.x.copy(), checkpoint=start.checkpoint)
+            phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": run.fun,
+                           "status": run.status})  # fmt: skip
+            if run.status == STATUS_CALLBACK:
+                raise StopRequested
+            best_run = run
+        return best_run
 
     # -- phases ------------------------------------------------------------------------------
     def _screen(self, tr: Tracker, x0: np.ndarray, m: int, seed: int | None):

@@ -35,7 +35,9 @@ __all__ = [
     "Optimizer",
     "OptimizerOptions",
     "Problem",
+    "Start",
     "Tracker",
+    "guarded",
     "point_key",
 ]
 
@@ -338,15 +340,56 @@ def at(key: str, name: str) -> str:
     return f"{key}.{name}" if key else name
 
 
+@dataclass(frozen=True)
+class Start:
+    """One run's checked inputs: the problem, the start point x0 (unit cube, clipped), the
+    evaluation budget, the seed and what ``minimize`` was given for callback and checkpoint."""
+
+    problem: Any
+    x0: np.ndarray
+    budget: int
+    seed: int | None
+    callback: Callable[[IterationState], Any] | None = None
+    checkpoint: str | Path | None = None
+
+    def tracker(self, phase: str, *, nfev0: int = 0) -> Tracker:
+        """A Tracker of this run's problem, budget and callback, in ``phase``."""
+        return Tracker(self.problem, self.budget, callback=self.callback, nfev0=nfev0,
+                       phase=phase)  # fmt: skip
+
+
+def guarded(tr: Tracker, body: Callable[[], tuple[int, str]]) -> tuple[int, str]:
+    """``body()``'s (status, message), or the budget's or the callback's when one of them
+    stops the search (BudgetExhausted, StopRequested)."""
+    try:
+        return body()
+    except BudgetExhausted:
+        return STATUS_MAX_EVALS, f"max_evals={tr.max_evals} reached"
+    except StopRequested:
+        return STATUS_CALLBACK, "stopped by the callback"
+
+
 class Optimizer(abc.ABC):
     """One small interface for every optimizer (see ``get_optimizer`` for the config).
 
     Built from its options (``HookeJeeves(opts)``, ``HookeJeeves.from_options(opts)``) or from
     keywords (``HookeJeeves(max_evals=30)``); the options read as attributes (``hj.step``).
+
+    A new optimizer implements :meth:`search` (``minimize`` is the template that checks the
+    start point, budget and seed first) and declares what a fit must know of it in the class
+    attributes and capability methods below, whose defaults suit a plain in-memory search.
     """
 
     name: ClassVar[str] = ""
     Options: ClassVar[type[OptimizerOptions]] = OptimizerOptions
+    #: asks for the residual vectors of points evaluated before (a resumed fit must read them
+    #: from its log, not simulate them again: the log stores every one)
+    stores_residuals: ClassVar[bool] = False
+    #: the options key of its persistent storage (a fit that writes defaults it to the run
+    #: directory's own file); None: it has none
+    storage_option: ClassVar[str | None] = None
+    #: the options keys that hold its budget, the one a max_evals override sets first
+    budget_options: ClassVar[tuple[str, ...]] = ("max_evals",)
 
     def __init__(self, options: OptimizerOptions | None = None, /, **kw: Any):
         if options is None:
@@ -370,7 +413,6 @@ class Optimizer(abc.ABC):
             return getattr(options, attr)
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {attr!r}")
 
-    @abc.abstractmethod
     def minimize(
         self,
         problem: Any,
@@ -381,24 +423,55 @@ class Optimizer(abc.ABC):
         callback: Callable[[IterationState], Any] | None = None,
         checkpoint: str | Path | None = None,
     ) -> OptimizeResult:
-        """Minimise ``problem`` over the unit cube.
+        """Minimise ``problem`` over the unit cube (the template: checks, then :meth:`search`).
 
         x0: start point (default: the centre); max_evals/seed: override the configured ones;
         callback: called with an IterationState after each iteration, True stops the run;
         checkpoint: a file where the optimizer may keep its own state (Hooke-Jeeves: JSON).
         """
+        return self.search(self._start(problem, x0, max_evals, seed, callback, checkpoint))
+
+    @abc.abstractmethod
+    def search(self, start: Start) -> OptimizeResult:
+        """The optimizer's own search from a checked :class:`Start` (``minimize``'s step)."""
+
+    # -- capabilities: what a fit asks the optimizer instead of testing its class -----------
+    def stand_ins(self) -> Mapping[str, Any]:
+        """The stand-in problems it searches before the target, by name (none here)."""
+        return {}
+
+    def stand_in_evals(self) -> int:
+        """The evaluations each stand-in may spend (0: it has none)."""
+        return 0
+
+    def storage_url(self) -> str | None:
+        """The persistent storage it keeps its own state in (None: none, or in memory)."""
+        return None
+
+    def drop_stored(self) -> str:
+        """Empty the storage of a fresh run: what was replaced, in words ("": nothing)."""
+        return ""
 
     def settings(self) -> dict[str, Any]:
         """The config section that rebuilds this optimizer (``get_optimizer(o.settings())``)."""
         return {"name": self.name, **self.options.settings()}
 
-    def _start(self, problem: Any, x0: Any, max_evals: int | None, seed: int | None):
+    def _start(
+        self,
+        problem: Any,
+        x0: Any,
+        max_evals: int | None,
+        seed: int | None,
+        callback: Callable[[IterationState], Any] | None = None,
+        checkpoint: str | Path | None = None,
+    ) -> Start:
         n = int(problem.dim)
         x = np.full(n, 0.5) if x0 is None else np.clip(np.asarray(x0, dtype=float).reshape(n), 0, 1)
         budget = self.max_evals if max_evals is None else int(max_evals)
         if budget < 1:
             raise ValueError(f"max_evals must be >= 1, found {budget}")
-        return x, budget, (self.seed if seed is None else seed)
+        seed = self.seed if seed is None else seed
+        return Start(problem, x, budget, seed, callback, checkpoint)
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.settings().items() if k != "name")

@@ -26,7 +26,6 @@ settings, which is what makes replaying it through the evaluation cache an exact
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,21 +34,8 @@ import numpy as np
 
 from ..._spec import option
 from ..evaluations import KEY_DECIMALS, atomic_write_text
-from ..result import (
-    STATUS_CALLBACK,
-    STATUS_CONVERGED,
-    STATUS_MAX_EVALS,
-    STATUS_STALLED,
-    OptimizeResult,
-)
-from .base import (
-    BudgetExhausted,
-    IterationState,
-    Optimizer,
-    OptimizerOptions,
-    StopRequested,
-    Tracker,
-)
+from ..result import STATUS_CONVERGED, STATUS_STALLED, OptimizeResult
+from .base import Optimizer, OptimizerOptions, Start, Tracker, guarded
 
 __all__ = ["HookeJeeves", "HookeJeevesOptions"]
 
@@ -79,30 +65,15 @@ class HookeJeeves(Optimizer):
     Options = HookeJeevesOptions
     options: HookeJeevesOptions
 
-    def minimize(
-        self,
-        problem: Any,
-        *,
-        x0: np.ndarray | None = None,
-        max_evals: int | None = None,
-        seed: int | None = None,
-        callback: Callable[[IterationState], Any] | None = None,
-        checkpoint: str | Path | None = None,
-    ) -> OptimizeResult:
-        x, budget, _ = self._start(problem, x0, max_evals, seed)
-        tr = Tracker(problem, budget, callback=callback, phase=self.name)
-        return self.run(tr, x, checkpoint=checkpoint)
+    def search(self, start: Start) -> OptimizeResult:
+        return self.run(start.tracker(self.name), start.x0, checkpoint=start.checkpoint)
 
     def run(self, tr: Tracker, x0: np.ndarray, *, checkpoint: str | Path | None = None):
         """Run on an existing Tracker (shared cache and budget, as in the ``auto`` strategy)."""
         state: dict[str, Any] = {"h": self.options.step}
         tr.begin_run()
-        try:
-            status, message = self._search(tr, np.asarray(x0, dtype=float), state, checkpoint)
-        except BudgetExhausted:
-            status, message = STATUS_MAX_EVALS, f"max_evals={tr.max_evals} reached"
-        except StopRequested:
-            status, message = STATUS_CALLBACK, "stopped by the callback"
+        x = np.asarray(x0, dtype=float)
+        status, message = guarded(tr, lambda: self._search(tr, x, state, checkpoint))
         return tr.run_result(status, message, self.name, step=state["h"])
 
     def _search(self, tr: Tracker, x0: np.ndarray, state: dict, checkpoint) -> tuple[int, str]:

@@ -11,9 +11,7 @@ evaluations alike.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,17 +19,8 @@ import scipy.optimize
 
 from ..._spec import option
 from ...exceptions import ConfigError
-from ..result import STATUS_CALLBACK, STATUS_CONVERGED, STATUS_MAX_EVALS, OptimizeResult
-from .base import (
-    BudgetExhausted,
-    IterationState,
-    Optimizer,
-    OptimizerOptions,
-    StopRequested,
-    Tracker,
-    at,
-    has_residuals,
-)
+from ..result import STATUS_CONVERGED, STATUS_MAX_EVALS, OptimizeResult
+from .base import Optimizer, OptimizerOptions, Start, Tracker, at, guarded, has_residuals
 
 __all__ = ["FALLBACKS", "LeastSquares", "LeastSquaresOptions"]
 
@@ -69,34 +58,18 @@ class LeastSquares(Optimizer):
     Options = LeastSquaresOptions
     options: LeastSquaresOptions
 
-    def minimize(
-        self,
-        problem: Any,
-        *,
-        x0: np.ndarray | None = None,
-        max_evals: int | None = None,
-        seed: int | None = None,
-        callback: Callable[[IterationState], Any] | None = None,
-        checkpoint: str | Path | None = None,
-    ) -> OptimizeResult:
-        x, budget, _ = self._start(problem, x0, max_evals, seed)
-        tr = Tracker(problem, budget, callback=callback, phase=self.name)
-        return self.run(tr, x)
+    stores_residuals = True  # its Jacobian asks for residuals at points evaluated before
+
+    def search(self, start: Start) -> OptimizeResult:
+        return self.run(start.tracker(self.name), start.x0)
 
     def run(self, tr: Tracker, x0: np.ndarray) -> OptimizeResult:
         """Run on an existing Tracker (shared cache and budget)."""
         use_lsq = has_residuals(tr.problem)
         name = self.name if use_lsq else f"{self.name}/{self.options.fallback}"
         tr.begin_run()
-        try:
-            if use_lsq:
-                status, message = self._lsq(tr, np.asarray(x0, dtype=float))
-            else:
-                status, message = self._direct(tr, np.asarray(x0, dtype=float))
-        except BudgetExhausted:
-            status, message = STATUS_MAX_EVALS, f"max_evals={tr.max_evals} reached"
-        except StopRequested:
-            status, message = STATUS_CALLBACK, "stopped by the callback"
+        step = self._lsq if use_lsq else self._direct
+        status, message = guarded(tr, lambda: step(tr, np.asarray(x0, dtype=float)))
         return tr.run_result(status, message, name)
 
     def _lsq(self, tr: Tracker, x0: np.ndarray) -> tuple[int, str]:

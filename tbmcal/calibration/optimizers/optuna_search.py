@@ -24,7 +24,7 @@ import importlib.util
 import signal
 import threading
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +36,7 @@ from tbmcal.exceptions import ConfigError
 
 from ..._spec import option
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
-from .base import IterationState, Optimizer, OptimizerOptions, StopRequested, Tracker, at
+from .base import Optimizer, OptimizerOptions, Start, StopRequested, Tracker, at
 
 __all__ = ["SAMPLERS", "OptunaSearch", "OptunaSearchOptions", "drop_study", "make_storage"]
 
@@ -144,6 +144,8 @@ class OptunaSearch(Optimizer):
     name = "optuna"
     Options = OptunaSearchOptions
     options: OptunaSearchOptions
+    storage_option = "storage"  # its study persists there (a fit's own: the run's study.db)
+    budget_options = ("n_trials", "max_evals")
 
     @property
     def max_evals(self) -> int:
@@ -166,66 +168,29 @@ class OptunaSearch(Optimizer):
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
             return cls(seed=seed, **opts)
 
-    def minimize(
-        self,
-        problem: Any,
-        *,
-        x0: np.ndarray | None = None,
-        max_evals: int | None = None,
-        seed: int | None = None,
-        callback: Callable[[IterationState], Any] | None = None,
-        checkpoint: str | Path | None = None,
-    ) -> OptimizeResult:
+    def storage_url(self) -> str | None:
+        return self.options.storage
+
+    def drop_stored(self) -> str:
+        n = drop_study(self.options.storage, self.options.study_name)
+        return f"study '{self.options.study_name}' ({n} trials)" if n else ""
+
+    def search(self, start: Start) -> OptimizeResult:
         import optuna
         import optuna.logging
         from optuna.trial import TrialState
 
-        x, budget, seed = self._start(problem, x0, max_evals, seed)
         optuna.logging.set_verbosity(optuna.logging.WARNING)
-        n = int(problem.dim)
-        names = _param_names(problem, n)
-        dist = {nm: optuna.distributions.FloatDistribution(0.0, 1.0) for nm in names}
-        storage = make_storage(self.options.storage)
-
-        def create():
-            return optuna.create_study(
-                study_name=self.options.study_name,
-                storage=storage,
-                sampler=self.make_sampler(seed),
-                direction="minimize",
-                load_if_exists=True,
-            )
-
-        study = create()
         finished = (TrialState.COMPLETE, TrialState.FAIL)
-        trials = study.get_trials(deepcopy=False)
-        done = sum(t.state in finished for t in trials)
-        replay = bool(trials) and seed is not None
-        tr = Tracker(problem, budget, callback=callback, nfev0=0 if replay else done,
-                     phase=self.name)  # fmt: skip
-        _seed_tracker(tr, study, names, finished)
-        if replay:  # the seeded search again from its first trial, through the cache
-            with _storage_section():
-                optuna.delete_study(study_name=self.options.study_name, storage=storage)
-                study, trials = create(), []
-        if not trials:
-            study.enqueue_trial(dict(zip(names, (float(v) for v in x), strict=True)))
+        names = _param_names(start.problem, int(start.problem.dim))
+        dist = {nm: optuna.distributions.FloatDistribution(0.0, 1.0) for nm in names}
+        tr, study, done = self._study(start, names, finished)
+        budget = start.budget
         status, message = STATUS_MAX_EVALS, f"max_evals={budget} trials finished"
         try:
             while tr.nfev < budget:
                 k = min(self.options.batch_size, budget - tr.nfev)
-                with _storage_section():
-                    asked = [study.ask(dist) for _ in range(k)]
-                X = np.array([[t.params[nm] for nm in names] for t in asked])
-                F = tr.evaluate(X)  # k <= remaining: never exhausts the budget
-                with _storage_section():
-                    for t, f in zip(asked, F, strict=True):
-                        if np.isfinite(f):
-                            study.tell(t, float(f))
-                        else:
-                            study.tell(t, state=TrialState.FAIL)
-                    tr.nfev = _count(study, finished)  # trials, not distinct points, count
-                tr.iteration()
+                _round(tr, study, dist, names, finished, k)
         except StopRequested:
             status, message = STATUS_CALLBACK, "stopped by the callback"
         tr.nfev = _count(study, finished)
@@ -238,6 +203,36 @@ class OptunaSearch(Optimizer):
             study_name=self.options.study_name,
             resumed_trials=done,
         )
+
+    def _study(self, start: Start, names: list[str], finished: tuple) -> tuple[Tracker, Any, int]:
+        """The study to run (a seeded resume's rebuilt, see the module doc), a Tracker holding
+        its finished trials, and how many there were."""
+        import optuna
+
+        storage = make_storage(self.options.storage)
+
+        def create():
+            return optuna.create_study(
+                study_name=self.options.study_name,
+                storage=storage,
+                sampler=self.make_sampler(start.seed),
+                direction="minimize",
+                load_if_exists=True,
+            )
+
+        study = create()
+        trials = study.get_trials(deepcopy=False)
+        done = sum(t.state in finished for t in trials)
+        replay = bool(trials) and start.seed is not None
+        tr = start.tracker(self.name, nfev0=0 if replay else done)
+        _seed_tracker(tr, study, names, finished)
+        if replay:  # the seeded search again from its first trial, through the cache
+            with _storage_section():
+                optuna.delete_study(study_name=self.options.study_name, storage=storage)
+                study, trials = create(), []
+        if not trials:
+            study.enqueue_trial(dict(zip(names, (float(v) for v in start.x0), strict=True)))
+        return tr, study, done
 
 
 @contextmanager
@@ -296,3 +291,21 @@ def _seed_tracker(tr: Tracker, study, names: list[str], finished) -> None:
         if f < tr.best_f or tr.best_x is None:
             tr.best_f = min(f, tr.best_f)
             tr.best_x = x
+
+
+def _round(tr: Tracker, study: Any, dist: dict, names: list[str], finished: tuple, k: int) -> None:
+    """Ask k trials, evaluate them as one batch, tell the results (one iteration)."""
+    from optuna.trial import TrialState
+
+    with _storage_section():
+        asked = [study.ask(dist) for _ in range(k)]
+    X = np.array([[t.params[nm] for nm in names] for t in asked])
+    F = tr.evaluate(X)  # k <= remaining: never exhausts the budget
+    with _storage_section():
+        for t, f in zip(asked, F, strict=True):
+            if np.isfinite(f):
+                study.tell(t, float(f))
+            else:
+                study.tell(t, state=TrialState.FAIL)
+        tr.nfev = _count(study, finished)  # trials, not distinct points, count
+    tr.iteration()

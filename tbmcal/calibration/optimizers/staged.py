@@ -40,8 +40,7 @@ is recorded in ``info["phases"]`` with its objective, evaluations and point.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable, Mapping
-from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -50,7 +49,7 @@ from ...exceptions import TbmcalWarning
 from ..objective import PENALTY
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
 from .auto import GlobalRefine, GlobalRefineOptions, _limit
-from .base import BudgetExhausted, IterationState, Optimizer, StopRequested, Tracker, point_key
+from .base import Optimizer, Start, StopRequested, Tracker, guarded, point_key
 from .least_squares import LeastSquares
 
 __all__ = ["Staged"]
@@ -125,6 +124,7 @@ class Staged(Optimizer):
 
     name = "auto"
     options: GlobalRefineOptions
+    stores_residuals = True  # least squares from candidates the target has scored before
 
     def __init__(
         self,
@@ -140,103 +140,114 @@ class Staged(Optimizer):
         self.base, self.smooth = base, dict(smooth)
         self.n_candidates, self.min_distance = int(n_candidates), float(min_distance)
 
-    def minimize(
-        self,
-        problem: Any,
-        *,
-        x0: np.ndarray | None = None,
-        max_evals: int | None = None,
-        seed: int | None = None,
-        callback: Callable[[IterationState], Any] | None = None,
-        checkpoint: str | Path | None = None,
-    ) -> OptimizeResult:
-        x0, budget, seed = self._start(problem, x0, max_evals, seed)
-        phases: list[dict[str, Any]] = []
-        pool_x, pool_f, smooth_nfev = [], [], {}
-        cap = stand_in_budget(budget, self.options.smooth_evals)
-        for name, smooth in self.smooth.items():
-            rec = _Recorded(smooth)
-            probe = 2 * int(problem.dim) + 1  # the flatness probe, within the stand-in's budget
-            probe = probe if cap >= 4 * probe else 0
-            glob = dense(self.base, int(problem.dim), cap - probe)
-            r1 = glob.minimize(rec, x0=x0, seed=seed)
-            phases += [
-                {"phase": f"{name}:{p['phase']}", "nfev": p["nfev"], "fun": p["fun"],
-                 "objective": name}
-                for p in r1.info.get("phases", [])
-            ]  # fmt: skip
-            phases.append({"phase": name, "nfev": r1.nfev, "fun": r1.fun, "x": r1.x.tolist(),
-                           "objective": name})  # fmt: skip
-            F_all = np.array(rec.F)
-            if F_all.size and not np.any(np.isfinite(F_all) & (F_all < PENALTY)):
-                warnings.warn(
-                    f"the '{name}' stand-in stage failed on all {F_all.size} of its evaluations "
-                    "(no candidate from it): the search relies on the other stages",
-                    TbmcalWarning,
-                    stacklevel=2,
-                )
-            n_found = len(rec.F)
-            c = self._candidates(rec, r1, x0, probe=bool(probe))
-            pool_x += list(c)
-            pool_f += list(range(len(c)))  # rank within its own stand-in
-            smooth_nfev[name] = int(r1.nfev) + len(rec.F) - n_found  # with the flatness probe
-        # interleave the stand-ins' candidates by rank, then drop near-duplicates
-        order = np.argsort(pool_f, kind="stable")
-        cands = self._distinct([pool_x[i] for i in order], len(self.smooth) * self.n_candidates)
-        tr = Tracker(problem, budget, callback=callback, phase="candidates")
-        status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
-        try:
-            F = tr.evaluate(np.vstack([x0[None], cands]))
-            phases.append({"phase": "candidates", "nfev": tr.nfev, "fun": float(np.min(F)),
-                           "candidates": [{"x": c.tolist(), "fun": float(f)}
-                                          for c, f in zip(cands, F[1:], strict=True)]})  # fmt: skip
-            order = np.argsort(F[1:], kind="stable")
-            local = LeastSquares(fd_step=self.options.fd_step, fallback="nelder-mead")
-            probe = PROBE_ITERATIONS * (int(problem.dim) + 1)  # LS: n + 1 evaluations a step
-            runs: list[OptimizeResult] = []
+    def stand_ins(self) -> Mapping[str, Any]:
+        return self.smooth
 
-            def run(x: np.ndarray, budget_left: int) -> OptimizeResult:
-                with _limit(tr, budget_left):
-                    r = local.run(tr, x.copy())
-                phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": r.fun,
-                               "x": r.x.tolist(), "status": r.status})  # fmt: skip
-                if r.status == STATUS_CALLBACK:
-                    raise StopRequested
-                return r
+    def stand_in_evals(self) -> int:
+        return stand_in_budget(self.max_evals, self.options.smooth_evals)
 
-            for i, j in enumerate(order):
-                if runs and F[1 + j] > SKIP_FACTOR * min(r.fun for r in runs):
-                    continue  # starts far above what a refined candidate reached: another basin
-                tr.phase = f"local[{i}]"
-                runs.append(run(cands[j], min(probe, tr.remaining)))
-            best = min(runs, key=lambda r: r.fun) if runs else None
-            if best is not None:  # the probes close to the best continue to convergence
-                near = CONTINUE * best.fun
-                going = [r for r in sorted(runs, key=lambda r: r.fun)
-                         if r.status == STATUS_MAX_EVALS and r.fun <= near]  # fmt: skip
-                # budget left: the other unfinished probes continue too, the best first (a
-                # basin whose probe started higher can end lower: the 3-story's 38.9 Hz mode)
-                rest = [r for r in sorted(runs, key=lambda r: r.fun)
-                        if r.status == STATUS_MAX_EVALS and r.fun > near]  # fmt: skip
-                for label, group in (("best", going), ("more", rest)):
-                    for i, r0 in enumerate(group):
-                        if tr.remaining <= 0:
-                            break
-                        tr.phase = f"local[{label}{i}]"
-                        r = run(r0.x, tr.remaining // (len(group) - i))
-                        best = r if r.fun < best.fun else best
-            if best is not None:
-                status, message = best.status, best.message
-        except BudgetExhausted:
-            status, message = STATUS_MAX_EVALS, f"max_evals={budget} reached"
-        except StopRequested:
-            status, message = STATUS_CALLBACK, "stopped by the callback"
+    def search(self, start: Start) -> OptimizeResult:
+        budget, phases = start.budget, []
+        cands, smooth_nfev = self._stand_in_candidates(start, phases)
+        tr = start.tracker("candidates")
+        status, message = guarded(tr, lambda: self._refine(tr, cands, start.x0, phases))
         if status == STATUS_MAX_EVALS and tr.nfev < budget:  # a probe's share, not max_evals
             message = (f"the last refinement stopped at its share of the budget ({tr.nfev} of "
                        f"max_evals={budget} used)")  # fmt: skip
         total = tr.nfev + sum(smooth_nfev.values())
         return tr.result(status, message, self.name, phases=phases, smooth_nfev=smooth_nfev,
                          nfev_total=total)  # fmt: skip
+
+    def _stand_in_candidates(
+        self, start: Start, phases: list[dict[str, Any]]
+    ) -> tuple[np.ndarray, dict[str, int]]:
+        """Every stand-in searched (module doc, step 1) and their candidates interleaved by
+        rank, near-duplicates dropped; with each stand-in's evaluation count."""
+        pool_x, pool_f, smooth_nfev = [], [], {}
+        cap = stand_in_budget(start.budget, self.options.smooth_evals)
+        for name, smooth in self.smooth.items():
+            c, smooth_nfev[name] = self._stand_in(name, smooth, start, cap, phases)
+            pool_x += list(c)
+            pool_f += list(range(len(c)))  # rank within its own stand-in
+        order = np.argsort(pool_f, kind="stable")
+        cands = self._distinct([pool_x[i] for i in order], len(self.smooth) * self.n_candidates)
+        return cands, smooth_nfev
+
+    def _stand_in(
+        self, name: str, smooth: Any, start: Start, cap: int, phases: list[dict[str, Any]]
+    ) -> tuple[np.ndarray, int]:
+        """One stand-in's global search within ``cap`` evaluations: its candidates and its
+        evaluation count (with the flatness probe)."""
+        x0, dim = start.x0, int(start.problem.dim)
+        rec = _Recorded(smooth)
+        probe = 2 * dim + 1  # the flatness probe, within the stand-in's budget
+        probe = probe if cap >= 4 * probe else 0
+        glob = dense(self.base, dim, cap - probe)
+        r1 = glob.minimize(rec, x0=x0, seed=start.seed)
+        phases += [
+            {"phase": f"{name}:{p['phase']}", "nfev": p["nfev"], "fun": p["fun"],
+             "objective": name}
+            for p in r1.info.get("phases", [])
+        ]  # fmt: skip
+        phases.append({"phase": name, "nfev": r1.nfev, "fun": r1.fun, "x": r1.x.tolist(),
+                       "objective": name})  # fmt: skip
+        F_all = np.array(rec.F)
+        if F_all.size and not np.any(np.isfinite(F_all) & (F_all < PENALTY)):
+            warnings.warn(
+                f"the '{name}' stand-in stage failed on all {F_all.size} of its evaluations "
+                "(no candidate from it): the search relies on the other stages",
+                TbmcalWarning,
+                stacklevel=5,  # the caller of minimize
+            )
+        n_found = len(rec.F)
+        c = self._candidates(rec, r1, x0, probe=bool(probe))
+        return c, int(r1.nfev) + len(rec.F) - n_found
+
+    def _refine(
+        self, tr: Tracker, cands: np.ndarray, x0: np.ndarray, phases: list[dict[str, Any]]
+    ) -> tuple[int, str]:
+        """The candidates scored on the target and refined (module doc, step 3)."""
+        F = tr.evaluate(np.vstack([x0[None], cands]))
+        phases.append({"phase": "candidates", "nfev": tr.nfev, "fun": float(np.min(F)),
+                       "candidates": [{"x": c.tolist(), "fun": float(f)}
+                                      for c, f in zip(cands, F[1:], strict=True)]})  # fmt: skip
+        order = np.argsort(F[1:], kind="stable")
+        local = LeastSquares(fd_step=self.options.fd_step, fallback="nelder-mead")
+        probe = PROBE_ITERATIONS * (tr.dim + 1)  # LS: n + 1 evaluations a step
+        runs: list[OptimizeResult] = []
+
+        def run(x: np.ndarray, budget_left: int) -> OptimizeResult:
+            with _limit(tr, budget_left):
+                r = local.run(tr, x.copy())
+            phases.append({"phase": tr.phase, "nfev": tr.nfev, "fun": r.fun,
+                           "x": r.x.tolist(), "status": r.status})  # fmt: skip
+            if r.status == STATUS_CALLBACK:
+                raise StopRequested
+            return r
+
+        for i, j in enumerate(order):
+            if runs and F[1 + j] > SKIP_FACTOR * min(r.fun for r in runs):
+                continue  # starts far above what a refined candidate reached: another basin
+            tr.phase = f"local[{i}]"
+            runs.append(run(cands[j], min(probe, tr.remaining)))
+        if not runs:
+            return STATUS_MAX_EVALS, f"max_evals={tr.max_evals} reached"
+        best = min(runs, key=lambda r: r.fun)  # the probes close to the best continue
+        near = CONTINUE * best.fun
+        going = [r for r in sorted(runs, key=lambda r: r.fun)
+                 if r.status == STATUS_MAX_EVALS and r.fun <= near]  # fmt: skip
+        # budget left: the other unfinished probes continue too, the best first (a basin
+        # whose probe started higher can end lower: the 3-story's 38.9 Hz mode)
+        rest = [r for r in sorted(runs, key=lambda r: r.fun)
+                if r.status == STATUS_MAX_EVALS and r.fun > near]  # fmt: skip
+        for label, group in (("best", going), ("more", rest)):
+            for i, r0 in enumerate(group):
+                if tr.remaining <= 0:
+                    break
+                tr.phase = f"local[{label}{i}]"
+                r = run(r0.x, tr.remaining // (len(group) - i))
+                best = r if r.fun < best.fun else best
+        return best.status, best.message
 
     def _candidates(
         self, rec: _Recorded, r1: OptimizeResult, x0: np.ndarray, *, probe: bool = True
