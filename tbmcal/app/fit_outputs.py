@@ -59,7 +59,7 @@ def error_table(problem: Problem, before: Any, after: Any) -> pd.DataFrame:
         if feature:
             row[kind.feature_column] = feature.rstrip("]")
         item = kinds[i] if kinds is not None else "rms"
-        scale = problem.unit_factor if kind.signal_units and item == "rms" else 1
+        scale = kind.unit_scale(item, problem.unit_factor)
         meas = obj.measured[i] / scale
         sb = before.simulated[i] / scale
         sa = after.simulated[i] / scale

@@ -42,10 +42,10 @@ def model_objective(
     scenarios: Sequence[Scenario], conditions: Sequence[Condition], targets: Targets
 ) -> Any:
     """The objective of a model metric (``targets.kind.build``) on each scenario's logs."""
-    build = targets.kind.build
-    if build is None:
+    kind = targets.kind
+    if not kind.model:
         raise ValueError(f"metric {targets.metric} is not a model metric")
-    return build(conditions, [measured_io(sc, targets.band_hz) for sc in scenarios], targets)
+    return kind.build(conditions, [measured_io(sc, targets.band_hz) for sc in scenarios], targets)
 
 
 def smooth_objectives(

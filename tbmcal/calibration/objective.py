@@ -56,12 +56,7 @@ class Objective:
 
     def __init__(self, conditions: Sequence[Condition], targets: Targets):
         self.kind = targets.kind
-        if self.kind.waveform and any(c.measured is None for c in conditions):
-            raise ConfigError(
-                f"metric {targets.metric} compares signals: it needs a measurement log, "
-                "not published values",
-                key="targets.metric",
-            )
+        self.kind.check_conditions(conditions, targets)
         self.conditions = list(conditions)
         self.targets = targets
         labels, weights, measured = [], [], []
@@ -85,9 +80,7 @@ class Objective:
 
     @property
     def n_residuals(self) -> int:
-        if not self.kind.waveform:
-            return len(self.labels)
-        return sum(c.measured.size for c in self.conditions)
+        return sum(self.kind.residual_count(c) for c in self.conditions)
 
     def combine(self, errors: np.ndarray) -> float:
         """The objective from per-item errors (see the module docstring)."""
@@ -115,14 +108,8 @@ class Objective:
                     continue
                 feats = self.targets.features(x, c.fs)
                 sim[i, col : col + width] = feats.ravel()
-                if self.kind.waveform:
-                    rm = c.measured_features[:, 0]
-                    e = np.sqrt(np.mean((x - c.measured) ** 2, axis=1)) / rm
-                    w = np.array([self.targets.weights.get(s, 1.0) for s in c.sensors])
-                    scale = np.sqrt(w) / (rm * np.sqrt(x.shape[1]))
-                    residuals[i].append(((x - c.measured) * scale[:, None]).ravel())
-                else:
-                    e = (feats.ravel() - c.measured_features.ravel()) / c.measured_features.ravel()
+                e, r = self.kind.compare(self.targets, c, x, feats)
+                residuals[i].append(r)
                 errors[i, col : col + width] = e
             col += width
         out = []
@@ -139,10 +126,7 @@ class Objective:
                     )
                 )
                 continue
-            if self.kind.waveform:
-                r = np.concatenate(residuals[i])
-            else:
-                r = np.sqrt(self.weights) * errors[i]
+            r = np.concatenate(residuals[i])  # the metric's blocks, condition by condition
             out.append(Evaluation(self.combine(errors[i]), r, errors[i], sim[i]))
         return out
 

@@ -11,7 +11,7 @@ Nothing heavy is imported here (no numba, no scipy): the report reads the captio
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -46,43 +46,88 @@ class MeasuredIO:
     band_hz: Band
 
 
-def _rms_features(targets: Targets, x: np.ndarray, fs: float) -> np.ndarray:
-    from .metrics import rms
-
-    return rms(x)[:, None]
-
-
-def _one_feature(targets: Targets) -> list[str]:
-    return [""]
-
-
 @dataclass(frozen=True)
 class Metric:
     """One ``targets.metric``: its config keys and how the rest of tbmcal treats it.
 
-    ``features(targets, x, fs)`` maps compared signals x (n_sensors, n) at fs Hz to
-    (n_sensors, n_features) features named by ``labels(targets)`` (``""`` for a single one);
-    ``build(conditions, ios, targets)`` makes the objective of a model metric, scored on the
-    linear model alone (no time integration) from each condition's :class:`MeasuredIO`.
+    What differs between metrics is behaviour, as methods whose defaults are those of a
+    per-sensor RMS comparison: a new metric subclasses Metric, overrides what differs and is
+    registered by one :func:`register_metric` call (or a line in ``metric_kinds._ALL``). The
+    fields declare the rest: its ``targets:`` class, the report's caption, the errors.csv
+    column of a feature label, and what it compares (``waveform``: signals sample by sample,
+    a residual block per sensor; ``published``: can compare published values (targets.rms)
+    instead of a log; ``smooth_first``: ``auto`` first searches the logs' FRF and modes;
+    ``needs_excitation`` False: compares the logs alone, nothing to simulate).
     """
 
     name: str
     targets: type[Targets]  # its targets: section (the shared keys and its own)
     caption: str = ""  # the report's note on the errors table
-    features: Callable[[Targets, np.ndarray, float], np.ndarray] = _rms_features
-    labels: Callable[[Targets], list[str]] = _one_feature
     feature_column: str = "feature"  # errors.csv column of a feature label
-    signal_units: bool = True  # errors.csv values are in the acceleration unit of the config
-    waveform: bool = False  # compares signals sample by sample: a residual block per sensor
-    published: bool = False  # can compare published values (targets.rms) instead of a log
-    smooth_first: bool = False  # auto first searches the logs' FRF and modes
-    needs_excitation: bool = True  # False: compares the logs alone (nothing to simulate)
-    build: Callable[[Sequence[Condition], Sequence[MeasuredIO], Targets], Any] | None = None
+    waveform: bool = False
+    published: bool = False
+    smooth_first: bool = False
+    needs_excitation: bool = True
+
+    # -- what is compared ---------------------------------------------------------------------
+    def labels(self, targets: Targets) -> list[str]:
+        """The names of the features (``""`` for a single one)."""
+        return [""]
+
+    def features(self, targets: Targets, x: np.ndarray, fs: float) -> np.ndarray:
+        """Compared signals x (n_sensors, n) at fs Hz -> features (n_sensors, n_features)."""
+        from .metrics import rms
+
+        return rms(x)[:, None]
+
+    # -- the objective of simulated signals (calibration.objective.Objective) ------------------
+    def check_conditions(self, conditions: Sequence[Condition], targets: Targets) -> None:
+        """ConfigError when a condition cannot be compared by this metric (none here)."""
+
+    def residual_count(self, condition: Condition) -> int:
+        """The length of a condition's residual block: one per sensor and feature."""
+        return int(np.asarray(condition.measured_features).size)
+
+    def compare(
+        self, targets: Targets, condition: Condition, x: np.ndarray, feats: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One condition's signed relative errors (n_sensors · n_features,) of simulated
+        signals x (n_sensors, n) with features ``feats``, and its residual block (sqrt(w)·e)."""
+        m = condition.measured_features
+        e = (feats.ravel() - m.ravel()) / m.ravel()
+        w = np.repeat([targets.weights.get(s, 1.0) for s in condition.sensors], m.shape[1])
+        return e, np.sqrt(w) * e
+
+    def unit_scale(self, item: str, factor: float) -> float:
+        """The divisor of an errors.csv value of ``item`` (rms, ratio, mode) for the config's
+        acceleration unit (``factor``: m/s² per unit)."""
+        return factor if item == "rms" else 1
+
+    # -- a model metric: scored on the linear model alone -------------------------------------
+    def build(
+        self, conditions: Sequence[Condition], ios: Sequence[MeasuredIO], targets: Targets
+    ) -> Any:
+        """The objective of a model metric from each condition's :class:`MeasuredIO`."""
+        raise ValueError(f"metric {self.name} is not a model metric")
 
     @property
     def model(self) -> bool:
-        """Scored on the linear model alone: smooth in the parameters, cheap."""
-        return self.build is not None
+        """Scored on the linear model alone (it has its own ``build``): smooth, cheap."""
+        return type(self).build is not Metric.build
+
+
+class ModelMetric(Metric):
+    """A metric scored on the linear model alone (no time integration): it implements
+    ``build``; its errors.csv values are not in the acceleration unit."""
+
+    def unit_scale(self, item: str, factor: float) -> float:
+        return 1
+
+
+def register_metric(metric: Metric) -> Metric:
+    """Make ``metric`` the ``targets.metric`` of its name (returns it)."""
+    METRICS[metric.name] = metric
+    return metric
 
 
 def metric_name(value: Any, key: str) -> str:

@@ -2,13 +2,16 @@
 merge the logs of one event recorded by separate devices.
 
 The readers: :mod:`.csv_logs` (text), :mod:`.binary_logs` (Parquet, .mat, TDMS); the time base
-they share: :mod:`.timebase`.
+they share: :mod:`.timebase`. :data:`READERS` is the registry of formats: a new format is a
+module with its read function (``read(path, opts) -> Record``) and one
+:func:`register_reader` line below; tests/data/test_reader_contract.py checks every one.
 """
 
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,31 +23,62 @@ from .files import check_file
 from .record import Record, make_record
 from .timebase import ReadOptions
 
-EXTENSIONS = {
-    ".csv": "csv",
-    ".txt": "csv",
-    ".tsv": "csv",
-    ".dat": "csv",
-    ".parquet": "parquet",
-    ".pq": "parquet",
-    ".mat": "mat",
-    ".tdms": "tdms",
-}
+__all__ = ["READERS", "Reader", "extensions", "merge_records", "read_record", "register_reader"]
 
-READERS = {"csv": read_csv, "parquet": read_parquet, "mat": read_mat, "tdms": read_tdms}
+
+@dataclass(frozen=True)
+class Reader:
+    """A log format: its name, the file endings it reads (lower case, with the dot) and the
+    function reading one file into a :class:`Record` (a DataError naming the file when the
+    file is not such a log)."""
+
+    name: str
+    extensions: tuple[str, ...]
+    read: Callable[[Path, ReadOptions | None], Record]
+
+
+#: format name -> its Reader, filled by register_reader
+READERS: dict[str, Reader] = {}
+
+
+def register_reader(
+    name: str, read: Callable[[Path, ReadOptions | None], Record], extensions: tuple[str, ...]
+) -> Reader:
+    """Register a log format read by ``read`` from files with these endings (``.csv``);
+    ValueError when an ending belongs to another format. Returns the Reader."""
+    ends = tuple(e.lower() for e in extensions)
+    taken = {e: r.name for r in READERS.values() if r.name != name for e in r.extensions}
+    clash = ", ".join(f"{e} is {taken[e]}'s" for e in ends if e in taken)
+    if not ends or clash or not all(e.startswith(".") for e in ends):
+        raise ValueError(f"format '{name}': endings {ends} must be new and start with a dot "
+                         f"({clash or 'none given'})")  # fmt: skip
+    READERS[name] = reader = Reader(name, ends, read)
+    return reader
+
+
+register_reader("csv", read_csv, (".csv", ".txt", ".tsv", ".dat"))
+register_reader("parquet", read_parquet, (".parquet", ".pq"))
+register_reader("mat", read_mat, (".mat",))
+register_reader("tdms", read_tdms, (".tdms",))
+
+
+def extensions() -> dict[str, str]:
+    """Every supported file ending -> the format reading it."""
+    return {e: r.name for r in READERS.values() for e in r.extensions}
 
 
 def read_record(path: str | Path, opts: ReadOptions | None = None) -> Record:
     """Read any supported log by its extension (.csv .txt .tsv .dat .parquet .pq .mat .tdms)."""
     path = Path(path)
-    fmt = EXTENSIONS.get(path.suffix.lower())
+    ends = extensions()
+    fmt = ends.get(path.suffix.lower())
     if fmt is None:
         check_file(path)
         raise DataError(
-            f"unsupported file type '{path.suffix}'; supported: {', '.join(sorted(EXTENSIONS))}",
+            f"unsupported file type '{path.suffix}'; supported: {', '.join(sorted(ends))}",
             file=str(path),
         )
-    return READERS[fmt](path, opts)
+    return READERS[fmt].read(path, opts)
 
 
 def merge_records(records: Mapping[str, Record]) -> Record:

@@ -24,7 +24,7 @@ def _condition(fs):
 
 def test_a_gain_of_two_is_measured_as_an_frf_of_two():
     t = parse_targets({"metric": "frf", "frf": {"band_hz": [1, 40], "nperseg": 256}})
-    assert t.kind.model and not t.kind.signal_units and t.band_hz == (1.0, 40.0)
+    assert t.kind.model and t.kind.unit_scale("rms", 9.81) == 1 and t.band_hz == (1.0, 40.0)
     fs = 100.0
     u = np.random.default_rng(3).standard_normal((1, 20000))
     obj = t.kind.build([_condition(fs)], [_io(2.0 * u, u, fs, t.band_hz)], t)

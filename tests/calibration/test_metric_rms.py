@@ -17,7 +17,7 @@ def test_rms_is_the_default_and_its_feature_is_the_rms_of_each_sensor():
     x = np.stack([0.3 * np.sin(2 * np.pi * 5 * time), np.full(time.size, -0.2)])
     assert t.feature_labels() == [""]
     np.testing.assert_allclose(t.features(x, fs), [[0.3 / np.sqrt(2)], [0.2]], rtol=1e-9)
-    assert t.kind.signal_units and t.kind.published
+    assert t.kind.unit_scale("rms", 9.81) == 9.81 and t.kind.published
     assert not (t.kind.waveform or t.kind.model or t.kind.smooth_first)
 
 

@@ -1,11 +1,13 @@
 """The metrics of ``targets.metric``, one module each, registered here; and the reading of
 ``targets:``.
 
-A metric module defines ``METRIC``, a :class:`~tbmcal.calibration.targets.Metric`: its
-``targets:`` keys (a subclass of :class:`~tbmcal.calibration.targets.Targets` when it has
-options of its own), its features, its report caption and how fitting, intervals, outputs and
-the verdict treat it. Adding a metric is one module here (and its test) plus its line in
-``_ALL``.
+A metric module defines ``METRIC``, a :class:`~tbmcal.calibration.targets.Metric` (a
+subclass overriding the methods whose behaviour differs: features, the comparison, a model
+metric's ``build``): its ``targets:`` keys (a subclass of
+:class:`~tbmcal.calibration.targets.Targets` when it has options of its own), its report
+caption and what it compares. Adding a metric is one module here (and its test) plus its line
+in ``_ALL``; a metric defined elsewhere is one ``register_metric(METRIC)`` call.
+tests/calibration/test_metric_contract.py checks every registered one.
 """
 
 from __future__ import annotations
@@ -15,14 +17,33 @@ from typing import Any
 
 from ..._spec import from_mapping, keys_of
 from ...exceptions import ConfigError
-from ..targets import ERRORS, METRICS, MeasuredIO, Metric, Targets, metric_name
+from ..targets import (
+    ERRORS,
+    METRICS,
+    MeasuredIO,
+    Metric,
+    ModelMetric,
+    Targets,
+    metric_name,
+    register_metric,
+)
 from . import frf, modal, psd_bands, rainflow, rms, waveform
 
-__all__ = ["ERRORS", "METRICS", "MeasuredIO", "Metric", "Targets", "parse_targets"]
+__all__ = [
+    "ERRORS",
+    "METRICS",
+    "MeasuredIO",
+    "Metric",
+    "ModelMetric",
+    "Targets",
+    "parse_targets",
+    "register_metric",
+]
 
 _ALL = (rms, waveform, psd_bands, rainflow, frf, modal)
 # every metric by name, in the order of the docs: the registry targets.METRICS, filled here
-METRICS.update({mod.METRIC.name: mod.METRIC for mod in _ALL})
+for _module in _ALL:
+    register_metric(_module.METRIC)
 
 
 def parse_targets(data: Mapping[str, Any] | None, key: str = "targets") -> Targets:

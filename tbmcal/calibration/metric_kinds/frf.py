@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 from ..._spec import option
 from ...exceptions import ConfigError
-from ..targets import Band, MeasuredIO, Metric, Targets, band, segment_length
+from ..targets import Band, MeasuredIO, ModelMetric, Targets, band, segment_length
 
 if TYPE_CHECKING:
     from ..condition import Condition
@@ -37,6 +37,15 @@ class FrfTargets(Targets):
     @property
     def band_hz(self) -> Band | None:
         return self.frf.band_hz
+
+
+class FrfMetric(ModelMetric):
+    """The FRF distance, scored on the linear model."""
+
+    def build(
+        self, conditions: Sequence[Condition], ios: Sequence[MeasuredIO], targets: Targets
+    ) -> FrfObjective:
+        return build(conditions, ios, targets)
 
 
 def build(
@@ -63,4 +72,4 @@ def build(
     return FrfObjective(conditions, data, targets)
 
 
-METRIC = Metric(name="frf", targets=FrfTargets, signal_units=False, build=build)
+METRIC = FrfMetric(name="frf", targets=FrfTargets)

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 from ..._spec import option
 from ...exceptions import FitWarning
-from ..targets import Band, MeasuredIO, Metric, Targets, band
+from ..targets import Band, MeasuredIO, ModelMetric, Targets, band
 
 if TYPE_CHECKING:
     from ...data.modes import MeasuredModes
@@ -76,6 +76,15 @@ def forced_note(modes: MeasuredModes) -> str:
     return f"forced lines, not modes: {lines}"
 
 
+class ModalMetric(ModelMetric):
+    """The identified modes against the model's, scored on the linear model."""
+
+    def build(
+        self, conditions: Sequence[Condition], ios: Sequence[MeasuredIO], targets: Targets
+    ) -> ModalObjective:
+        return build(conditions, ios, targets)
+
+
 def build(
     conditions: Sequence[Condition], ios: Sequence[MeasuredIO], targets: Targets
 ) -> ModalObjective:
@@ -100,5 +109,4 @@ def objective_on(
     return ModalObjective(conditions, modes, [io.sensors for io in ios], targets, shares)
 
 
-METRIC = Metric(name="modal", targets=ModalTargets, signal_units=False, needs_excitation=False,
-                build=build)  # fmt: skip
+METRIC = ModalMetric(name="modal", targets=ModalTargets, needs_excitation=False)

@@ -31,24 +31,24 @@ class PsdBandsTargets(Targets):
             raise ConfigError("psd_bands needs bands: [[lo, hi], ...] in Hz", key=f"{key}.bands")
 
 
-def _features(targets: Targets, x: np.ndarray, fs: float) -> np.ndarray:
-    from ..metrics import band_rms
+class PsdBandsMetric(Metric):
+    """One feature per band: its RMS from the Welch PSD."""
 
-    assert isinstance(targets, PsdBandsTargets)
-    return band_rms(x, fs, targets.bands)
+    def features(self, targets: Targets, x: np.ndarray, fs: float) -> np.ndarray:
+        from ..metrics import band_rms
+
+        assert isinstance(targets, PsdBandsTargets)
+        return band_rms(x, fs, targets.bands)
+
+    def labels(self, targets: Targets) -> list[str]:
+        assert isinstance(targets, PsdBandsTargets)
+        return [f"{lo:g}-{hi:g}Hz" for lo, hi in targets.bands]
 
 
-def _labels(targets: Targets) -> list[str]:
-    assert isinstance(targets, PsdBandsTargets)
-    return [f"{lo:g}-{hi:g}Hz" for lo, hi in targets.bands]
-
-
-METRIC = Metric(
+METRIC = PsdBandsMetric(
     name="psd_bands",
     targets=PsdBandsTargets,
     caption="band RMS from the Welch PSD; error = relative error per band in %",
-    features=_features,
-    labels=_labels,
     feature_column="band",
     smooth_first=True,
 )

@@ -31,18 +31,22 @@ class RainflowTargets(Targets):
     rainflow: RainflowOptions = option(kind=RainflowOptions, factory=RainflowOptions)
 
 
-def _features(targets: Targets, x: np.ndarray, fs: float) -> np.ndarray:
-    from ..metrics import rainflow_interval_stats
+class RainflowMetric(Metric):
+    """The interval statistics of each sensor as its features (FEATURES)."""
 
-    assert isinstance(targets, RainflowTargets)
-    st = rainflow_interval_stats(x, fs, interval_s=targets.rainflow.interval_s)
-    return np.stack([st.peak_mean, st.amplitude_mean], axis=-1)
+    def features(self, targets: Targets, x: np.ndarray, fs: float) -> np.ndarray:
+        from ..metrics import rainflow_interval_stats
+
+        assert isinstance(targets, RainflowTargets)
+        st = rainflow_interval_stats(x, fs, interval_s=targets.rainflow.interval_s)
+        return np.stack([st.peak_mean, st.amplitude_mean], axis=-1)
+
+    def labels(self, targets: Targets) -> list[str]:
+        return list(FEATURES)
 
 
-METRIC = Metric(
+METRIC = RainflowMetric(
     name="rainflow",
     targets=RainflowTargets,
     caption="rainflow features; error = relative error in %",
-    features=_features,
-    labels=lambda targets: list(FEATURES),
 )

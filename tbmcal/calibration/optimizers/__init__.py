@@ -9,7 +9,9 @@
 
 plus the keys of the chosen optimizer: the fields of its options class (``HookeJeevesOptions``
 ...; :class:`~.base.OptimizerOptions` has the common ones). :data:`REGISTRY` is the one list of
-names; a new optimizer is a module with its class and options class, and a line there.
+names; a new optimizer is a module with its class (``search`` and the capabilities of
+:class:`~.base.Optimizer`) and options class, and a line there, or, outside this package, one
+:func:`register_optimizer` call. tests/calibration/test_optimizer_contract.py checks each.
 
 The classes are imported on first use, so reading the names (the CLI's help) stays light.
 """
@@ -19,7 +21,9 @@ from __future__ import annotations
 from importlib import import_module
 from typing import Any
 
-#: config name -> (module, class) of the optimizer it runs; "auto" and "global+refine" are one
+#: config name -> (module, class) of the optimizer it runs (a module of this package by its
+#: short name; one registered from elsewhere by its full name and a colon, ``"pkg.mod:"``);
+#: "auto" and "global+refine" are one
 REGISTRY: dict[str, tuple[str, str]] = {
     "auto": ("auto", "GlobalRefine"),
     "global+refine": ("auto", "GlobalRefine"),
@@ -27,6 +31,11 @@ REGISTRY: dict[str, tuple[str, str]] = {
     "optuna": ("optuna_search", "OptunaSearch"),
     "least-squares": ("least_squares", "LeastSquares"),
 }
+
+
+def register_optimizer(name: str, cls: type) -> None:
+    """Make optimizer class ``cls`` (defined in any module) the config's ``name``."""
+    REGISTRY[name] = (f"{cls.__module__}:", cls.__qualname__)
 
 
 def _one_name_each() -> tuple[str, ...]:
@@ -62,7 +71,7 @@ _LAZY = {
     "optimizer_section": "registry",
 }
 
-__all__ = ["NAMES", "REGISTRY", *_LAZY]
+__all__ = ["NAMES", "REGISTRY", "register_optimizer", *_LAZY]
 
 
 def __getattr__(name: str) -> Any:

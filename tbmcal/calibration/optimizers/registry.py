@@ -18,6 +18,8 @@ __all__ = ["get_optimizer", "optimizer_class", "optimizer_section"]
 def optimizer_class(name: str) -> type[Optimizer]:
     """The optimizer class registered under ``name`` (a :data:`REGISTRY` name)."""
     module, cls = REGISTRY[name]
+    if module.endswith(":"):  # registered from elsewhere (register_optimizer): a full name
+        return getattr(import_module(module[:-1]), cls)
     return getattr(import_module(f".{module}", __package__), cls)
 
 
