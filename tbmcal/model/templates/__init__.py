@@ -52,6 +52,12 @@ TEMPLATES: dict[str, Template] = {
 }
 
 
+def register_template(template: Template) -> Template:
+    """Make ``template`` the ``model.template`` of its name (returns it)."""
+    TEMPLATES[template.name] = template
+    return template
+
+
 def _template(name: str, key: str) -> Template:
     if name not in TEMPLATES:
         raise ConfigError(
@@ -88,4 +94,12 @@ def describe(name: str, *, key: str = "model") -> list[dict[str, Any]]:
     ]
 
 
-__all__ = ["TEMPLATES", "Template", "defaults", "describe", "expand", "mesh_gauge"]
+__all__ = [
+    "TEMPLATES",
+    "Template",
+    "defaults",
+    "describe",
+    "expand",
+    "mesh_gauge",
+    "register_template",
+]
