@@ -80,3 +80,32 @@ def test_the_contract_catches_a_broken_extension():
 def test_the_registries_refuse_what_would_clash():
     with pytest.raises(ValueError, match=r"\.csv is csv's"):
         register_reader("text", READERS["csv"].read, (".csv",))
+
+
+@pytest.mark.slow
+def test_the_new_metric_and_optimizer_run_a_whole_fit(tmp_path):
+    import json
+    import warnings
+
+    import yaml
+    from _helpers import CONFIGS, ROOT
+    from extension_examples.peak_metric import METRIC
+    from extension_examples.random_search import RandomSearch
+
+    import tbmcal
+
+    register_metric(METRIC)
+    register_optimizer("random-search", RandomSearch)
+    config = yaml.safe_load((CONFIGS / "synthetic_recovery.yaml").read_text())
+    config["measurement"]["file"] = str(ROOT / config["measurement"]["file"])
+    config["targets"] = {"metric": "peak", "error": "relative_rms"}
+    config["calibrate"]["optimizer"] = {"name": "random-search", "max_evals": 24}
+    (tmp_path / "peak.yaml").write_text(yaml.safe_dump(config))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a 24-point random search: its verdict warns
+        res = tbmcal.fit(tmp_path / "peak.yaml", out=tmp_path / "run", progress=False)
+    record = json.loads((tmp_path / "run" / "fit.json").read_text())
+    assert record["metric"] == "peak" and record["optimizer"]["name"] == "random-search"
+    assert record["status"] == "ok" and record["nfev"] == 24
+    assert list(res.errors["sensor"]) == ["a1", "a2", "a3", "a4"]
+    assert res.objective_after == pytest.approx(res.optimize.fun)
