@@ -147,7 +147,8 @@ class Staged(Optimizer):
         return stand_in_budget(self.max_evals, self.options.smooth_evals)
 
     def search(self, start: Start) -> OptimizeResult:
-        budget, phases = start.budget, []
+        budget = start.budget
+        phases: list[dict[str, Any]] = []
         cands, smooth_nfev = self._stand_in_candidates(start, phases)
         tr = start.tracker("candidates")
         status, message = guarded(tr, lambda: self._refine(tr, cands, start.x0, phases))
