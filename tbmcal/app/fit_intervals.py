@@ -265,12 +265,6 @@ def global_confidence(
     if rivals:
         unc = basins.cover(unc, [rv.x for rv in rivals], space.from_unit,
                            [rv.differs for rv in rivals], undetermined=True)  # fmt: skip
-    wide = basins.too_wide(unc)  # before the model-form widening: the data's own intervals
-    if wide:
-        und = tuple(u or any(w.startswith(f"{nm}'s ") for w in wide)
-                    for nm, u in zip(names, unc.undetermined, strict=True))  # fmt: skip
-        unc = unc.replace(undetermined=und, std=np.where(und, np.nan, unc.std))
-        reasons += wide
     if modal is not None:
         unc = _model_form(problem, best, unc, modal, warns)
     if rivals:

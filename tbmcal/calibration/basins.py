@@ -204,28 +204,6 @@ def rival_reasons(
     return out
 
 
-#: a determined positive parameter whose 95 % interval spans more than this factor
-#: (upper / lower) is not determined: the data leave it free along a valley
-WIDE_FACTOR = 2.0
-
-
-def too_wide(unc: Uncertainty) -> list[str]:
-    """The verdict's reason for each parameter called determined whose 95 % interval spans
-    more than WIDE_FACTOR (positive parameters only). A quadratic basin that narrow in the
-    other parameters and this wide in one is a valley (the 5-mass chain without a sensor on
-    its loaded mass: k3 −32 / +151 %), where another set of values may fit as well."""
-    out = []
-    for j, nm in enumerate(unc.names):
-        lo, hi = float(unc.lower[j]), float(unc.upper[j])
-        if unc.undetermined[j] or not (lo > 0.0 and np.isfinite(hi)) or hi / lo <= WIDE_FACTOR:
-            continue
-        out.append(
-            f"{nm}'s 95 % interval [{lo:.4g}, {hi:.4g}] spans a factor {hi / lo:.3g}: "
-            f"{nm} is not determined by these data (another value may fit as well)"
-        )
-    return out
-
-
 def model_form_gap(unc: Uncertainty, x_best: np.ndarray, x_modal: np.ndarray) -> tuple[str, ...]:
     """The determined parameters whose estimate on the identified modes alone (x_modal) lies
     outside their local interval around x_best: their model-form error shows."""

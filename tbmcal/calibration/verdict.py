@@ -22,8 +22,7 @@ frequency):
 
 Further reasons for ``suspect``:
 
-- another basin fits about as well, or a parameter's interval spans more than a factor 2
-  (calibration.basins: parameters not determined);
+- another basin fits about as well (calibration.basins: parameters not determined);
 - the objective is far above what the data's noise allows: ``objective > FAR × floor +
   FLOOR_MARGIN`` (waveform only), the floor being the part of the fit's residual that the
   measured excitation does not explain linearly (a right model leaves only noise there; a

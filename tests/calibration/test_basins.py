@@ -111,17 +111,3 @@ def test_model_form_rival_only_where_part_of_the_record_prefers_it(part_better, 
         assert found[0].block_t is not None and found[0].block_t < 1.9
     # at its noise floor (a right model) the rule does not apply
     assert basins.find_rivals(*args, blocks=[400, 400], floor=f_b) == []
-
-
-def test_an_interval_spanning_more_than_a_factor_two_is_not_determined():
-    _, _, unc = _setup(depth=0.0)
-    lo, hi = unc.lower.copy(), unc.upper.copy()
-    assert not basins.too_wide(unc)  # the well-posed case: narrow intervals
-    lo[1], hi[1] = 2.0, 4.5  # b's interval spans a factor 2.25
-    why = basins.too_wide(unc.replace(lower=lo, upper=hi))
-    assert len(why) == 1 and why[0].startswith("b's 95 % interval [2, 4.5] spans a factor 2.25")
-    hi[1] = 4.0  # a factor 2 exactly: still determined
-    assert not basins.too_wide(unc.replace(lower=lo, upper=hi))
-    hi[1] = 9.0
-    und = unc.replace(lower=lo, upper=hi, undetermined=(False, True))
-    assert not basins.too_wide(und)  # already not determined: no second reason
