@@ -17,6 +17,9 @@ frequency):
   makes the fit suspect; an invisible one is listed as not measured; a model mode just outside
   the band (within a factor ``NEAR_BAND``) beside an unmatched measured mode is a misplaced
   mode too;
+- a measured mode that no single model mode matches but whose shape lies in the plane of a
+  close pair of model modes (two or more within ``FREQ_TOL``) matches that pair: one pole of
+  an x / y pair the record cannot split;
 - a model mode in the band lies on a forced line (a harmonic of a sine drive, data.modes): the
   record drives it there and does not show its own frequency.
 
@@ -115,8 +118,12 @@ def mode_table(ev: ModeEvidence) -> list[dict[str, Any]]:
         fm = float(p.model_frequency_hz[j])
         err = 100.0 * (fm / float(f) - 1.0) if i >= 0 else float("nan")
         match = i >= 0 and abs(err) <= 100 * FREQ_TOL and p.mac[j] >= MAC_MIN
+        pair = _close_pair(ev, j)  # one pole for a close pair: its shape in their plane
+        if pair and not match:
+            match, i = True, pair[0][0]
+            fm, err = float(ev.model_freq_hz[i]), 100.0 * (ev.model_freq_hz[i] / float(f) - 1.0)
         if match:
-            matched_model.add(i)
+            matched_model.update([i] + [k for k, _ in pair])
         rows.append({
             "pairing": "paired" if match else "unmodelled",
             "measured_hz": float(f),
@@ -126,7 +133,8 @@ def mode_table(ev: ModeEvidence) -> list[dict[str, Any]]:
             "model_mode": i + 1,  # 0: unpaired
             "model_hz": _num(fm),
             "error_pct": _num(err),
-            "mac": float(p.mac[j]),
+            "mac": max(float(pair[0][1]), float(p.mac[j])) if pair else float(p.mac[j]),
+            **({"close_pair": [k + 1 for k, _ in pair]} if pair else {}),
         })  # fmt: skip
     lo, hi = _band(ev)
     for i, f in enumerate(ev.model_freq_hz):
@@ -142,6 +150,33 @@ def mode_table(ev: ModeEvidence) -> list[dict[str, Any]]:
             "predicted_share": None if ev.model_share is None else float(ev.model_share[i]),
         })  # fmt: skip
     return rows
+
+
+def _close_pair(ev: ModeEvidence, j: int) -> list[tuple[int, float]]:
+    """The model modes (index, MAC of their plane) that measured mode j matches as a close
+    pair: k ≥ 2 within FREQ_TOL of it whose shapes at the n > k sensors span a plane holding
+    its shape (‖Q^T φ‖² / ‖φ‖² ≥ 1 − (1 − MAC_MIN)(n − k)/(n − 1), Q an orthonormal basis of
+    their shapes), nearest first; [] otherwise. A symmetric structure's x / y pair, 0.1-1 % apart,
+    shows in a record shorter than 1 / Δf as one pole whose shape mixes the two; either model
+    shape alone then matches it poorly (Allemang, "The modal assurance criterion - twenty
+    years of use and abuse", Sound and Vibration 37(8), 2003)."""
+    f = float(ev.measured.frequency_hz[j])
+    near = [i for i, fm in enumerate(ev.model_freq_hz) if abs(fm / f - 1.0) <= FREQ_TOL]
+    if len(near) < 2:
+        return []
+    phi = np.asarray(ev.measured.shapes[j], dtype=float)
+    A = np.asarray(ev.model_shapes, dtype=float)[near].T  # (n_sensors, len(near))
+    n, k = A.shape
+    if n <= k:
+        return []  # as many modes as sensors: any shape lies in their span
+    Q, _ = np.linalg.qr(A)
+    share = float(np.sum((Q.T @ phi) ** 2) / max(float(phi @ phi), 1e-300))
+    # a k-dimensional span holds k / n of a random shape: the share left outside it may be
+    # only the (n - k) / (n - 1) part of what MAC_MIN leaves a single mode (k = 1: MAC_MIN)
+    if share < 1.0 - (1.0 - MAC_MIN) * (n - k) / (n - 1):
+        return []
+    near.sort(key=lambda i: abs(np.log(ev.model_freq_hz[i] / f)))
+    return [(i, share) for i in near]
 
 
 def _band(ev: ModeEvidence) -> tuple[float, float]:

@@ -188,3 +188,26 @@ def test_a_model_mode_on_a_forced_line_is_suspect():
     v = _verdict(ev)
     assert v.status == "suspect"
     assert any("lies on the forced line at 22 Hz (harmonic 11)" in r for r in v.reasons)
+
+
+def test_one_pole_of_a_close_pair_matches_the_pair():
+    """A symmetric structure's x / y pair 0.3 % apart, identified as one pole whose shape mixes
+    the two (45°): MAC with either model mode is 0.5, with their plane 1. It matches the pair
+    (both model modes counted as measured); a shape outside that plane does not."""
+    x, y = np.array([1.0, 0.0, 0.5]), np.array([0.0, 1.0, 0.5])
+    model = np.vstack([SWAY[0], x, y])
+    mixed = (x + y) / np.max(x + y)
+    ev = _evidence([0.5, 0.5], [0.5, 0.25, 0.25], [3.0, 13.0], [3.0, 13.0, 13.04],
+                   [SWAY[0], mixed], model)  # fmt: skip
+    v = _verdict(ev)
+    assert v.status == "good", v.reasons
+    row = next(r for r in v.modes if r["measured_hz"] == 13.0)
+    assert row["pairing"] == "paired" and row["close_pair"] == [2, 3]
+    assert row["mac"] == pytest.approx(1.0)
+    assert not any(r["pairing"] == "not measured" for r in v.modes)
+    off = np.array([-0.5, -0.5, 1.0])  # normal to the plane of x and y at these sensors
+    ev = _evidence([0.5, 0.5], [0.5, 0.25, 0.25], [3.0, 13.0], [3.0, 13.0, 13.04],
+                   [SWAY[0], off], model)  # fmt: skip
+    v = _verdict(ev)
+    assert v.status == "suspect"
+    assert next(r for r in v.modes if r["measured_hz"] == 13.0)["pairing"] == "unmodelled"

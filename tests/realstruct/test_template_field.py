@@ -108,10 +108,8 @@ def _fit(tmp_path, truth, seeds, calibrated=None):
     return r, err, context
 
 
-#: known gaps of issue 19 (left open), measured on this code: strict, so a fix shows
+#: known gaps of issue 19 (left open), measured on this code (not strict: a fix shows as XPASS)
 KNOWN_GAPS = {
-    (1, (11, 22)): "every stiffness within 0.7 % of the truth but the verdict said suspect "
-    "(a false alarm on a right fit; measured with a jackknife-spread rule since removed)",
     (2, (33, 44)): "k_adl1 -3.7 % (its interval -19..+14 % covers the truth) with verdict good: "
     "four modes lie within 17.3-18.3 Hz and the pairing (MAC weight 0.1) takes the wrong partner",
 }
