@@ -16,8 +16,8 @@ Kinds (:data:`OptionKind`): a number's :class:`~tbmcal.value_rules.Rule` (``Rule
 > 0, ``Rule.FRACTION``: 0 <= x < 1, ``Rule.COUNT``: an integer >= 1, ...), a :class:`Kind`
 (``STR`` non-empty, ``BOOL``, ``MAP`` any mapping, copied, ``FLOATS`` a list of numbers,
 ``SEED`` 0 .. 2**32 - 1), a tuple of allowed strings, another spec class (a nested section), or
-a callable ``parse(value, key) -> value`` for anything else. The older string spellings
-(:data:`LEGACY_KINDS`: ``"float+"`` and the like) still work, each the rule or kind it names.
+a callable ``parse(value, key) -> value`` for anything else. Strings are
+not kinds (``Rule.OPEN_FRACTION``, 0 < x < 1, is not a fraction: one word, one rule).
 A YAML ``null`` means the default.
 A spec may define ``validate(self, key)`` for rules between fields; it runs after the fields
 are read.
@@ -30,7 +30,7 @@ import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from enum import Enum
-from typing import Any, Literal, TypeVar
+from typing import Any, TypeVar
 
 from ._validate import as_float, as_str, check_keys, suggestion
 from .exceptions import ConfigError
@@ -51,32 +51,14 @@ class Kind(Enum):
     SEED = "seed"
 
 
-#: the older string spellings of the kinds → the rule or kind each names ("fraction" there is
-#: 0 < x < 1, :attr:`Rule.OPEN_FRACTION`; the one fraction of the rules is 0 <= x < 1)
-LEGACY_KINDS: dict[str, Rule | Kind] = {
-    "float": Rule.FINITE,
-    "float+": Rule.POSITIVE,
-    "float0": Rule.NONNEGATIVE,
-    "unit": Rule.UNIT,
-    "fraction": Rule.OPEN_FRACTION,
-    "int0": Rule.WHOLE,
-    "int1": Rule.COUNT,
-    **{k.value: k for k in Kind},
-}
-LegacyKind = Literal[
-    "float", "float+", "float0", "unit", "fraction", "int0", "int1", "str", "bool", "map",
-    "floats", "seed",
-]  # fmt: skip
 #: what ``option(kind=...)`` takes
-OptionKind = Rule | Kind | LegacyKind | tuple[str, ...] | type | Callable[[Any, str], Any]
+OptionKind = Rule | Kind | tuple[str, ...] | type | Callable[[Any, str], Any]
 
 
 def option(default: Any = dataclasses.MISSING, kind: OptionKind = Kind.STR, *,
            key: str | None = None, factory: Callable[[], Any] | None = None) -> Any:  # fmt: skip
     """A config key of a spec: its default (absent: required), its kind, and its name in the
     file when that is not the field's name."""
-    if isinstance(kind, str):
-        kind = LEGACY_KINDS[kind]
     meta = {"kind": kind, "key": key}
     if factory is not None:
         return dataclasses.field(default_factory=factory, metadata=meta)
@@ -130,8 +112,6 @@ class Segment:
 
 def parse(value: Any, kind: OptionKind, key: str) -> Any:
     """One value of the given kind (see the module docstring)."""
-    if isinstance(kind, str):
-        kind = LEGACY_KINDS[kind]
     if isinstance(kind, Rule):
         return kind.check(value, key)
     if isinstance(kind, Kind):

@@ -71,10 +71,11 @@ def test_every_spec_key_is_in_the_config_reference():
 def test_a_key_added_to_a_spec_without_its_docs_line_fails():
     from tbmcal._spec import option
     from tbmcal.config.sections import SolverSpec
+    from tbmcal.value_rules import Rule
 
     @dataclasses.dataclass(frozen=True, kw_only=True)
     class GrownSolverSpec(SolverSpec):
-        brand_new_tolerance: float = option(1e-6, "float+")
+        brand_new_tolerance: float = option(1e-6, Rule.POSITIVE)
 
     GrownSolverSpec.__module__ = SolverSpec.__module__
     pages = _pages()

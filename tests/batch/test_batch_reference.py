@@ -22,7 +22,8 @@ from batch_logs import K_DRIFTED, K_TRUE, make_log, write_config
 
 from tbmcal.app.batch import run_batch
 
-pytestmark = pytest.mark.slow
+#: under pytest-xdist (--dist loadgroup) one worker runs this module: its fits are shared
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("test_batch_reference")]
 
 OUTSIDE = "2026-12-01T0800_k1_outside_bounds.csv"
 TRUTH = ["2026-12-02T0800_truth.csv", "2026-12-03T0800_truth.csv"]

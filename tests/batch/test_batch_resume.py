@@ -18,6 +18,9 @@ from batch_logs import TRUTH_LOGS, make_folder, write_config
 
 WARM_LOG = TRUTH_LOGS[1].removesuffix(".csv")  # started from the reference's values
 
+#: under pytest-xdist (--dist loadgroup) one worker runs this module: its fits are shared
+pytestmark = pytest.mark.xdist_group("test_batch_resume")
+
 
 @pytest.fixture(scope="module")
 def setups(tmp_path_factory):

@@ -12,7 +12,8 @@ from batch_logs import CORRUPT_LOG, DRIFT_LOG, K_TRUE, TRUTH_LOGS, make_log, wri
 
 from tbmcal.app.batch import BatchInterrupted, run_batch
 
-pytestmark = pytest.mark.slow
+#: under pytest-xdist (--dist loadgroup) one worker runs this module: its fits are shared
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("test_batch_run")]
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,8 @@ from chain_logs import TRUTHS, chain_config, write_chain_log
 
 from tbmcal.app.batch import run_batch
 
-pytestmark = pytest.mark.slow
+#: under pytest-xdist (--dist loadgroup) one worker runs this module: its fits are shared
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("test_drift_intervals")]
 
 TRUTH = TRUTHS[0]
 DROPPED = (TRUTH[0], 0.94 * TRUTH[1], TRUTH[2], TRUTH[3])  # k2 −6 %

@@ -7,7 +7,7 @@ import copy
 
 import pytest
 
-from tbmcal._spec import LEGACY_KINDS, Kind, from_mapping, keys_of, parse
+from tbmcal._spec import Kind, from_mapping, keys_of, parse
 from tbmcal.calibration.space import ParameterSpace, value_kind
 from tbmcal.exceptions import ConfigError
 from tbmcal.model import build_model
@@ -91,14 +91,11 @@ def test_write_back_refuses_a_value_the_config_would_not_load():
             mv.write_config(copy.deepcopy(data), bad, model)
 
 
-def test_option_kinds_are_typed_and_the_old_spellings_name_the_same_check():
-    assert LEGACY_KINDS["float+"] is Rule.POSITIVE and LEGACY_KINDS["int1"] is Rule.COUNT
-    assert LEGACY_KINDS["fraction"] is Rule.OPEN_FRACTION  # the optimizers' shrink: 0 < x < 1
-    assert LEGACY_KINDS["str"] is Kind.STR
-    for kind in ("fraction", Rule.OPEN_FRACTION):
-        with pytest.raises(ConfigError, match=r"k: must be in \(0, 1\), found 1.0"):
-            parse(1.0, kind, "k")
-    assert parse(7, Kind.SEED, "s") == 7 and parse(3, "int1", "n") == 3
+def test_option_kinds_are_typed_and_an_open_fraction_is_not_a_fraction():
+    with pytest.raises(ConfigError, match=r"k: must be in \(0, 1\), found 1.0"):
+        parse(1.0, Rule.OPEN_FRACTION, "k")
+    assert parse(0.0, Rule.FRACTION, "k") == 0.0
+    assert parse(7, Kind.SEED, "s") == 7 and parse(3, Rule.COUNT, "n") == 3
 
 
 def test_a_registered_template_builds_and_a_name_is_taken_once():

@@ -9,13 +9,14 @@ import numpy as np
 from tbmcal._spec import option
 from tbmcal.calibration.optimizers.base import Optimizer, OptimizerOptions, Start, guarded
 from tbmcal.calibration.result import OptimizeResult
+from tbmcal.value_rules import Rule
 
 
 @dataclass(frozen=True, kw_only=True)
 class RandomSearchOptions(OptimizerOptions):
     """batch: points drawn and evaluated together (one iteration)."""
 
-    batch: int = option(8, "int1")
+    batch: int = option(8, Rule.COUNT)
 
 
 class RandomSearch(Optimizer):

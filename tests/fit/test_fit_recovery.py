@@ -16,6 +16,9 @@ from tbmcal.config import load_config
 
 TRUTH = {"k1": 4.0e6, "k2": 3.0e6, "k3": 2.5e6, "k4": 2.0e6}  # measurements/make_synthetic.py
 
+#: under pytest-xdist (--dist loadgroup) one worker runs this module: its fits are shared
+pytestmark = pytest.mark.xdist_group("test_fit_recovery")
+
 
 @pytest.fixture(scope="module")
 def recovery(tmp_path_factory):

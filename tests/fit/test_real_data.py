@@ -31,6 +31,9 @@ ONE_STORY_HZ = 21.9
 THREE_STORY_HZ = (8.1, 25.2, 38.9)
 FLOOR_MASS = 0.179  # kg, the 1-story's lumped floor (README)
 
+#: under pytest-xdist (--dist loadgroup) one worker runs this module: its fits are shared
+pytestmark = pytest.mark.xdist_group("test_real_data")
+
 
 @pytest.fixture(scope="module")
 def one_story(tmp_path_factory):

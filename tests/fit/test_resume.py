@@ -16,6 +16,9 @@ from _helpers import CONFIGS, ROOT
 ARGS = ["fit", str(CONFIGS / "scaled_testbed.yaml"), "--optimizer", "hooke-jeeves",
         "--max-evals", "700", "--quiet"]  # fmt: skip
 
+#: under pytest-xdist (--dist loadgroup) one worker runs this module: its fits are shared
+pytestmark = pytest.mark.xdist_group("test_resume")
+
 
 def _start(out):
     return subprocess.Popen([sys.executable, "-m", "tbmcal.cli", *ARGS, "--out", str(out)],

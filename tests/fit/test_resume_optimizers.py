@@ -26,6 +26,9 @@ CASES = {
     "auto": ([], 1000),
 }
 
+#: under pytest-xdist (--dist loadgroup) one worker runs this module: its fits are shared
+pytestmark = pytest.mark.xdist_group("test_resume_optimizers")
+
 
 def _args(name, out):
     return ["fit", CONFIG, *CASES[name][0], "--quiet", "--out", str(out)]

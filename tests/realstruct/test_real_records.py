@@ -182,8 +182,12 @@ SINE_THREE_GAP = (
 )
 
 
-def _gaps(records, gaps):
-    return [pytest.param(r, marks=pytest.mark.xfail(reason=gaps[r])) if r in gaps else r
+def _gaps(records, gaps=None):
+    """The records as parameters: a known gap's xfail, and (pytest-xdist, --dist loadgroup)
+    one worker per record, so that its two tests share one set of fits."""
+    gaps = gaps or {}
+    return [pytest.param(r, marks=[pytest.mark.xdist_group(f"record-{r}"),
+                                   *([pytest.mark.xfail(reason=gaps[r])] if r in gaps else [])])
             for r in records]  # fmt: skip
 
 
@@ -201,7 +205,7 @@ def test_three_story_modes_match_identify(record):
     _check_modes(fits, modes, _band(cfg))
 
 
-@pytest.mark.parametrize("record", ONE)
+@pytest.mark.parametrize("record", _gaps(ONE))
 def test_one_story_seeds_agree_within_intervals(record):
     _need_logs()
     _, fits, _ = _fits("one", record)

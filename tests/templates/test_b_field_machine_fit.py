@@ -24,6 +24,9 @@ SEEDS = (1, 2, 3)
 #: (docs/templates.md, "[B]'s machine by calibration")
 NOT_MET = "shield_axial/cutterhead_axial"
 
+#: under pytest-xdist (--dist loadgroup) one worker runs this module: its fits are shared
+pytestmark = pytest.mark.xdist_group("test_b_field_machine_fit")
+
 
 @pytest.fixture(scope="module")
 def fits():

@@ -14,6 +14,9 @@ from _helpers import CONFIGS, run_cli
 LEVELS = ("impact_axial_kn", "impact_horizontal_kn")
 STIFFNESSES = ("k_adl1", "k_hdl1", "k_al1l2", "k_hl1l2")
 
+#: under pytest-xdist (--dist loadgroup) one worker runs this module: its fits are shared
+pytestmark = pytest.mark.xdist_group("test_scaled_testbed_fit")
+
 
 @pytest.fixture(scope="module")
 def testbed_fit(tmp_path_factory):

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from ..._spec import option
+from ..._spec import Kind, option
 from ...exceptions import FitWarning
 from ..targets import Band, MeasuredIO, ModelMetric, Targets, band
 
@@ -27,7 +27,7 @@ class ModalOptions:
     """``targets.modal``: the identification band (Hz) and whether to ignore the excitation."""
 
     band_hz: Band | None = option(None, band)
-    output_only: bool = option(False, "bool")
+    output_only: bool = option(False, Kind.BOOL)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..._spec import option
+from ...value_rules import Rule
 from ..targets import Metric, Targets
 
 FEATURES = ("interval_peak", "interval_mean_amplitude")
@@ -21,7 +22,7 @@ FEATURES = ("interval_peak", "interval_mean_amplitude")
 class RainflowOptions:
     """``targets.rainflow``: the interval length (s)."""
 
-    interval_s: float = option(1.0, "float+")
+    interval_s: float = option(1.0, Rule.POSITIVE)
 
 
 @dataclass(frozen=True, kw_only=True)

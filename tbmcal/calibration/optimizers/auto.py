@@ -34,6 +34,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from ..._spec import option
+from ...value_rules import Rule
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
 from .base import Optimizer, OptimizerOptions, Start, StopRequested, Tracker, guarded, has_residuals
 from .hooke_jeeves import HookeJeeves
@@ -56,20 +57,20 @@ class GlobalRefineOptions(OptimizerOptions):
     refiner's finite-difference step, TPE's batch), smooth (SMOOTHS), smooth_evals (the most
     the staged strategy spends on each stand-in, at most 10 × max_evals: staged.stand_in_budget)."""
 
-    max_evals: int = option(2000, "int1")
+    max_evals: int = option(2000, Rule.COUNT)
     screen: str = option("sobol", SCREENS)
-    n_screen: int | None = option(None, "int1")
-    n_starts: int = option(3, "int1")
-    min_distance: float = option(0.2, "float0")
-    step: float | None = option(None, "unit")
-    shrink: float = option(0.5, "fraction")
-    tol: float = option(1e-6, "float+")
-    stall: int = option(50, "int0")
+    n_screen: int | None = option(None, Rule.COUNT)
+    n_starts: int = option(3, Rule.COUNT)
+    min_distance: float = option(0.2, Rule.NONNEGATIVE)
+    step: float | None = option(None, Rule.UNIT)
+    shrink: float = option(0.5, Rule.OPEN_FRACTION)
+    tol: float = option(1e-6, Rule.POSITIVE)
+    stall: int = option(50, Rule.WHOLE)
     refine: str = option("auto", REFINES)
-    fd_step: float = option(1e-6, "float+")
-    batch_size: int = option(8, "int1")
+    fd_step: float = option(1e-6, Rule.POSITIVE)
+    batch_size: int = option(8, Rule.COUNT)
     smooth: str = option("auto", SMOOTHS)
-    smooth_evals: int = option(3000, "int1")
+    smooth_evals: int = option(3000, Rule.COUNT)
 
 
 class GlobalRefine(Optimizer):

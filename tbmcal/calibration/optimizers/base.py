@@ -24,7 +24,8 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
-from ..._spec import option, parse
+from ..._spec import Kind, option, parse
+from ...value_rules import Rule
 from ..evaluations import point_key
 from ..result import STATUS_ALL_FAILED, STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
 
@@ -314,8 +315,8 @@ class OptimizerOptions:
     holds the rules between keys.
     """
 
-    max_evals: int = option(1000, "int1")
-    seed: int | None = option(None, "seed")
+    max_evals: int = option(1000, Rule.COUNT)
+    seed: int | None = option(None, Kind.SEED)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..._spec import option
+from ...value_rules import Rule
 from ..evaluations import KEY_DECIMALS, atomic_write_text
 from ..result import STATUS_CONVERGED, STATUS_STALLED, OptimizeResult
 from .base import Optimizer, OptimizerOptions, Start, Tracker, guarded
@@ -50,12 +51,12 @@ class HookeJeevesOptions(OptimizerOptions):
     ftol: relative improvement that counts for ``stall``.
     """
 
-    max_evals: int = option(2000, "int1")
-    step: float = option(0.1, "unit")
-    shrink: float = option(0.5, "fraction")
-    tol: float = option(1e-6, "float+")
-    stall: int = option(50, "int0")
-    ftol: float = option(0.0, "float0")
+    max_evals: int = option(2000, Rule.COUNT)
+    step: float = option(0.1, Rule.UNIT)
+    shrink: float = option(0.5, Rule.OPEN_FRACTION)
+    tol: float = option(1e-6, Rule.POSITIVE)
+    stall: int = option(50, Rule.WHOLE)
+    ftol: float = option(0.0, Rule.NONNEGATIVE)
 
 
 class HookeJeeves(Optimizer):

@@ -19,6 +19,7 @@ import scipy.optimize
 
 from ..._spec import option
 from ...exceptions import ConfigError
+from ...value_rules import Rule
 from ..result import STATUS_CONVERGED, STATUS_MAX_EVALS, OptimizeResult
 from .base import Optimizer, OptimizerOptions, Start, Tracker, at, guarded, has_residuals
 
@@ -35,14 +36,14 @@ class LeastSquaresOptions(OptimizerOptions):
     without residuals); initial_simplex (size of the fallback's start simplex / Powell's start
     step, unit space)."""
 
-    max_evals: int = option(500, "int1")
-    fd_step: float = option(1e-6, "float+")
+    max_evals: int = option(500, Rule.COUNT)
+    fd_step: float = option(1e-6, Rule.POSITIVE)
     method: str = option("trf", METHODS)
-    xtol: float = option(1e-10, "float+")
-    ftol: float = option(1e-10, "float+")
-    gtol: float = option(1e-10, "float+")
+    xtol: float = option(1e-10, Rule.POSITIVE)
+    ftol: float = option(1e-10, Rule.POSITIVE)
+    gtol: float = option(1e-10, Rule.POSITIVE)
     fallback: str = option("nelder-mead", FALLBACKS)
-    initial_simplex: float = option(0.05, "unit")
+    initial_simplex: float = option(0.05, Rule.UNIT)
 
     def validate(self, key: str) -> None:
         if self.fd_step >= 0.5:

@@ -34,7 +34,8 @@ import numpy as np
 
 from tbmcal.exceptions import ConfigError
 
-from ..._spec import option
+from ..._spec import Kind, option
+from ...value_rules import Rule
 from ..result import STATUS_CALLBACK, STATUS_MAX_EVALS, OptimizeResult
 from .base import Optimizer, OptimizerOptions, Start, StopRequested, Tracker, at
 
@@ -109,13 +110,13 @@ class OptunaSearchOptions(OptimizerOptions):
     arguments of the sampler class)."""
 
     # None here, so that a max_evals and an n_trials that disagree are seen: ``budget`` is it
-    max_evals: int | None = option(None, "int1")  # type: ignore[assignment]
-    n_trials: int | None = option(None, "int1")
+    max_evals: int | None = option(None, Rule.COUNT)  # type: ignore[assignment]
+    n_trials: int | None = option(None, Rule.COUNT)
     sampler: str = option("tpe", tuple(SAMPLERS))
-    storage: str | None = option(None, "str")
-    study_name: str = option("tbmcal", "str")
-    batch_size: int = option(8, "int1")
-    sampler_options: dict[str, Any] = option(kind="map", factory=dict)
+    storage: str | None = option(None, Kind.STR)
+    study_name: str = option("tbmcal", Kind.STR)
+    batch_size: int = option(8, Rule.COUNT)
+    sampler_options: dict[str, Any] = option(kind=Kind.MAP, factory=dict)
 
     @property
     def budget(self) -> int:
