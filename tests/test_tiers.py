@@ -8,7 +8,7 @@ import tomllib
 
 from _helpers import ROOT
 
-TIERS = ["pytest -q -n 2", "pytest -q -n 2 -m slow", "pytest -q -m bench"]
+TIERS = ["pytest -q -n 2", "pytest -q -m slow", "pytest -q -m bench"]
 
 
 def _ci_pytest_lines() -> list[str]:

@@ -318,10 +318,7 @@ def _model_form(
     gap = [nm for nm in basins.model_form_gap(unc, x, xm)
            if _moves_modes(problem, best, xm, nm)]  # fmt: skip
     if gap:
-        # both sides: two estimators of the same stiffness disagree by |x - xm|, and nothing
-        # says which one carries the model's error; the waveform's own estimate is no better
-        mirror = np.clip(2.0 * np.asarray(x, dtype=float) - xm, 0.0, 1.0)
-        unc = basins.cover(unc, [xm, mirror], space.from_unit, [gap, gap], undetermined=False)
+        unc = basins.cover(unc, [xm], space.from_unit, [gap], undetermined=False)
         vm = space.from_unit(xm)
         vb = space.from_unit(x)
         what = ", ".join(f"{nm} {vm[names.index(nm)]:.4g} against {vb[names.index(nm)]:.4g}"

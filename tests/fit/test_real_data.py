@@ -252,14 +252,14 @@ def test_align_filter_is_validated():
 
 
 @pytest.mark.slow  # the module's 1-story fit
-def test_one_story_interval_is_widened_on_both_sides_by_the_modes_estimate(one_story):
+def test_one_story_interval_is_widened_to_the_modes_estimate(one_story):
     """Model form: the identified 21.96 Hz alone implies about 3409 N/m, outside the waveform's
-    local interval around its estimate; the interval is widened by that difference on both
-    sides (in the log-scale unit of k_story: symmetric in ln k) and the fit names it."""
+    local interval (about ±0.05 %) around its estimate; the interval is widened to cover it and
+    the fit names the parameter."""
     unc = one_story.summary["uncertainty"]
     assert unc["model_form"] == ["k_story"], unc.get("model_form")
     k = one_story.values["k_story"]
     lo, hi = one_story.parameters["k_story"].interval
     k_modes = FLOOR_MASS * (2 * np.pi * 21.96) ** 2  # the identified frequency (docs/real_data.md)
     assert lo <= k_modes * 1.002 and hi > k
-    assert np.log(hi / k) == pytest.approx(np.log(k / lo), rel=0.05)
+    assert k / lo - 1.0 > 0.003  # far wider than the local ±0.05 % on the modes' side

@@ -168,10 +168,12 @@ def _band(cfg) -> tuple[float, float]:
 SINE_BASINS_GAP = (
     "known gap (issue 19, left open): the 3-story's 1 Hz sine record has two stiffness "
     "distributions with the same modes 8.0, 25.2, 39.9 Hz (measured, 30 s segment): k1 1992, "
-    "k2 5370, k3 3653 N/m at objective 0.706-0.714, and k1 2215, k2 3285, k3 5365 at "
-    "0.748-0.753. Seed 1 ends in the first and reports the second as a rival (k1-k3 not "
-    "determined, intervals covering both); seeds 2-5 end in the second, determined: none of "
-    "their candidates lies in the first basin's reach"
+    "k2 5370, k3 3653 N/m and k1 2215, k2 3288, k3 5363, at objectives 0.7529 and 0.7534 "
+    "(seed 1). Seed 1 ends in the first and reports the second as a rival (k1-k3 not "
+    "determined, intervals covering both); seeds 2-5 end in the second (0.741-0.753), "
+    "determined: the modal stand-in's local searches end in other basins (its best, k1 4711, "
+    "k2 1546, k3 3087, fits the modes better than both), and none of their candidates lies in "
+    "the first basin's reach; 12 stand-in starts instead of 6 (tried, not kept) did not change it"
 )
 
 
