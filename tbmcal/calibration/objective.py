@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -131,10 +132,15 @@ class Objective:
         return out
 
     @staticmethod
-    def signals(c: Condition, values: Sequence[Mapping[str, float]]) -> list[np.ndarray | str]:
+    def signals(
+        c: Condition,
+        values: Sequence[Mapping[str, float]],
+        built: Sequence[tuple[Any, Any]] | None = None,
+    ) -> list[np.ndarray | str]:
         """The compared simulated signals (n_sensors, n) of each parameter set under condition
-        c, or the failure message of its simulation."""
-        built = [c.make_model(v) for v in values]
+        c, or the failure message of its simulation; ``built``: c.make_model of each set, when
+        the caller has it already."""
+        built = [c.make_model(v) for v in values] if built is None else built
         results = c.solver.run_batch([m for m, _ in built], load_scales=[s for _, s in built])
         names = list(results[0].names)
         idx = [names.index(s) for s in c.sensors]

@@ -27,9 +27,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
+from ..model import Model
 from .modal_objective import MAC_WEIGHT, UNPAIRED, assign, model_modes_at
 from .objective import PENALTY, Condition, Evaluation, Objective, combine_errors
 from .targets import Targets
@@ -119,24 +121,28 @@ class PublishedObjective:
     def combine(self, errors: np.ndarray) -> float:
         return combine_errors(errors, self.weights, self.targets.error)
 
-    def _features(self, values: Sequence[Mapping[str, float]]) -> list[np.ndarray | str]:
-        """The simulated RMS (SI) of the needed sensors per parameter set (or the failure)."""
+    def _features(self, values: Sequence[Mapping[str, float]],
+                  built: Sequence[tuple[Model, Any]] | None = None
+                  ) -> list[np.ndarray | str]:  # fmt: skip
+        """The simulated RMS (SI) of the needed sensors per parameter set (or the failure);
+        built: each set's model and load scales, when built already."""
         if not self._simulated:
             return [np.zeros(0) for _ in values]
         c = replace(self.conditions[0], sensors=self._simulated)
         out: list[np.ndarray | str] = []
-        for x in Objective.signals(c, values):
+        for x in Objective.signals(c, values, built):
             out.append(x if isinstance(x, str) else self.targets.features(x, c.fs)[:, 0])
         return out
 
-    def mode_pairing(self, values: Mapping[str, float]) -> tuple[np.ndarray, np.ndarray,
-                                                                  np.ndarray]:  # fmt: skip
+    def mode_pairing(self, values: Mapping[str, float], model: Model | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
         """(model frequency (Hz, NaN unpaired), MAC (0 unpaired), model mode index (−1)) of
-        each published mode at ``values``."""
+        each published mode at ``values`` (``model``: the model there, when built already)."""
         m = len(self._modes)
         if not m:
             return np.zeros(0), np.zeros(0), np.zeros(0, int)
-        model, _ = self.conditions[0].make_model(values)
+        if model is None:
+            model, _ = self.conditions[0].make_model(values)
         f, shapes = model_modes_at(model, self._mode_sensors)
         if f.size == 0:
             return np.full(m, np.nan), np.zeros(m), np.full(m, -1)
@@ -169,13 +175,14 @@ class PublishedObjective:
         return rows
 
     def evaluate(self, values: Sequence[Mapping[str, float]]) -> list[Evaluation]:
-        feats = self._features(values)
+        built = [self.conditions[0].make_model(v) for v in values]  # once: modes and RMS
+        feats = self._features(values, built)
         n_rms, n_rat = len(self._rms), len(self._ratios)
         sw = np.sqrt(self.weights)
         out = []
-        for v, x in zip(values, feats, strict=True):
+        for v, x, (model, _) in zip(values, feats, built, strict=True):
             try:
-                f_model, macs, _ = self.mode_pairing(v)
+                f_model, macs, _ = self.mode_pairing(v, model)
             except (ValueError, np.linalg.LinAlgError) as exc:
                 x = f"model modes: {exc}"
             if isinstance(x, str):
