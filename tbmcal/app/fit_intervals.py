@@ -256,6 +256,8 @@ def global_confidence(
     if blocks is not None and sum(blocks) != r.size:
         blocks = None
     rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local, blocks, floor)
+    rivals += basins.near_rivals(unc, x, r, f_best, cands, residuals_batch, local,
+                                 _polish(problem))  # fmt: skip
     form = [rv for rv in rivals if rv.by_form]
     if modal is not None and form:  # the identified modes must not prefer the best either
         F = np.asarray(modal.evaluate_batch(np.array([x] + [rv.x for rv in form])), dtype=float)
@@ -274,6 +276,25 @@ def global_confidence(
              "parameters": dict(zip(names, map(float, space.from_unit(rv.x)), strict=True)),
              "differs": list(rv.differs)} for rv in rivals]})  # fmt: skip
     return unc.replace(warnings=tuple(warns)), reasons
+
+
+def _polish(problem: Problem) -> Callable[[np.ndarray], np.ndarray] | None:
+    """A local search on the full objective from a point (unit cube), where an evaluation
+    simulates nothing (a model metric: the modes); None otherwise."""
+    if not problem.objective.targets.kind.model:
+        return None
+    from ..calibration.evaluations import Evaluations
+    from ..calibration.objective import PENALTY
+    from ..calibration.optimizers.least_squares import LeastSquares
+
+    space = problem.space
+    ev = Evaluations(space, problem.objective.batch_fn, residuals=True, penalty=PENALTY)
+
+    def run(x0: np.ndarray) -> np.ndarray:
+        r = LeastSquares(max_evals=MODAL_POLISH_EVALS * (space.dim + 1)).minimize(ev, x0=x0)
+        return np.asarray(r.x, dtype=float)
+
+    return run
 
 
 def _tied(problem: Problem, unc: Uncertainty, ident: Identifiability,

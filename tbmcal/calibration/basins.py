@@ -34,6 +34,19 @@ A candidate end point c is a **rival** of the best point b when
   k1 2129 N/m basin leaves mode 3 out of band (modal objective 0.18 against 0.042: rejected),
   Bonus's k3 5983 N/m puts it 5 % high (0.051 against 0.031: rejected), the sine record's
   k1 2215 N/m has the same modes as its best 1992 (0.0207 against 0.0223: a rival).
+
+Two minima can also lie closer than that margin, both inside one wide local interval: the
+5-mass chain without a sensor on its loaded mass has the truth and a sibling (k1 −4 %, k2
+−10 %, k3 +23 %) with the same visible modes, and the jackknife's blocks fall into both. The
+local interval covers both there, but the point estimate is a coin toss between them and
+the Gaussian a wrong shape. A nearer candidate c (some parameter more than ``MIN_SEPARATION``
+from b, none beyond the margin) is a **near rival** (:func:`near_rivals`) when, after an
+optional polish on the full objective (a local search from c; the ``modal`` metric's, with no
+simulation), it still lies that far from b, fits within the noise as above, and the objective
+rises between them: at the midpoint β (‖r_mid‖² − max(‖r_b‖², ‖r_c‖²)) ≥ ``RIDGE``, i.e. the
+likelihood dips by at least e^(−RIDGE/2) between two modes (one convex basin has no such dip:
+its midpoint lies below the higher end). The parameters that move by more than MIN_SEPARATION
+between them are not determined.
 """
 
 from __future__ import annotations
@@ -57,6 +70,8 @@ LEVEL = 0.95
 BLOCKS = 8
 #: a candidate within this share of the model-form misfit is not rejected by the data alone
 FORM_SHARE = 0.1
+#: the likelihood-ratio statistic the objective must rise by between two near minima
+RIDGE = 1.0
 
 
 @dataclass(frozen=True)
@@ -139,6 +154,62 @@ def find_rivals(
                                                strict=True) if d)  # fmt: skip
             f_c = f if np.isfinite(f) else f_best * float(np.sqrt((r @ r) / max(ssr_best, 1e-300)))
             out.append(Rival(x, f_c, stat, names, t, by_form))
+    return out
+
+
+def near_rivals(
+    unc: Uncertainty,
+    x_best: np.ndarray,
+    r_best: np.ndarray,
+    f_best: float,
+    candidates: Sequence[tuple[np.ndarray, float]],
+    residuals_batch: Callable[[np.ndarray], np.ndarray],
+    local_std: np.ndarray | None = None,
+    polish: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> list[Rival]:
+    """The near rivals among the candidates (see the module docstring): minima nearer to the
+    best than find_rivals' margin with a ridge between; polish: a local search on the full
+    objective from a candidate (unit cube to unit cube), None: the candidates as they are."""
+    x_best = np.asarray(x_best, dtype=float)
+    sd = unc.unit_std if local_std is None else np.asarray(local_std, dtype=float)
+
+    def near(x: np.ndarray, y: np.ndarray) -> bool:
+        return bool(np.max(np.abs(x - y)) <= MIN_SEPARATION)
+
+    pool: list[np.ndarray] = []
+    for x, _ in sorted(candidates, key=lambda c: c[1] if np.isfinite(c[1]) else np.inf):
+        x = np.asarray(x, dtype=float)
+        if near(x, x_best) or _separated(x, x_best, sd).any():
+            continue
+        if polish is not None:
+            x = np.clip(np.asarray(polish(x), dtype=float), 0.0, 1.0)
+            if near(x, x_best) or _separated(x, x_best, sd).any():
+                continue  # back into the best's basin, or a far basin (find_rivals' own)
+        if any(near(x, y) for y in pool):
+            continue
+        pool.append(x)
+        if len(pool) == MAX_CANDIDATES:
+            break
+    if not pool:
+        return []
+    P = np.array(pool)
+    R = np.atleast_2d(residuals_batch(np.vstack([P, 0.5 * (P + x_best)])))
+    s2 = max(float(unc.noise_std) ** 2, 1e-300)
+    beta = unc.n_effective / max(unc.n_residuals, 1) / s2
+    limit = float(chi2.ppf(LEVEL, len(unc.names)))
+    ssr_best = float(r_best @ r_best)
+    out = []
+    for x, r, r_mid in zip(P, R[: len(P)], R[len(P) :], strict=True):
+        if r.shape != r_best.shape or not (np.all(np.isfinite(r)) and np.all(np.isfinite(r_mid))):
+            continue
+        ssr = float(r @ r)
+        stat = beta * (ssr - ssr_best)
+        ridge = beta * (float(r_mid @ r_mid) - max(ssr, ssr_best))
+        if stat <= limit and ridge >= RIDGE:
+            names = tuple(nm for nm, d in zip(unc.names, np.abs(x - x_best), strict=True)
+                          if d > MIN_SEPARATION)  # fmt: skip
+            f_c = f_best * float(np.sqrt(ssr / max(ssr_best, 1e-300)))
+            out.append(Rival(x, f_c, stat, names))
     return out
 
 

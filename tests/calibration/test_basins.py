@@ -111,3 +111,40 @@ def test_model_form_rival_only_where_part_of_the_record_prefers_it(part_better, 
         assert found[0].block_t is not None and found[0].block_t < 1.9
     # at its noise floor (a right model) the rule does not apply
     assert basins.find_rivals(*args, blocks=[400, 400], floor=f_b) == []
+
+
+def _near_case(second: float):
+    """A double well in x0 with minima 0.45 and ``second`` (0.55: a ridge of 27 between them
+    in β ΔSSR; 0.45: one basin), a single well in x1; the local std given as 0.05, so that no
+    candidate lies beyond find_rivals' margin (2.9 σ)."""
+
+    def r(X: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(X)
+        a = (X[:, :1] - 0.45) * (X[:, :1] - second) * 8.0
+        return a * np.sin(7 * T) + (X[:, 1:2] - 0.5) * np.cos(3 * T) + NOISE
+
+    best = np.array([0.45, 0.5])
+    unc = laplace(("a", "b"), best, jacobian(r, best, step=1e-4), r(best)[0], lambda x: x)
+    return r, best, unc, np.array([0.05, 0.05])
+
+
+def test_a_near_minimum_behind_a_ridge_is_a_rival():
+    r, best, unc, sd = _near_case(0.55)
+    cands = [(np.array([0.55, 0.5]), np.nan)]
+    assert basins.find_rivals(unc, best, r(best)[0], 1.0, cands, r, sd) == []  # inside 2.9 σ
+    found = basins.near_rivals(unc, best, r(best)[0], 1.0, cands, r, sd)
+    assert len(found) == 1 and found[0].differs == ("a",)
+    assert found[0].objective == pytest.approx(1.0, rel=0.05)  # as good as the best
+
+
+def test_a_point_of_the_same_basin_is_no_near_rival():
+    """No ridge: a candidate within the noise down the same well (0.48 of a single well at
+    0.45; β ΔSSR −2.1, midpoint below it), and one that the polish takes back to the best."""
+    r, best, unc, sd = _near_case(0.45)
+    near = [(np.array([0.48, 0.5]), np.nan)]
+    assert basins.near_rivals(unc, best, r(best)[0], 1.0, near, r, sd) == []
+    cands = [(np.array([0.55, 0.5]), np.nan)]
+    r2, best2, unc2, sd2 = _near_case(0.55)
+    back = basins.near_rivals(unc2, best2, r2(best2)[0], 1.0, cands, r2, sd2,
+                              polish=lambda x: best2 + 1e-3)  # fmt: skip
+    assert back == []

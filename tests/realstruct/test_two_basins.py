@@ -75,17 +75,13 @@ def _fit(tmp_path, sensors, seed=1):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="known gap (issue 19, left open): the intervals of k1-k3 cover the truth "
-    "(k3 -32..+151 %) but the verdict says good. The ambiguity is a valley, not a second "
-    "basin: local least squares from 16 Sobol starts (tried, not kept) found points with the "
-    "best objective (1.8e-4) at k3 0.46 and 0.55 of the unit range, 2 local standard errors "
-    "apart, inside the likelihood-ratio region; the other chain of the premise was not found. "
-    "Tried and dropped: calling a parameter whose 95 % interval spans more than a factor 2 not "
-    "determined made 4 of the 6 right template field fits suspect (their jackknife intervals "
-    "span factors 2.1-4 with every stiffness within 1.7 % of the truth)",
-)
 def test_no_sensor_on_the_loaded_mass_is_not_sure(tmp_path):
+    """Measured (seed 1): the fit ends on the sibling (k2 -10 %, k3 +30 %, objective 1.815e-4);
+    five of the jackknife's eight blocks fall into the truth's basin, 0.08 of the unit range
+    away, inside the local interval (k3 -32 / +151 %) but behind a ridge: a near rival
+    (calibration.basins) with the same objective, so k2 and k3 are not determined and the
+    verdict is suspect. Exact modes have just these two chains (64 Sobol starts of the
+    premise's residual): the truth and k1 -4 %, k2 -10 %, k3 +23 %."""
     r, truth, context = _fit(tmp_path, WITHOUT)
     assert r.status == "ok", context
     for name in AMBIGUOUS:
