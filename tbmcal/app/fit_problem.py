@@ -215,11 +215,10 @@ def staged(problem: Problem, opt: Any) -> Any:
     """``auto`` on a waveform/PSD target: the staged strategy on the logs' FRF or modes; on an
     frf/modal target (no simulation per evaluation): a dense screen within the larger of
     max_evals and the stand-ins' budget (staged.stand_in_budget)."""
-    from ..calibration.optimizers import GlobalRefine
     from ..calibration.optimizers.staged import Staged, dense, stand_in_budget
     from .model_metrics import smooth_objectives
 
-    if not isinstance(opt, GlobalRefine) or opt.smooth != "auto":
+    if not opt.stages_on_stand_ins():
         return opt
     obj = problem.objective
     if obj.targets.kind.model and opt.n_screen is None:

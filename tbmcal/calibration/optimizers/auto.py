@@ -81,6 +81,9 @@ class GlobalRefine(Optimizer):
     Options = GlobalRefineOptions
     options: GlobalRefineOptions
 
+    def stages_on_stand_ins(self) -> bool:
+        return self.options.smooth == "auto"
+
     def screen_size(self, n: int) -> int:
         if self.options.n_screen is not None:
             return int(self.options.n_screen)

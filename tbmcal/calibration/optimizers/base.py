@@ -437,6 +437,11 @@ class Optimizer(abc.ABC):
         """The optimizer's own search from a checked :class:`Start` (``minimize``'s step)."""
 
     # -- capabilities: what a fit asks the optimizer instead of testing its class -----------
+    def stages_on_stand_ins(self) -> bool:
+        """Searches smooth stand-ins of the target first when the fit offers them
+        (``staged.Staged`` then wraps it, or a dense screen replaces it); False here."""
+        return False
+
     def stand_ins(self) -> Mapping[str, Any]:
         """The stand-in problems it searches before the target, by name (none here)."""
         return {}
