@@ -55,9 +55,7 @@ def waveform_blocks(problem: Problem) -> list[int] | None:
     """The residual vector's runs of consecutive samples of a waveform target (one per sensor
     and condition), None for other targets."""
     obj = problem.objective
-    if not obj.targets.kind.waveform:
-        return None
-    return [c.measured.shape[1] for c in obj.conditions for _ in c.sensors]
+    return obj.targets.kind.residual_blocks(obj.conditions)
 
 
 def intervals(
@@ -84,7 +82,7 @@ def intervals(
                       undetermined=ident.undetermined)  # fmt: skip
     warns = list(base.warnings)
     base, bias = _discretisation(problem, best, J, base, warns)
-    if obj.targets.metric == "modal":
+    if obj.targets.kind.jackknife_intervals():
         base, note = modal_jackknife(problem, x, base)
         base = base.replace(extra={**base.extra, "jackknife": note})
     n_walkers = spec.n_walkers or mcmc.default_walkers(space.dim)

@@ -108,7 +108,7 @@ def evaluate_best(problem: Problem, x: np.ndarray) -> BestPoint:
         before, after = obj.evaluate([{}, targets])
     model = problem.scenarios[0].model_for(targets)[0]
     best = BestPoint(np.asarray(x), space.values(x), targets, model, before, after, pairs)
-    residuals = best.residuals(obj.conditions) if obj.targets.kind.waveform else None
+    residuals = best.residuals(obj.conditions) if obj.targets.kind.has_noise_floor() else None
     if residuals is None:
         return best
     floor = waveform_floor(problem.scenarios, residuals, obj.targets)
@@ -174,7 +174,7 @@ def _modal(problem: Problem, opt: Any) -> Evaluations | None:
     own, else (a local or warm search of a waveform or PSD target) built here."""
     modal = opt.stand_ins().get("modal")
     objective = problem.objective
-    if modal is None and objective.targets.kind.smooth_first:
+    if modal is None and "modal" in objective.targets.kind.smooth_stand_ins():
         stand_in = modal_stand_in(problem.scenarios, objective.conditions, objective.targets)
         if stand_in is not None:
             modal = Evaluations(problem.space, stand_in.batch_fn, residuals=True, penalty=PENALTY)

@@ -56,10 +56,11 @@ def smooth_objectives(
     when any can be identified. Their optima can disagree where the model's form cannot fit
     the data (the shake table's FRF antiresonances): the target decides among the candidates
     of both. None for published values."""
-    if not targets.kind.smooth_first or any(sc.measurement is None for sc in scenarios):
+    names = targets.kind.smooth_stand_ins()
+    if not names or any(sc.measurement is None for sc in scenarios):
         return []
     out = []
-    if all(sc.measured_inputs()[0] for sc in scenarios):
+    if "frf" in names and all(sc.measured_inputs()[0] for sc in scenarios):
         out.append(model_objective(scenarios, conditions, _stand_in("frf", targets)))
     modal = modal_stand_in(scenarios, conditions, targets)
     return out + ([modal] if modal is not None else [])
@@ -74,7 +75,8 @@ def modal_stand_in(
 ) -> Any:
     """The identified modes as an objective for a waveform or PSD target (None when no mode
     can be identified, or for published values)."""
-    if not targets.kind.smooth_first or any(sc.measurement is None for sc in scenarios):
+    no_log = any(sc.measurement is None for sc in scenarios)
+    if "modal" not in targets.kind.smooth_stand_ins() or no_log:
         return None
     try:
         return model_objective(scenarios, conditions, _stand_in("modal", targets))
@@ -145,5 +147,5 @@ def judge_fit(
                 model_share = mode_shares(y_sim, io.fs, freqs, shapes, io.band_hz)
             evidence = ModeEvidence(measured, freqs, shapes, meas_share, model_share,
                                     io.band_hz)  # fmt: skip
-    return judge(objective=objective, waveform=targets.kind.waveform, at_bound=at_bound,
+    return judge(objective=objective, waveform=targets.kind.has_noise_floor(), at_bound=at_bound,
                  noise_floor=floor, modes=evidence, ok=ok, basins=basins)  # fmt: skip

@@ -218,7 +218,7 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
     # published modes alone (no log, RMS or ratio) need only the eigenproblem: no load
     modes_only = (tg.get("modes") is not None and measurement is None
                   and all(tg.get(k) is None for k in ("rms", "file", "ratios")))  # fmt: skip
-    if not loads and not modes_only and (metric is None or metric.needs_excitation):
+    if not loads and not modes_only and (metric is None or metric.wants_excitation()):
         raise ConfigError("no excitation: add at least one entry", key="excitation")
     hold = model.dt if measurement is not None else 0.0  # the grid's overhang (see above)
     for ld in loads:

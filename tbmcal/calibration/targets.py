@@ -28,6 +28,8 @@ if TYPE_CHECKING:
 ERRORS = ("relative_abs_sum", "relative_rms", "max_relative")
 UNITS = ("g", "m/s2")
 Band = tuple[float, float]
+#: the smooth stand-ins of a comparison of simulated signals: the logs' FRF, then their modes
+LOG_STAND_INS = ("frf", "modal")
 
 #: every registered metric by name (filled by :mod:`tbmcal.calibration.metric_kinds`)
 METRICS: dict[str, Metric] = {}
@@ -53,21 +55,49 @@ class Metric:
     What differs between metrics is behaviour, as methods whose defaults are those of a
     per-sensor RMS comparison: a new metric subclasses Metric, overrides what differs and is
     registered by one :func:`register_metric` call (or a line in ``metric_kinds._ALL``). The
-    fields declare the rest: its ``targets:`` class, the report's caption, the errors.csv
-    column of a feature label, and what it compares (``waveform``: signals sample by sample,
-    a residual block per sensor; ``published``: can compare published values (targets.rms)
-    instead of a log; ``smooth_first``: ``auto`` first searches the logs' FRF and modes;
-    ``needs_excitation`` False: compares the logs alone, nothing to simulate).
+    fields declare the rest: its ``targets:`` class, the report's caption and the errors.csv
+    column of a feature label.
     """
 
     name: str
     targets: type[Targets]  # its targets: section (the shared keys and its own)
     caption: str = ""  # the report's note on the errors table
     feature_column: str = "feature"  # errors.csv column of a feature label
-    waveform: bool = False
-    published: bool = False
-    smooth_first: bool = False
-    needs_excitation: bool = True
+
+    # -- what the fit around the comparison does ----------------------------------------------
+    def accepts_published(self) -> bool:
+        """Can compare published values (``targets.rms``, ``file``, ``modes``, ``ratios``)
+        instead of a log; False here."""
+        return False
+
+    def wants_excitation(self) -> bool:
+        """Needs an excitation entry: it compares simulated signals; True here."""
+        return True
+
+    def smooth_stand_ins(self) -> tuple[str, ...]:
+        """The model metrics ``auto`` searches first on the same logs, each where the logs
+        allow it, in order (:data:`LOG_STAND_INS`); none here."""
+        return ()
+
+    def residual_blocks(self, conditions: Sequence[Condition]) -> list[int] | None:
+        """The residual vector's runs of consecutive samples, one per sensor and condition
+        ; None here: the residuals are not samples."""
+        return None
+
+    def has_noise_floor(self) -> bool:
+        """The logs' noise bounds the objective from below: the fit estimates that floor from
+        its residuals and the verdict weighs the objective against it; False here."""
+        return False
+
+    def jackknife_intervals(self) -> bool:
+        """The intervals come from a block jackknife of the logs, not the residuals' noise
+        alone; False here."""
+        return False
+
+    def plots_errors(self) -> bool:
+        """The report plots the errors before and after, not the values beside the targets:
+        values that agree can hide a mismatch; False here."""
+        return False
 
     # -- what is compared ---------------------------------------------------------------------
     def labels(self, targets: Targets) -> list[str]:
@@ -254,13 +284,13 @@ class Targets:
 
     def validate(self, key: str) -> None:
         for name in ("modes", "ratios"):
-            if getattr(self, name) is not None and not self.kind.published:
+            if getattr(self, name) is not None and not self.kind.accepts_published():
                 raise ConfigError(f"published {name} need metric rms, not {self.metric}",
                                   key=f"{key}.{name}")  # fmt: skip
         if self.rms is not None and self.file is not None:
             raise ConfigError("give the published values once: targets.rms or targets.file",
                               key=f"{key}.file")  # fmt: skip
-        if (self.rms is not None or self.file is not None) and not self.kind.published:
+        if (self.rms is not None or self.file is not None) and not self.kind.accepts_published():
             raise ConfigError(f"published rms values need metric rms, not {self.metric}",
                               key=f"{key}.{'rms' if self.rms is not None else 'file'}")  # fmt: skip
 

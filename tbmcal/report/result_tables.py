@@ -70,7 +70,7 @@ def add_errors(b: Builder, run: RunData, published: bool) -> None:
     labels = [
         str(r["sensor"]) + (f" [{r[sub]}]" if sub else "") for r in e.to_dict(orient="records")
     ]
-    if run.fit.get("metric") == "waveform":  # equal RMS says nothing of the waveforms' match
+    if kind is not None and kind.plots_errors():  # equal RMS says nothing of the waveforms' match
         b.figure(
             "targets",
             "Waveform error (NRMSE) per sensor before and after calibration (%): the RMS "

@@ -17,7 +17,7 @@ from tbmcal.exceptions import ConfigError
 def test_the_mode_of_a_single_mass_is_identified_at_its_frequency():
     t = parse_targets({"metric": "modal", "modal": {"band_hz": [1, 20]}})
     assert t.kind.model and t.band_hz == (1.0, 20.0) and not t.output_only
-    assert not t.kind.needs_excitation  # the logs' modes alone: no excitation entry needed
+    assert not t.kind.wants_excitation()  # the logs' modes alone: no excitation entry needed
     fs, f0 = 100.0, 5.0
     force = np.random.default_rng(5).standard_normal(12000)
     y = chain_response((1.0,), ((2 * np.pi * f0) ** 2,), 0.02, fs, force)

@@ -17,8 +17,9 @@ def test_rms_is_the_default_and_its_feature_is_the_rms_of_each_sensor():
     x = np.stack([0.3 * np.sin(2 * np.pi * 5 * time), np.full(time.size, -0.2)])
     assert t.feature_labels() == [""]
     np.testing.assert_allclose(t.features(x, fs), [[0.3 / np.sqrt(2)], [0.2]], rtol=1e-9)
-    assert t.kind.unit_scale("rms", 9.81) == 9.81 and t.kind.published
-    assert not (t.kind.waveform or t.kind.model or t.kind.smooth_first)
+    assert t.kind.unit_scale("rms", 9.81) == 9.81 and t.kind.accepts_published()
+    assert not (t.kind.has_noise_floor() or t.kind.model or t.kind.smooth_stand_ins())
+    assert t.kind.wants_excitation() and t.kind.residual_blocks([]) is None
 
 
 def test_published_values_are_in_the_config_unit_and_given_once():

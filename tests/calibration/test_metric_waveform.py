@@ -26,7 +26,8 @@ class _Solver:
 
 def test_waveform_error_is_the_nrmse_and_the_residuals_add_up_to_it():
     t = parse_targets({"metric": "waveform", "error": "relative_rms", "weights": {"a": 4.0}})
-    assert t.kind.waveform and t.kind.smooth_first and not t.kind.published
+    assert t.kind.has_noise_floor() and t.kind.plots_errors() and not t.kind.accepts_published()
+    assert t.kind.smooth_stand_ins() == ("frf", "modal")
     rng = np.random.default_rng(1)
     meas = rng.standard_normal((2, 500))
     sim = meas + 0.1 * rng.standard_normal((2, 500))

@@ -79,6 +79,12 @@ def forced_note(modes: MeasuredModes) -> str:
 class ModalMetric(ModelMetric):
     """The identified modes against the model's, scored on the linear model."""
 
+    def wants_excitation(self) -> bool:
+        return False  # the logs' modes alone: nothing is simulated
+
+    def jackknife_intervals(self) -> bool:
+        return True
+
     def build(
         self, conditions: Sequence[Condition], ios: Sequence[MeasuredIO], targets: Targets
     ) -> ModalObjective:
@@ -109,4 +115,4 @@ def objective_on(
     return ModalObjective(conditions, modes, [io.sensors for io in ios], targets, shares)
 
 
-METRIC = ModalMetric(name="modal", targets=ModalTargets, needs_excitation=False)
+METRIC = ModalMetric(name="modal", targets=ModalTargets)

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..._spec import option
 from ...exceptions import ConfigError
-from ..targets import Band, Metric, Targets, band
+from ..targets import LOG_STAND_INS, Band, Metric, Targets, band
 
 
 def _bands(value: Any, key: str) -> tuple[Band, ...]:
@@ -40,6 +40,9 @@ class PsdBandsMetric(Metric):
         assert isinstance(targets, PsdBandsTargets)
         return band_rms(x, fs, targets.bands)
 
+    def smooth_stand_ins(self) -> tuple[str, ...]:
+        return LOG_STAND_INS
+
     def labels(self, targets: Targets) -> list[str]:
         assert isinstance(targets, PsdBandsTargets)
         return [f"{lo:g}-{hi:g}Hz" for lo, hi in targets.bands]
@@ -50,5 +53,4 @@ METRIC = PsdBandsMetric(
     targets=PsdBandsTargets,
     caption="band RMS from the Welch PSD; error = relative error per band in %",
     feature_column="band",
-    smooth_first=True,
 )

@@ -8,9 +8,16 @@ from __future__ import annotations
 
 from ..targets import Metric, Targets
 
-METRIC = Metric(
+
+class RmsMetric(Metric):
+    """The default comparison; it alone can compare published values instead of a log."""
+
+    def accepts_published(self) -> bool:
+        return True
+
+
+METRIC = RmsMetric(
     name="rms",
     targets=Targets,
     caption="RMS values; error = (simulated − target) / target in %",
-    published=True,
 )

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...exceptions import ConfigError
-from ..targets import Metric, Targets
+from ..targets import LOG_STAND_INS, Metric, Targets
 
 if TYPE_CHECKING:
     from ..condition import Condition
@@ -29,6 +29,18 @@ class WaveformMetric(Metric):
                 "not published values",
                 key="targets.metric",
             )
+
+    def smooth_stand_ins(self) -> tuple[str, ...]:
+        return LOG_STAND_INS
+
+    def residual_blocks(self, conditions: Sequence[Condition]) -> list[int] | None:
+        return [int(np.asarray(c.measured).shape[1]) for c in conditions for _ in c.sensors]
+
+    def has_noise_floor(self) -> bool:
+        return True
+
+    def plots_errors(self) -> bool:
+        return True
 
     def residual_count(self, condition: Condition) -> int:
         return int(np.asarray(condition.measured).size)
@@ -50,6 +62,4 @@ METRIC = WaveformMetric(
     name="waveform",
     targets=Targets,
     caption="RMS of the compared signals; error = normalised RMS error of the waveform in %",
-    waveform=True,
-    smooth_first=True,
 )
