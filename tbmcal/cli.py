@@ -536,7 +536,7 @@ def _expand(args) -> int:
     from .model import templates
 
     cfg = load_config(args.config)
-    spec = dict(cfg.data["model"])
+    spec = cfg.model_section()
     if "template" not in spec:
         explicit = spec
     else:

@@ -344,8 +344,7 @@ def run_batch(
             "warm_optimizer": warm_optimizer,
         },
     )
-    m = cfg.data.get("measurement")
-    if not isinstance(m, Mapping):
+    if cfg.measurement_mapping is None:
         raise ConfigError(
             "batch needs one 'measurement' mapping (its file is replaced by each log)",
             key="measurement",

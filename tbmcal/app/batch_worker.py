@@ -244,8 +244,8 @@ def _check_file_prefixes(cfg: Config, files: Mapping[str, str] | None) -> None:
     """``batch.files`` names the prefixes of ``measurement.file`` (a mapping), all of them."""
     if files is None:
         return
-    m = cfg.data.get("measurement")
-    given = m.get("file") if isinstance(m, Mapping) else None
+    m = cfg.measurement_mapping
+    given = m.get("file") if m is not None else None
     want = sorted(given) if isinstance(given, Mapping) else []
     if sorted(files) != want:
         raise ConfigError(

@@ -212,7 +212,7 @@ def modal(
     if sc is None:
         from ..model import build_model
 
-        spec = dict(cfg.data["model"])
+        spec = cfg.model_section()
         spec.pop("solver", None)
         try:
             model = build_model(spec)

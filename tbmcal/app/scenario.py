@@ -34,6 +34,7 @@ from ..simulation import Load, Sensor, Solver, time_grid
 
 if TYPE_CHECKING:
     from ..data.measurement import Measurement
+    from ..data.measurement_spec import MeasurementSpec
 
 
 @dataclass
@@ -148,14 +149,13 @@ def build_scenario(
 
 
 def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
-    data = cfg.data
-    spec = dict(data["model"] or {})
+    spec = cfg.model_section()
     solver = from_mapping(SolverSpec, spec.pop("solver", None), "model.solver")
     model = build_model(spec, check=check)
     scenario = Scenario(cfg, spec, model, [], [], np.zeros(0), solver_spec=solver)
     measurement = None
-    if data.get("measurement") is not None:
-        measurement = _measurement(cfg, data["measurement"])
+    if cfg.given("measurement"):
+        measurement = _measurement(cfg)
         if check:  # a rule that needs the log: the band below its Nyquist frequency
             measurement.check_band()
     scenario.measurement = measurement
@@ -212,7 +212,7 @@ def _build(cfg: Config, params: Mapping[str, float], check: bool) -> Scenario:
             loads.append(_sine_load(model, e, t, key))
         else:
             loads += _generator_loads(model, e, t, key, params)
-    tg: Mapping[str, Any] = data.get("targets") or {}
+    tg: Mapping[str, Any] = cfg.data.get("targets") or {}
     tg = tg if isinstance(tg, Mapping) else {}
     metric = METRICS.get(str(tg.get("metric", "rms")))
     # published modes alone (no log, RMS or ratio) need only the eigenproblem: no load
@@ -315,14 +315,21 @@ def check_time_grid(model: Model, measurement: Measurement | None, duration: flo
         )
 
 
-def _measurement(cfg: Config, data: Any) -> Measurement:
-    """Read the ``measurement`` section and load its log, the file paths resolved as every
-    config path is (absolute, so that load_measurement joins nothing to them)."""
-    from ..data import load_measurement, parse_measurement_spec
+def read_measurement(section: Any) -> MeasurementSpec:
+    """The ``measurement`` section of one condition (for :meth:`Config.parsed`)."""
+    from ..data import parse_measurement_spec
 
-    if not isinstance(data, Mapping):
+    if not isinstance(section, Mapping):
         raise ConfigError("expected a mapping", key="measurement")
-    spec = parse_measurement_spec(data, config_file=cfg.file)
+    return parse_measurement_spec(section)
+
+
+def _measurement(cfg: Config) -> Measurement:
+    """The ``measurement`` section read once and its log loaded, the file paths resolved as
+    every config path is (absolute, so that load_measurement joins nothing to them)."""
+    from ..data import load_measurement
+
+    spec = cfg.parsed("measurement", read_measurement)
     keys = {p: "measurement.file" + (f".{p}" if p else "") for p in spec.file}
     files = {p: str(cfg.resolve(f, keys[p]).absolute()) for p, f in spec.file.items()}
     return load_measurement(replace(spec, file=files), config_file=cfg.file)
@@ -466,20 +473,5 @@ def set_load_levels(data: dict, levels: Mapping[str, float]) -> None:
 
 
 def conditions_of(cfg: Config) -> list[Config]:
-    """One config per operating condition: ``measurement`` may be a list of entries, each with
-    its own ``excitation`` (default: the top-level one)."""
-    m = cfg.data.get("measurement")
-    if not isinstance(m, list):
-        return [cfg]
-    if not m:
-        raise ConfigError("expected at least one measurement", key="measurement", file=cfg.file)
-    out = []
-    for i, item in enumerate(m):
-        if not isinstance(item, Mapping):
-            raise ConfigError("expected a mapping", key=f"measurement[{i}]", file=cfg.file)
-        item = dict(item)
-        data = dict(cfg.data)
-        data["excitation"] = item.pop("excitation", cfg.data.get("excitation"))
-        data["measurement"] = item
-        out.append(cfg.with_data(data))
-    return out
+    """One config per operating condition (:meth:`Config.conditions`)."""
+    return cfg.conditions()

@@ -69,8 +69,7 @@ def parse_values(text: str | Sequence[float]) -> list[float]:
 
 
 def _entries(cfg: Config) -> list[Mapping[str, Any]]:
-    entries = cfg.data.get("excitation") or []
-    return [e for e in entries if isinstance(e, Mapping)] if isinstance(entries, list) else []
+    return list(cfg.excitation_entries)
 
 
 def _numeric_leaves(d: Mapping[str, Any], prefix: tuple[str, ...] = ()) -> list[tuple[str, ...]]:

@@ -90,6 +90,48 @@ class Config:
         """The ``output`` section (read once)."""
         return from_mapping(OutputSpec, self.data.get("output"), "output")
 
+    def model_section(self) -> dict[str, Any]:
+        """A fresh copy of the ``model`` section as given (``{}`` when null): what build_model
+        and the templates read (they check it)."""
+        return dict(self.data["model"] or {})
+
+    @cached_property
+    def excitation_entries(self) -> tuple[Mapping[str, Any], ...]:
+        """The top-level ``excitation`` entries that are mappings (none when absent or not a
+        list; read_excitation checks them)."""
+        entries = self.data.get("excitation") or []
+        return (
+            tuple(e for e in entries if isinstance(e, Mapping)) if isinstance(entries, list) else ()
+        )
+
+    @cached_property
+    def measurement_mapping(self) -> Mapping[str, Any] | None:
+        """The ``measurement`` section when it is one mapping (None: absent, a list of
+        operating conditions, or not a mapping)."""
+        m = self.data.get("measurement")
+        return m if isinstance(m, Mapping) else None
+
+    def conditions(self) -> list[Config]:
+        """One config per operating condition: ``measurement`` may be a list of entries, each
+        with its own ``excitation`` (default: the top-level one)."""
+        m = self.data.get("measurement")
+        if not isinstance(m, list):
+            return [self]
+        if not m:
+            raise ConfigError(
+                "expected at least one measurement", key="measurement", file=self.file
+            )
+        out = []
+        for i, item in enumerate(m):
+            if not isinstance(item, Mapping):
+                raise ConfigError("expected a mapping", key=f"measurement[{i}]", file=self.file)
+            item = dict(item)
+            data = dict(self.data)
+            data["excitation"] = item.pop("excitation", self.data.get("excitation"))
+            data["measurement"] = item
+            out.append(self.with_data(data))
+        return out
+
     @cached_property
     def measurements(self) -> tuple[Mapping[str, Any], ...]:
         """The ``measurement`` entries that are mappings: the one given, or those of its list
