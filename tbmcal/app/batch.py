@@ -350,7 +350,13 @@ def run_batch(
             key="measurement",
             file=cfg.file,
         )
-    if not (cfg.data.get("calibrate") or {}).get("parameters"):
+    from .fit_problem import calibrate_spec
+
+    try:
+        cal = calibrate_spec(cfg)
+    except ConfigError as exc:
+        raise exc.located(file=cfg.file) from None
+    if not cal.parameters:
         raise ConfigError(
             "nothing to calibrate: add calibrate.parameters",
             key="calibrate.parameters",
@@ -369,7 +375,7 @@ def run_batch(
     claim(out, key=key, file=None if key == "--out" else cfg.file, inputs=cfg.input_files(),
           input_dirs=[data_dir], command="tbmcal batch", create=False)  # fmt: skip
     workers = as_int(workers or 1, "workers", minimum=1)
-    seed = seed if seed is not None else (cfg.data.get("calibrate") or {}).get("seed")
+    seed = seed if seed is not None else cal.seed
     settings = {
         "seed": seed,
         "optimizer": full_spec,

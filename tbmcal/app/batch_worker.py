@@ -260,18 +260,19 @@ def _optimizer_specs(
     cfg: Config, max_evals: int | None, warm: Any
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """(full, warm) optimizer specs (checked by :func:`_check_optimizer_specs`)."""
-    from ..calibration.optimizers import optimizer_section
+    from ..calibration.metric_kinds import parse_targets
+    from .fit_problem import calibrate_spec
 
-    cal = cfg.data.get("calibrate") or {}
     try:
-        full = optimizer_section(cal.get("optimizer"))
+        full = dict(calibrate_spec(cfg).optimizer)  # (a copy: the overrides change it)
+        error = cfg.parsed("targets", parse_targets).error
     except ConfigError as exc:
         raise exc.located(file=cfg.file) from None
     if max_evals is not None:
         full.pop("n_trials", None)
         full["max_evals"] = as_int(max_evals, "max_evals", minimum=1)
     budget = int(full.get("max_evals") or full.get("n_trials") or _DEFAULT_BUDGET)
-    if warm is None and (cfg.data.get("targets") or {}).get("error") == "relative_rms":
+    if warm is None and error == "relative_rms":
         # the objective is a root sum of squares: from a start close to the optimum least
         # squares converges in a few Jacobians (batch demo: 50-65 evaluations, lower objective
         # on every log than Hooke-Jeeves with its whole 150)
