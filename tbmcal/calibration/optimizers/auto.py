@@ -189,7 +189,9 @@ class GlobalRefine(Optimizer):
 
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         names = [f"x{i}" for i in range(tr.dim)]
-        dist = {nm: optuna.distributions.FloatDistribution(0.0, 1.0) for nm in names}
+        dist: dict[str, optuna.distributions.BaseDistribution] = {
+            nm: optuna.distributions.FloatDistribution(0.0, 1.0) for nm in names
+        }
         sampler = optuna.samplers.TPESampler(
             seed=seed, multivariate=True, constant_liar=self.options.batch_size > 1
         )

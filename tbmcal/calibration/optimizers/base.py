@@ -87,13 +87,15 @@ class FunctionProblem:
         X = np.atleast_2d(np.asarray(X, dtype=float))
         self.calls += len(X)
         if self._fun is None:
+            assert self._res is not None  # (__init__ asks for one of them)
             R = self._eval(self._res, X)
             return np.sum(R**2, axis=1)
         return np.asarray(self._eval(self._fun, X), dtype=float).reshape(len(X))
 
     def _residuals_batch(self, X: np.ndarray) -> np.ndarray:
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        return np.atleast_2d(np.asarray(self._eval(self._res, X), dtype=float))
+        assert self._res is not None  # (set only with residuals)
+        return np.atleast_2d(np.asarray(self._eval(self._res, X), dtype=np.float64))
 
     def _eval(self, f: Callable, X: np.ndarray) -> np.ndarray:
         if self._vec:

@@ -37,6 +37,12 @@ def optimizer_section(value: Any, key: str = "calibrate.optimizer") -> dict[str,
     return dict(value)
 
 
+def _option_keys(cls: type[Optimizer]) -> Mapping[str, Any]:
+    """The config keys of an optimizer's options (``keys_of``)."""
+    options: type = cls.Options  # (mypy reads a dataclass's __hash__ as the class's own)
+    return keys_of(options)
+
+
 def get_optimizer(spec: Mapping[str, Any] | str, key: str = "calibrate.optimizer") -> Optimizer:
     """Build an optimizer from the config's ``optimizer:`` section (or just a name): its
     options class reads the keys other than ``name``.
@@ -46,7 +52,7 @@ def get_optimizer(spec: Mapping[str, Any] | str, key: str = "calibrate.optimizer
     """
     section = optimizer_section(spec, key)
     classes = {name: optimizer_class(name) for name in REGISTRY}
-    every = {k for cls in classes.values() for k in keys_of(cls.Options)}
+    every = {k for cls in classes.values() for k in _option_keys(cls)}
     check_keys(section, key, {"name", *every}, ["name"])  # a key no optimizer has
     name = as_str(section["name"], f"{key}.name")
     if name not in classes:
@@ -54,10 +60,10 @@ def get_optimizer(spec: Mapping[str, Any] | str, key: str = "calibrate.optimizer
             f"unknown optimizer '{name}'; {suggestion(name, classes)}", key=f"{key}.name"
         )
     cls = classes[name]
-    own = set(keys_of(cls.Options))
+    own = set(_option_keys(cls))
     for k in section:
         if k != "name" and k not in own:  # another optimizer's setting (check_keys passed)
-            owners = sorted(n for n, c in classes.items() if k in keys_of(c.Options))
+            owners = sorted(n for n, c in classes.items() if k in _option_keys(c))
             raise ConfigError(
                 f"unknown key '{k}' for {name}: it is a setting of {' and '.join(owners)}; "
                 f"{name} takes {', '.join(sorted(own))}",
