@@ -182,7 +182,8 @@ def check_metric(name: str, options: Mapping[str, Any] | None = None) -> None:
     """The contract of registered metric ``name`` (``options``: the ``targets:`` keys it needs
     beyond ``metric``): its targets section parses to its class, its features are labelled, a
     signal compared with itself scores zero and a scaled one does not, residual blocks have
-    the declared length; a model metric builds its own objective."""
+    the declared length (and its runs of samples, if it names them, add up to it); its
+    stand-ins are registered model metrics; a model metric builds its own objective."""
     from tbmcal.calibration.metric_kinds import METRICS, Metric, Targets, parse_targets
     from tbmcal.calibration.objective import combine_errors
 
@@ -194,6 +195,10 @@ def check_metric(name: str, options: Mapping[str, Any] | None = None) -> None:
     for item in ("ratio", "mode"):
         assert metric.unit_scale(item, 9.81) == 1
     assert metric.unit_scale("rms", 9.81) in (1, 9.81)
+    for answer in (metric.accepts_published(), metric.wants_excitation(), metric.has_noise_floor(),
+                   metric.jackknife_intervals(), metric.plots_errors()):  # fmt: skip
+        assert isinstance(answer, bool)
+    assert all(METRICS[n].model for n in metric.smooth_stand_ins())
     if metric.model:  # scored on the linear model: its build makes the objective
         assert type(metric).build is not Metric.build
         return
@@ -204,6 +209,8 @@ def check_metric(name: str, options: Mapping[str, Any] | None = None) -> None:
     assert feats.shape == (y.shape[0], len(labels)) and np.all(np.isfinite(feats))
     cond = SimpleNamespace(sensors=("s1", "s2"), measured=y, measured_features=feats, fs=fs)
     metric.check_conditions([cond], targets)
+    blocks = metric.residual_blocks([cond])
+    assert blocks is None or sum(blocks) == metric.residual_count(cond)
     e, r = metric.compare(targets, cond, y, feats)
     assert e.shape == (feats.size,) and r.shape == (metric.residual_count(cond),)
     np.testing.assert_allclose(e, 0.0, atol=1e-12)
