@@ -150,6 +150,7 @@ def declares_its_capabilities(spec: Mapping[str, Any]) -> None:
     assert get_optimizer(opt.settings()).settings() == opt.settings()
     assert opt.storage_url() is None  # none configured here: in memory
     assert dict(opt.stand_ins()) == {} and opt.stand_in_evals() == 0
+    assert isinstance(opt.stages_on_stand_ins(), bool)
 
 
 OPTIMIZER_CHECKS: tuple[Callable[[Mapping[str, Any]], None], ...] = (

@@ -130,3 +130,10 @@ def test_result_round_trip_and_immutability():
     with pytest.raises(TypeError):
         r.parameters["k"] = 2.0  # type: ignore[index]
     assert r.replace(fun=1.0).fun == 1.0 and r.fun == np.inf
+
+
+def test_only_auto_with_smooth_auto_stages_on_the_stand_ins():
+    assert get_optimizer({"name": "auto"}).stages_on_stand_ins()
+    assert not get_optimizer({"name": "auto", "smooth": "none"}).stages_on_stand_ins()
+    for name in ("hooke-jeeves", "least-squares", "optuna"):
+        assert not get_optimizer({"name": name}).stages_on_stand_ins()
