@@ -256,6 +256,14 @@ def global_confidence(
     rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local, blocks, floor)
     rivals += basins.near_rivals(unc, x, r, f_best, cands, residuals_batch, local,
                                  _polish(problem))  # fmt: skip
+    siblings = [
+        (s, np.nan)
+        for s in _siblings(problem, best)
+        if all(np.max(np.abs(s - rv.x)) > basins.MIN_SEPARATION for rv in rivals)
+    ]
+    if siblings:
+        rivals += basins.find_rivals(unc, x, r, f_best, siblings, residuals_batch, local,
+                                     blocks, floor)  # fmt: skip
     form = [rv for rv in rivals if rv.by_form]
     if modal is not None and form:  # the identified modes must not prefer the best either
         F = np.asarray(modal.evaluate_batch(np.array([x] + [rv.x for rv in form])), dtype=float)
@@ -274,6 +282,33 @@ def global_confidence(
              "parameters": dict(zip(names, map(float, space.from_unit(rv.x)), strict=True)),
              "differs": list(rv.differs)} for rv in rivals]})  # fmt: skip
     return unc.replace(warnings=tuple(warns)), reasons
+
+
+def _siblings(problem: Problem, best: BestPoint) -> list[np.ndarray]:
+    """The best point's spectral siblings (calibration.basins.spectral_siblings): varied, the
+    free parameters that move the modes; matched, the best model's frequencies in the compared
+    band. Searched only where those frequencies are as many as the parameters (a finite set of
+    siblings; more frequencies than parameters have none but by chance) and one condition."""
+    from .model_metrics import measured_io
+
+    space, sc = problem.space, problem.scenarios[0]
+    if len(problem.scenarios) != 1 or sc.measurement is None or space.dim < 2:
+        return []
+    lo, hi = measured_io(sc, problem.objective.targets.band_hz).band_hz
+    f_best = modal_analysis(best.model).frequencies_hz
+    sel = (f_best >= lo) & (f_best <= hi)
+    step = np.where(best.x < 0.5, best.x + 0.01, best.x - 0.01)
+    movable = [j for j, nm in enumerate(space.free_names) if _moves_modes(problem, best, step, nm)]
+    if len(movable) < 2 or int(sel.sum()) != len(movable):
+        return []
+
+    def freqs(x: np.ndarray) -> np.ndarray:
+        try:
+            return modal_analysis(sc.model_for(space.targets(x))[0]).frequencies_hz[sel]
+        except (TbmcalError, ValueError, np.linalg.LinAlgError):
+            return np.full(int(sel.sum()), np.nan)
+
+    return basins.spectral_siblings(freqs, best.x, movable)
 
 
 def _polish(problem: Problem) -> Callable[[np.ndarray], np.ndarray] | None:

@@ -47,6 +47,16 @@ rises between them: at the midpoint β (‖r_mid‖² − max(‖r_b‖², ‖r_
 likelihood dips by at least e^(−RIDGE/2) between two modes (one convex basin has no such dip:
 its midpoint lies below the higher end). The parameters that move by more than MIN_SEPARATION
 between them are not determined.
+
+A search need not visit every basin. Where the logs show as many modes as there are
+stiffnesses that move them, the modes' frequencies fix those stiffnesses only up to a finite
+set: a spring-mass chain with known masses is determined by two spectra (its own and that of
+the chain with its top fixed), not by one (Gladwell, "Inverse Problems in Vibration", 2nd ed.,
+2004, ch. 4). The 3-story bench model's k1-k3 = 2215, 3288, 5363 N/m and 1989, 5370, 3656
+have the same three frequencies; only the shapes tell them apart, and under model-form error
+the waveform barely does. :func:`spectral_siblings` finds these isospectral points (least
+squares on the frequencies from Sobol starts; cheap: an eigenproblem each, no simulation),
+and they are candidates like the search's own end points.
 """
 
 from __future__ import annotations
@@ -56,7 +66,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2
+from scipy.optimize import least_squares
+from scipy.stats import chi2, qmc
 from scipy.stats import t as student
 
 from .uncertainty import Uncertainty
@@ -72,6 +83,10 @@ BLOCKS = 8
 FORM_SHARE = 0.1
 #: the likelihood-ratio statistic the objective must rise by between two near minima
 RIDGE = 1.0
+#: the isospectral search: Sobol starts per moving parameter (rounded up to a power of 2, at
+#: most SIBLING_STARTS_MAX), evaluations per start per parameter, the frequency match that
+#: counts (relative)
+SIBLING_STARTS, SIBLING_STARTS_MAX, SIBLING_EVALS, SIBLING_TOL = 8, 32, 20, 1e-4
 
 
 @dataclass(frozen=True)
@@ -210,6 +225,46 @@ def near_rivals(
                           if d > MIN_SEPARATION)  # fmt: skip
             f_c = f_best * float(np.sqrt(ssr / max(ssr_best, 1e-300)))
             out.append(Rival(x, f_c, stat, names))
+    return out
+
+
+def spectral_siblings(
+    freqs: Callable[[np.ndarray], np.ndarray],
+    x_best: np.ndarray,
+    movable: Sequence[int],
+    seed: int = 0,
+) -> list[np.ndarray]:
+    """Other points of the unit cube whose model has the best point's frequencies: ``freqs``
+    maps a point to the compared natural frequencies (Hz); only the parameters ``movable``
+    (indices) vary, the rest keep x_best's values. Points within MIN_SEPARATION of x_best or
+    of one another are left out."""
+    x_best = np.asarray(x_best, dtype=float)
+    idx = np.asarray(movable, dtype=int)
+    f0 = np.asarray(freqs(x_best), dtype=float)
+    if idx.size == 0 or not np.all(np.isfinite(f0)) or np.any(f0 <= 0):
+        return []
+
+    def point(z: np.ndarray) -> np.ndarray:
+        x = x_best.copy()
+        x[idx] = z
+        return x
+
+    def mismatch(z: np.ndarray) -> np.ndarray:
+        f = np.asarray(freqs(point(z)), dtype=float)
+        return np.where(np.isfinite(f), f / f0 - 1.0, 1.0)
+
+    n_starts = min(SIBLING_STARTS * idx.size, SIBLING_STARTS_MAX)
+    starts = qmc.Sobol(idx.size, scramble=True, seed=seed).random_base2(
+        int(np.ceil(np.log2(n_starts)))
+    )
+    out: list[np.ndarray] = []
+    for z0 in starts:
+        r = least_squares(mismatch, z0, bounds=(0.0, 1.0), max_nfev=SIBLING_EVALS * idx.size)
+        if np.max(np.abs(r.fun)) > SIBLING_TOL:
+            continue
+        x = point(np.clip(r.x, 0.0, 1.0))
+        if all(np.max(np.abs(x - y)) > MIN_SEPARATION for y in [x_best, *out]):
+            out.append(x)
     return out
 
 

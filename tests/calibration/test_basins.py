@@ -148,3 +148,28 @@ def test_a_point_of_the_same_basin_is_no_near_rival():
     back = basins.near_rivals(unc2, best2, r2(best2)[0], 1.0, cands, r2, sd2,
                               polish=lambda x: best2 + 1e-3)  # fmt: skip
     assert back == []
+
+
+def test_spectral_siblings_of_a_shear_building():
+    """The 3-story bench model (floor masses 0.234, 0.234, 0.179 kg; k1-k3 log-scaled over
+    300-30000 N/m, a fourth parameter that does not move the modes): k1-k3 = 2215, 3288,
+    5363 N/m and 1989, 5370, 3656 have the same frequencies (8.005, 25.19, 39.90 Hz); the
+    search finds that sibling among others, each with those frequencies and the fourth
+    parameter unchanged."""
+    from scipy.linalg import eigh
+
+    m = np.diag([0.234, 0.234, 0.179])
+    lo, hi = np.log(300.0), np.log(3e4)
+
+    def freqs(x):
+        k1, k2, k3 = np.exp(lo + np.asarray(x)[:3] * (hi - lo))
+        K = np.array([[k1 + k2, -k2, 0.0], [-k2, k2 + k3, -k3], [0.0, -k3, k3]])
+        return np.sqrt(eigh(K, m, eigvals_only=True)) / (2 * np.pi)
+
+    best = np.r_[(np.log([2215.0, 3288.0, 5363.0]) - lo) / (hi - lo), 0.3]
+    found = basins.spectral_siblings(freqs, best, [0, 1, 2])
+    ks = [np.exp(lo + x[:3] * (hi - lo)) for x in found]
+    assert any(np.allclose(k, [1989.0, 5370.0, 3656.0], rtol=2e-3) for k in ks), ks
+    for x in found:
+        assert np.allclose(freqs(x), freqs(best), rtol=basins.SIBLING_TOL)
+        assert x[3] == 0.3 and np.max(np.abs(x - best)) > basins.MIN_SEPARATION

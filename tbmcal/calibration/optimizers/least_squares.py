@@ -2,7 +2,12 @@
 
 With ``residuals_batch``: ``scipy.optimize.least_squares`` (trust-region reflective) on the unit
 cube, the finite-difference Jacobian computed as ONE batch of n perturbed points (forward
-differences of size ``fd_step``, stepping inward at an upper bound). A non-finite residual is
+differences of size ``fd_step``, stepping inward at an upper bound), the variables scaled by
+the Jacobian's column norms (``x_scale="jac"``, Moré, "The Levenberg-Marquardt algorithm:
+implementation and theory", 1978): a waveform's stiffnesses move its phase hundreds of times
+more than a damping ratio moves its amplitude, and a trust region of one radius in the unit
+cube crawls along the damping (the 3-story's sine record: objective 0.753 after 1500
+evaluations with one radius, 0.662 with the scaled one). A non-finite residual is
 replaced by a large value so the trust region rejects the step. Without residuals:
 ``scipy.optimize.minimize`` with Nelder-Mead (or Powell), bounded to the unit cube. The best
 point by the *objective* is returned; the evaluation budget covers residual and objective
@@ -104,6 +109,7 @@ class LeastSquares(Optimizer):
         sol = scipy.optimize.least_squares(
             fun, x0, jac=jac, bounds=(0.0, 1.0), method=o.method,
             xtol=o.xtol, ftol=o.ftol, gtol=o.gtol, max_nfev=10 * tr.max_evals + 10,
+            x_scale="jac",
         )  # fmt: skip
         return STATUS_CONVERGED if sol.status > 0 else STATUS_MAX_EVALS, self._words(sol)
 
