@@ -93,6 +93,12 @@ Drift
     A parameter that this log's fit or the reference's does not determine (fit.json
     ``determined`` false or ``undetermined`` true) is not judged: ``assessable`` false, z
     empty, never flagged, ``note`` says which fit; its change is still in ``change_pct``.
+    Where this log's fit or the reference's recorded a model-form gap (fit.json
+    ``uncertainty.modal_estimate``: the identified modes alone give a value outside the
+    waveform's interval, which is then conditional on the model), a flag also needs the modes'
+    estimates of the two logs to differ by |z| > ``drift_z`` (their block-jackknife errors,
+    ``modal_estimate_unit_std``; a fit without a gap counts with its own value and sigma);
+    otherwise it is not flagged and ``note`` says "not confirmed by the identified modes".
     ``verdict`` is the log's.
     ``threshold_pct`` is a deprecated alias of ``drift_min_pct`` (a FutureWarning). drift.png
     draws each estimate with its interval as an error bar.

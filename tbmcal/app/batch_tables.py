@@ -199,8 +199,14 @@ def drift_frame(
                     diff = v - rv
                 z = diff / scale if scale > 0 else math.nan
             big = _finite(change) and abs(change) >= drift_min_pct and not note
+            assessable = not note
             if _finite(z):
                 flagged = big and abs(z) > drift_z
+                z_modes = _modes_z(s, ref.summary if ref else {}, name, p)
+                if flagged and _finite(z_modes) and abs(z_modes) <= drift_z:
+                    flagged = False
+                    note = (f"not confirmed by the identified modes: their estimates differ by "
+                            f"z {z_modes:.2f} (model form: see fit.json uncertainty)")  # fmt: skip
             else:  # no interval to judge by: only a minimum change, when one is set
                 flagged = big and drift_min_pct > 0
             rows.append(
@@ -218,7 +224,7 @@ def drift_frame(
                     "z": z,
                     "flagged": bool(lg is not ref and flagged),
                     "interval_source": source,
-                    "assessable": not note,
+                    "assessable": assessable,
                     "note": note or ("the drift reference" if lg is ref else ""),
                     "verdict": verdict_of(s),
                     "_order": (lg.log_time, lg.name),
@@ -229,6 +235,45 @@ def drift_frame(
     df = pd.DataFrame(rows)
     df = df.sort_values(["parameter", "_order"], kind="stable").drop(columns="_order")
     return df[cols].reset_index(drop=True)
+
+
+def _modes_side(s: Mapping[str, Any], name: str, p: Mapping[str, Any]) -> tuple[float, float]:
+    """(value, sigma) of a parameter by the identified modes alone, in drift's space (log of
+    the value on a log scale): fit.json's ``modal_estimate`` and its block-jackknife
+    ``modal_estimate_unit_std`` where the fit recorded a model-form gap, else the fit's own
+    value and sigma (the modes lie within its interval); NaN when neither is known."""
+    u = s.get("uncertainty") or {}
+    v, su = (u.get("modal_estimate") or {}).get(name), (u.get("modal_estimate_unit_std") or {})
+    log = p.get("scale") == "log"
+    if v is None:
+        unit_std = ((s.get("identifiability") or {}).get("unit_std")) or {}
+        sp = (s.get("parameters") or {}).get(name) or p
+        _, _, sigma, _ = parameter_sigma(sp, unit_std.get(name))
+        v = float(sp["value"])
+    else:
+        v = float(v)
+        sd = su.get(name)
+        b_lo, b_hi = (float(b) for b in p["bounds"])
+        if not _finite(sd):
+            return math.nan, math.nan
+        sigma = float(sd) * (math.log(b_hi / b_lo) if log and b_lo > 0 else b_hi - b_lo)
+    return (math.log(v) if log and v > 0 else v), sigma
+
+
+def _modes_z(
+    s: Mapping[str, Any], ref: Mapping[str, Any], name: str, p: Mapping[str, Any]
+) -> float:
+    """The z-score of a parameter's change by the identified modes' estimates of this log and
+    the reference (NaN unless one of them recorded a model-form gap: then the waveform's
+    intervals are conditional on the model and the modes are the evidence that is not)."""
+    if not any(
+        name in ((x.get("uncertainty") or {}).get("modal_estimate") or {}) for x in (s, ref)
+    ):
+        return math.nan
+    a, sa = _modes_side(s, name, p)
+    b, sb = _modes_side(ref, name, p)
+    scale = math.hypot(sa, sb)
+    return (a - b) / scale if _finite(scale) and scale > 0 else math.nan
 
 
 def determined(p: Mapping[str, Any]) -> bool:

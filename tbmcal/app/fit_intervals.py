@@ -363,25 +363,57 @@ def _tied(problem: Problem, unc: Uncertainty, ident: Identifiability,
 def _model_form(
     problem: Problem, best: BestPoint, unc: Uncertainty, modal: Any, warns: list[str]
 ) -> Uncertainty:
-    """The intervals widened to cover the identified modes' own estimate (``modal``: the
+    """The intervals widened to cover the identified modes' own estimate x_m (``modal``: the
     stand-in's evaluation log) where it lies outside them for a parameter that moves the
-    modes (its warning into ``warns``)."""
+    modes; and on both sides (x ± |x_m − x|) where the gap is more than the noise of both
+    estimates explains: |x_m − x| > 1.96 sqrt(σ_w² + σ_m²) in the unit cube, σ_w the local
+    standard error, σ_m the modes' estimate's own (the block jackknife of the modal stand-in).
+    Then the two estimates disagree for a reason the model does not carry (its form), and
+    which side the truth lies on is not known; a gap within the noise is identification noise
+    and only the one side is covered. Each warning goes into ``warns``."""
     space, x = problem.space, best.x
     names = list(unc.names)
     xm = _modal_estimate(modal, x)
     gap = [nm for nm in basins.model_form_gap(unc, x, xm)
            if _moves_modes(problem, best, xm, nm)]  # fmt: skip
-    if gap:
-        unc = basins.cover(unc, [xm], space.from_unit, [gap], undetermined=False)
-        vm = space.from_unit(xm)
-        vb = space.from_unit(x)
-        what = ", ".join(f"{nm} {vm[names.index(nm)]:.4g} against {vb[names.index(nm)]:.4g}"
-                         for nm in gap)  # fmt: skip
-        warns.append(f"model form: the identified modes alone give {what}, outside the local "
-                     "intervals; the intervals are widened to cover them (conditional on "
-                     "the model)")  # fmt: skip
-        unc = unc.replace(extra={**unc.extra, "model_form": list(gap)})
-    return unc
+    if not gap:
+        return unc
+    both, sd_m = _beyond_noise(problem, unc, x, xm, gap)
+    mirror = np.clip(2.0 * np.asarray(x) - xm, 0.0, 1.0)
+    unc = basins.cover(unc, [xm, mirror], space.from_unit, [gap, both], undetermined=False)
+    vm, vb = space.from_unit(xm), space.from_unit(x)
+    what = ", ".join(f"{nm} {vm[names.index(nm)]:.4g} against {vb[names.index(nm)]:.4g}"
+                     for nm in gap)  # fmt: skip
+    side = (f"; {', '.join(both)} on both sides: the gap is beyond what the noise of both "
+            "estimates explains" if both else "")  # fmt: skip
+    warns.append(f"model form: the identified modes alone give {what}, outside the local "
+                 f"intervals; the intervals are widened to cover them{side} (conditional on "
+                 "the model)")  # fmt: skip
+    extra = {**unc.extra, "model_form": list(gap), "model_form_both_sides": list(both),
+             "modal_estimate": {nm: float(vm[names.index(nm)]) for nm in gap}}  # fmt: skip
+    if sd_m is not None:
+        extra["modal_estimate_unit_std"] = {nm: float(sd_m[names.index(nm)]) for nm in gap}
+    return unc.replace(extra=extra)
+
+
+def _beyond_noise(
+    problem: Problem, unc: Uncertainty, x: np.ndarray, xm: np.ndarray, gap: list[str]
+) -> tuple[list[str], np.ndarray | None]:
+    """The parameters of ``gap`` whose modal estimate xm lies beyond the noise of both
+    estimates (see _model_form), and σ_m (unit cube; None where fewer than 3 blocks give
+    modes: then none is)."""
+    from .model_metrics import _stand_in
+
+    est = block_estimates(problem, _stand_in("modal", problem.objective.targets), xm)
+    if len(est) < 3:
+        return [], None
+    sd_m = jackknife_std(np.array(est))
+    sd_w = np.nan_to_num(np.asarray(unc.unit_std, dtype=float), nan=0.0)
+    names = list(unc.names)
+    both = [nm for nm in gap
+            if abs(xm[names.index(nm)] - x[names.index(nm)])
+            > 1.96 * np.hypot(sd_w[names.index(nm)], sd_m[names.index(nm)])]  # fmt: skip
+    return both, sd_m
 
 
 def _modal_estimate(modal: Any, x: np.ndarray) -> np.ndarray:
@@ -424,10 +456,37 @@ def modal_jackknife(
     few identified frequencies and shapes is a poor noise estimate (few residuals, biased
     identification); the jackknife measures what the logs' noise and the identification do to
     the estimate. Fewer than 3 usable blocks: the Laplace intervals alone."""
+    from scipy.stats import t as student
+
+    space = problem.space
+    est = block_estimates(problem, problem.objective.targets, x)
+    if len(est) < 3:
+        return base, {"blocks": MODAL_BLOCKS, "used": len(est)}
+    E = np.array(est)
+    sd = jackknife_std(E)
+    t = float(student.ppf(0.975, len(est) - 1))
+    out = uq.at_least(base, x, sd, space.from_unit, t)
+    return out, {"blocks": MODAL_BLOCKS, "used": len(est), "t": round(t, 4),
+                 "local_unit_std": dict(zip(space.free_names, map(float, base.unit_std),
+                                            strict=True)),
+                 "estimates": E.tolist(),
+                 "unit_std": dict(zip(space.free_names, map(float, sd), strict=True))}  # fmt: skip
+
+
+def jackknife_std(E: np.ndarray) -> np.ndarray:
+    """The block jackknife's standard error (n,) of the full record's estimate from the K
+    leave-one-block-out estimates E (K, n): sqrt((K − 1)/K Σ (θ_i − θ̄)²)."""
+    k = E.shape[0]
+    return np.sqrt((k - 1) / k * np.sum((E - E.mean(axis=0)) ** 2, axis=0))
+
+
+def block_estimates(problem: Problem, targets: Any, x: np.ndarray) -> list[np.ndarray]:
+    """The estimates (unit cube) on the modes identified in the record without each of its
+    MODAL_BLOCKS blocks in turn, ``targets`` a modal metric's (the fit's own, or the modal
+    stand-in's of a waveform target): bounded least squares from x on each block's modes. A
+    block whose modes cannot be identified is left out."""
     import dataclasses
     import warnings
-
-    from scipy.stats import t as student
 
     from ..calibration.evaluations import Evaluations
     from ..calibration.metric_kinds.modal import condition_modes, objective_on
@@ -436,7 +495,6 @@ def modal_jackknife(
     from .model_metrics import measured_io
 
     obj, space = problem.objective, problem.space
-    targets = obj.targets
     ios = [measured_io(sc, targets.band_hz) for sc in problem.scenarios]
     est = []
     for k in range(MODAL_BLOCKS):
@@ -460,15 +518,4 @@ def modal_jackknife(
             ev = Evaluations(space, mo.batch_fn, residuals=True, penalty=PENALTY)
             r = LeastSquares(max_evals=MODAL_POLISH_EVALS * (space.dim + 1)).minimize(ev, x0=x)
             est.append(np.asarray(r.x, dtype=float))
-    if len(est) < 3:
-        return base, {"blocks": MODAL_BLOCKS, "used": len(est)}
-    E = np.array(est)
-    k = len(est)
-    sd = np.sqrt((k - 1) / k * np.sum((E - E.mean(axis=0)) ** 2, axis=0))
-    t = float(student.ppf(0.975, len(est) - 1))
-    out = uq.at_least(base, x, sd, space.from_unit, t)
-    return out, {"blocks": MODAL_BLOCKS, "used": len(est), "t": round(t, 4),
-                 "local_unit_std": dict(zip(space.free_names, map(float, base.unit_std),
-                                            strict=True)),
-                 "estimates": E.tolist(),
-                 "unit_std": dict(zip(space.free_names, map(float, sd), strict=True))}  # fmt: skip
+    return est

@@ -13,6 +13,13 @@ sensors were mounted as named. ``batch.overrides`` says so for those two logs; w
 mapping both fits are suspect (Northridge: k2 at its upper bound, k3 −88 %, objective 0.985;
 as mounted: verdict good, 0.40, modes 7.93, 25.07, 39.80 Hz).
 
+The 1-story's second sine trial (2 cm, 2 Hz) comes out +3.0 % in k_story against El Centro
+trial 1 (22.35 Hz fitted, 22.10 Hz identified, against 21.96 Hz), at waveform z 4.9: the
+waveform's interval is conditional on the model, whose form cannot carry what the sine drive
+does to the response. Both fits record the model-form gap (the modes alone give 3454 and 3409
+N/m), and the modes' estimates differ by z 0.76 with their block-jackknife errors: the drift
+is not confirmed by the modes and not flagged (batch_tables.drift_frame).
+
 The records beyond the two the repository ships are in ``../shared`` beside the repository;
 the test skips, saying so, where that folder is absent.
 """
@@ -101,25 +108,7 @@ def _table(res) -> str:
     return "\n".join(lines)
 
 
-ONE_STORY_GAP = (
-    "known gap (issue 19, left open): the 1-story's second sine trial (2 cm, 2 Hz) comes out "
-    "+3.0 % in k_story (22.35 Hz fitted, 22.10 Hz identified, against 21.96 Hz under El Centro); "
-    "its model-form-widened interval [3454, 3534] N/m misses the reference's [3409, 3428]: "
-    "z 4.9, flagged. The identified frequency itself moves +0.6 % with the record, so this is "
-    "an amplitude- or forcing-dependent difference the linear model cannot carry, not drift. "
-    "Tried and dropped: widening the model-form interval on both sides by the modes' "
-    "disagreement (z 2.66 here, not flagged) made a right model's intervals too wide: ten "
-    "repeat chain logs of an unchanged machine gave a z standard deviation of 0.54 "
-    "(test_drift_intervals), because the identified modes' own noise exceeds the waveform's "
-    "interval there too"
-)
-
-
-@pytest.mark.parametrize(
-    "building",
-    ["three_story",
-     pytest.param("one_story", marks=pytest.mark.xfail(reason=ONE_STORY_GAP))],
-)  # fmt: skip
+@pytest.mark.parametrize("building", ["three_story", "one_story"])
 def test_a_batch_over_one_buildings_records_flags_no_stiffness_drift(building, tmp_path):
     cfg = _config(tmp_path, building)
     res = run_batch(cfg, SHARED, out=tmp_path / "out", progress=False)

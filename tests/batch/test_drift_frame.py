@@ -176,3 +176,31 @@ def test_threshold_pct_is_a_deprecated_alias():
         _options(_cfg({"threshold_pct": 7, "drift_min_pct": 1}), {})
     with pytest.raises(ConfigError, match="batch.drift_min_pct"):
         _options(_cfg({"drift_min_pct": -1}), {})
+
+
+def _with_modes(log, value: float, unit_std: float):
+    """The log's fit recorded a model-form gap: the identified modes alone give ``value``
+    (block-jackknife std ``unit_std`` in the unit cube, bounds 1e8-1e10 on a log scale)."""
+    log.summary["uncertainty"] = {"modal_estimate": {"k": value},
+                                  "modal_estimate_unit_std": {"k": unit_std}}  # fmt: skip
+    return log
+
+
+def test_a_drift_the_identified_modes_do_not_show_is_not_flagged():
+    """Waveform +3 % at 0.1 % intervals (z 21), but both fits' modes say 1.00e9 and 1.01e9 ±
+    1 % (unit std 0.01 / ln 100): z by the modes 0.7, not flagged, the note says why; the same
+    waveform change with modes +10 % (z 6.7) is flagged."""
+    sd = 0.01 / math.log(100.0)
+    ref = _with_modes(_log(1, {"k": _param(1e9, std=1e6)}), 1.00e9, sd)
+    calm = _with_modes(_log(2, {"k": _param(1.03e9, std=1.03e6)}), 1.01e9, sd)
+    moved = _with_modes(_log(3, {"k": _param(1.03e9, std=1.03e6)}), 1.10e9, sd)
+    df = drift_frame([ref, calm, moved], ref.name)
+    r = _row(df, 2, "k")
+    assert r["z"] > 20 and not r["flagged"] and r["assessable"]
+    assert "not confirmed by the identified modes" in r["note"] and "z 0.70" in r["note"]
+    assert _row(df, 3, "k")["flagged"]
+
+
+def test_without_a_model_form_gap_the_waveform_alone_decides():
+    logs = [_log(1, {"k": _param(1e9, std=1e6)}), _log(2, {"k": _param(1.03e9, std=1.03e6)})]
+    assert _row(drift_frame(logs, logs[0].name), 2, "k")["flagged"]
