@@ -26,6 +26,7 @@ from ..calibration.uncertainty import Uncertainty
 from ..exceptions import TbmcalError
 from ..model import modal_analysis
 from .fit_problem import Problem, build_problem
+from .siblings import spectral_siblings
 
 if TYPE_CHECKING:
     from .fit_post import BestPoint
@@ -258,7 +259,7 @@ def global_confidence(
                                  _polish(problem))  # fmt: skip
     siblings = [
         (s, np.nan)
-        for s in _siblings(problem, best)
+        for s in spectral_siblings(problem, best.x)
         if all(np.max(np.abs(s - rv.x)) > basins.MIN_SEPARATION for rv in rivals)
     ]
     if siblings:
@@ -282,33 +283,6 @@ def global_confidence(
              "parameters": dict(zip(names, map(float, space.from_unit(rv.x)), strict=True)),
              "differs": list(rv.differs)} for rv in rivals]})  # fmt: skip
     return unc.replace(warnings=tuple(warns)), reasons
-
-
-def _siblings(problem: Problem, best: BestPoint) -> list[np.ndarray]:
-    """The best point's spectral siblings (calibration.basins.spectral_siblings): varied, the
-    free parameters that move the modes; matched, the best model's frequencies in the compared
-    band. Searched only where those frequencies are as many as the parameters (a finite set of
-    siblings; more frequencies than parameters have none but by chance) and one condition."""
-    from .model_metrics import measured_io
-
-    space, sc = problem.space, problem.scenarios[0]
-    if len(problem.scenarios) != 1 or sc.measurement is None or space.dim < 2:
-        return []
-    lo, hi = measured_io(sc, problem.objective.targets.band_hz).band_hz
-    f_best = modal_analysis(best.model).frequencies_hz
-    sel = (f_best >= lo) & (f_best <= hi)
-    step = np.where(best.x < 0.5, best.x + 0.01, best.x - 0.01)
-    movable = [j for j, nm in enumerate(space.free_names) if _moves_modes(problem, best, step, nm)]
-    if len(movable) < 2 or int(sel.sum()) != len(movable):
-        return []
-
-    def freqs(x: np.ndarray) -> np.ndarray:
-        try:
-            return modal_analysis(sc.model_for(space.targets(x))[0]).frequencies_hz[sel]
-        except (TbmcalError, ValueError, np.linalg.LinAlgError):
-            return np.full(int(sel.sum()), np.nan)
-
-    return basins.spectral_siblings(freqs, best.x, movable)
 
 
 def _polish(problem: Problem) -> Callable[[np.ndarray], np.ndarray] | None:

@@ -234,7 +234,9 @@ def staged(problem: Problem, opt: Any) -> Any:
         s.targets.metric: Evaluations(problem.space, s.batch_fn, residuals=True, penalty=PENALTY)
         for s in smooth
     }
-    return Staged(opt, stand_ins)
+    from .siblings import spectral_siblings
+
+    return Staged(opt, stand_ins, siblings=lambda x: spectral_siblings(problem, x))
 
 
 def _check_template_names(sc: Scenario, params: Mapping[str, ParameterSpec]) -> None:

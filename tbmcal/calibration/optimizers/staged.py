@@ -26,6 +26,12 @@ with the parameters and are cheap (no time integration). So:
    in another basin and is skipped); ``local[best<i>]``: the probes within ``CONTINUE`` × the
    best continue to convergence, sharing the rest of the budget; ``local[more<i>]``: with
    budget left, the other unfinished probes continue too, in the order of their objective.
+   Before they continue, ``local[sibling<i>]``: given ``siblings`` (a point -> the other points
+   whose model has its frequencies: app.siblings), the best probe's siblings are probed
+   alike. No stand-in need lead to them: the 3-story's sine record has k1-k3 = 2215, 3288,
+   5363 N/m and 1989, 5370, 3656 with the same three frequencies, and the FRF and the modes
+   of four of five seeds led only to the first, which fits the waveform worse (0.727 against
+   0.662).
 
 Budgets: ``max_evals`` bounds the target's evaluations; each stand-in has its own,
 :func:`stand_in_budget` (``smooth_evals``, at most :data:`STAND_IN_FACTOR` × ``max_evals``).
@@ -40,7 +46,7 @@ is recorded in ``info["phases"]`` with its objective, evaluations and point.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -133,12 +139,14 @@ class Staged(Optimizer):
         *,
         n_candidates: int = 3,
         min_distance: float = 0.1,
+        siblings: Callable[[np.ndarray], list[np.ndarray]] | None = None,
     ):
         super().__init__(base.options)  # its settings are the base's
         if not smooth:
             raise ValueError("give at least one smooth stand-in problem")
         self.base, self.smooth = base, dict(smooth)
         self.n_candidates, self.min_distance = int(n_candidates), float(min_distance)
+        self.siblings = siblings
 
     def stand_ins(self) -> Mapping[str, Any]:
         return self.smooth
@@ -233,6 +241,12 @@ class Staged(Optimizer):
             runs.append(run(cands[j], min(probe, tr.remaining)))
         if not runs:
             return STATUS_MAX_EVALS, f"max_evals={tr.max_evals} reached"
+        best = min(runs, key=lambda r: r.fun)
+        for i, x in enumerate(self.siblings(best.x) if self.siblings is not None else []):
+            if tr.remaining <= 0:
+                break
+            tr.phase = f"local[sibling{i}]"
+            runs.append(run(np.asarray(x, dtype=float), min(probe, tr.remaining)))
         best = min(runs, key=lambda r: r.fun)  # the probes close to the best continue
         near = CONTINUE * best.fun
         going = [r for r in sorted(runs, key=lambda r: r.fun)
