@@ -26,7 +26,6 @@ from ..calibration.uncertainty import Uncertainty
 from ..exceptions import TbmcalError
 from ..model import modal_analysis
 from .fit_problem import Problem, build_problem
-from .siblings import spectral_siblings
 
 if TYPE_CHECKING:
     from .fit_post import BestPoint
@@ -257,14 +256,6 @@ def global_confidence(
     rivals = basins.find_rivals(unc, x, r, f_best, cands, residuals_batch, local, blocks, floor)
     rivals += basins.near_rivals(unc, x, r, f_best, cands, residuals_batch, local,
                                  _polish(problem))  # fmt: skip
-    siblings = [
-        (s, np.nan)
-        for s in spectral_siblings(problem, best.x)
-        if all(np.max(np.abs(s - rv.x)) > basins.MIN_SEPARATION for rv in rivals)
-    ]
-    if siblings:
-        rivals += basins.find_rivals(unc, x, r, f_best, siblings, residuals_batch, local,
-                                     blocks, floor)  # fmt: skip
     form = [rv for rv in rivals if rv.by_form]
     if modal is not None and form:  # the identified modes must not prefer the best either
         F = np.asarray(modal.evaluate_batch(np.array([x] + [rv.x for rv in form])), dtype=float)

@@ -3,7 +3,8 @@
 Where the compared band holds as many of the model's modes as there are free parameters that
 move them, the frequencies fix those parameters only up to a finite set (a chain's one
 spectrum is not two; calibration.basins.spectral_siblings). The staged search probes these
-siblings of its best probe, and global confidence scores them as candidates of other basins.
+siblings of its best probe; their end points are then candidates of other basins for global
+confidence like any other.
 """
 
 from __future__ import annotations

@@ -55,8 +55,8 @@ the chain with its top fixed), not by one (Gladwell, "Inverse Problems in Vibrat
 2004, ch. 4). The 3-story bench model's k1-k3 = 2215, 3288, 5363 N/m and 1989, 5370, 3656
 have the same three frequencies; only the shapes tell them apart, and under model-form error
 the waveform barely does. :func:`spectral_siblings` finds these isospectral points (least
-squares on the frequencies from Sobol starts; cheap: an eigenproblem each, no simulation),
-and they are candidates like the search's own end points.
+squares on the frequencies from Sobol starts; cheap: an eigenproblem each, no simulation);
+the staged search probes them, and their end points are candidates like any other.
 """
 
 from __future__ import annotations

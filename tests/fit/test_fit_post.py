@@ -1,6 +1,5 @@
 """The post-fit pipeline simulates the best point once: a fit costs its search, the Jacobian's
-points and two simulations (the config's values and the best point, one batch), besides the
-points its global confidence scores (other basins' candidates, each once)."""
+points and two simulations (the config's values and the best point, one batch)."""
 
 from __future__ import annotations
 
@@ -25,15 +24,6 @@ def test_a_hooke_jeeves_fit_simulates_search_jacobian_and_two(tmp_path, monkeypa
         return run_batch(self, models, **kw)
 
     jacobian = fit_post.jacobian
-    rival_points = [0]
-    global_confidence = fit_post.global_confidence
-
-    def counting_confidence(problem, unc, ident, best, phases, residuals_batch, *args):
-        def counted(X):
-            rival_points[0] += len(X)
-            return residuals_batch(X)
-
-        return global_confidence(problem, unc, ident, best, phases, counted, *args)
 
     def counting_jacobian(residuals_batch, x, *args, **kw):
         def counted(X):
@@ -44,7 +34,6 @@ def test_a_hooke_jeeves_fit_simulates_search_jacobian_and_two(tmp_path, monkeypa
 
     monkeypatch.setattr(Solver, "run_batch", counting_run_batch)
     monkeypatch.setattr(fit_post, "jacobian", counting_jacobian)
-    monkeypatch.setattr(fit_post, "global_confidence", counting_confidence)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FitWarning)  # a 6-evaluation fit: its verdict warns
         r = fit(CONFIGS / "synthetic_recovery.yaml", out=tmp_path / "run", max_evals=6,
@@ -52,7 +41,7 @@ def test_a_hooke_jeeves_fit_simulates_search_jacobian_and_two(tmp_path, monkeypa
     assert r.summary["nfev"] == 6
     dim = len(r.summary["parameters"])
     assert jacobian_points[0] == 2 * dim  # central differences, one batch
-    assert simulated[0] <= 6 + jacobian_points[0] + 2 + rival_points[0], simulated[0]
+    assert simulated[0] <= 6 + jacobian_points[0] + 2, simulated[0]
     # what the outputs write is that one simulation: signals.csv has the best point's signals
     signals = pd.read_csv(tmp_path / "run" / "signals.csv")
     after = [c for c in signals.columns if c.endswith(".after")]

@@ -166,14 +166,15 @@ def _band(cfg) -> tuple[float, float]:
 
 
 SINE_BASINS_GAP = (
-    "known gap (issue 19, left open): the 3-story's 1 Hz sine record has two stiffness "
-    "distributions with the same modes 8.0, 25.2, 39.9 Hz (measured, 30 s segment): k1 1992, "
-    "k2 5370, k3 3653 N/m and k1 2215, k2 3288, k3 5363, at objectives 0.7529 and 0.7534 "
-    "(seed 1). Seed 1 ends in the first and reports the second as a rival (k1-k3 not "
-    "determined, intervals covering both); seeds 2-5 end in the second (0.741-0.753), "
-    "determined: the modal stand-in's local searches end in other basins (its best, k1 4711, "
-    "k2 1546, k3 3087, fits the modes better than both), and none of their candidates lies in "
-    "the first basin's reach; 12 stand-in starts instead of 6 (tried, not kept) did not change it"
+    "known gap (issue 19, left open): the 3-story's 1 Hz sine record has stiffness "
+    "distributions with the same three frequencies (k1-k3 1989, 5370, 3656 N/m and 2215, "
+    "3288, 5363: spectral siblings). Since the staged search probes the siblings of its best "
+    "probe, all five seeds end in the first (k1 1990-1991, objective 0.637-0.659; before, four "
+    "of five ended in the second at 0.727-0.753, determined). They still differ by 0.05 % in k1 "
+    "and in modal_zeta, outside each other's local intervals: the refinement stops at max_evals "
+    "while still descending along the damping ratio (0.662 after 1500 evaluations, 0.632 after "
+    "5000, modal_zeta 0.0044 then 0.0030), and a point the search did not finish has intervals "
+    "that do not cover where it was going"
 )
 
 
