@@ -217,20 +217,23 @@ def test_three_story_floors_aligned_to_the_table():
 def test_three_story_files_as_named_fit_worse(three_story, tmp_path):
     """The config crosses the 1st_Floor and 2nd_Floor files (see its sensors comment): as the
     files are named, the fit is clearly worse and no model mode matches the 38.9 Hz mode the
-    logs show, so the verdict is suspect. (The staged search ends at 0.645 with the third
-    mode at 43 Hz; a plain global search on the waveform reached 0.625 by pushing it out of
-    the band to 72-82 Hz: wrong either way, which is what the verdict says.)"""
+    logs show, so the verdict is suspect. (The staged search ends at 0.638 with the third
+    mode at 47 Hz, from a spectral sibling's probe, and a rival at 0.645 with it at 43 Hz; a
+    plain global search on the waveform reached 0.625 by pushing it out of the band to 72-82
+    Hz: wrong either way, which is what the verdict says.)"""
 
     def as_named(d):
         d["sensors"][0]["channel"] = "f1.Acc_X"
         d["sensors"][1]["channel"] = "f2.Acc_X"
 
     named = fit(_variant(THREE, as_named), out=tmp_path, progress=False)
-    # measured 0.645 (modes 8.06, 25.2, 43.3 Hz) against 0.499
+    # measured 0.638 (modes 8.06, 25.2, 47.0 Hz) against 0.499
     assert named.summary["objective_after"] > three_story.summary["objective_after"] + 0.07
     verdict = named.summary["verdict"]
     assert verdict["status"] == "suspect"
-    assert any("38.9" in r or "38.87" in r for r in verdict["reasons"]), verdict
+    unpaired = [m for m in verdict["modes"] if m["pairing"] == "unmodelled"
+                and 38.8 < (m["measured_hz"] or 0.0) < 39.0]  # fmt: skip
+    assert unpaired or any("38.9" in r or "38.87" in r for r in verdict["reasons"]), verdict
 
 
 def test_align_filter_is_validated():

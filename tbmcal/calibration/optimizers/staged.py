@@ -25,13 +25,14 @@ with the parameters and are cheap (no time integration). So:
    (a candidate whose start is already above ``SKIP_FACTOR`` × the best refined objective lies
    in another basin and is skipped); ``local[best<i>]``: the probes within ``CONTINUE`` × the
    best continue to convergence, sharing the rest of the budget; ``local[more<i>]``: with
-   budget left, the other unfinished probes continue too, in the order of their objective.
+   budget left, the other unfinished probes within ``SKIP_FACTOR`` × the best continue too,
+   in the order of their objective.
    Before they continue, ``local[sibling<i>]``: given ``siblings`` (a point -> the other points
-   whose model has its frequencies: app.siblings), the best probe's siblings are probed
-   alike. No stand-in need lead to them: the 3-story's sine record has k1-k3 = 2215, 3288,
-   5363 N/m and 1989, 5370, 3656 with the same three frequencies, and the FRF and the modes
-   of four of five seeds led only to the first, which fits the waveform worse (0.727 against
-   0.662).
+   whose model has its frequencies: app.siblings), the best probe's siblings are scored and
+   probed alike (those starting within SKIP_FACTOR × the best probe). No stand-in need lead
+   to them: the 3-story's sine record has k1-k3 = 2215, 3288, 5363 N/m and 1989, 5370, 3656
+   with the same three frequencies, and the FRF and the modes of four of five seeds led only
+   to the first, which fits the waveform worse (0.727 against 0.662).
 
 Budgets: ``max_evals`` bounds the target's evaluations; each stand-in has its own,
 :func:`stand_in_budget` (``smooth_evals``, at most :data:`STAND_IN_FACTOR` × ``max_evals``).
@@ -242,19 +243,25 @@ class Staged(Optimizer):
         if not runs:
             return STATUS_MAX_EVALS, f"max_evals={tr.max_evals} reached"
         best = min(runs, key=lambda r: r.fun)
-        for i, x in enumerate(self.siblings(best.x) if self.siblings is not None else []):
-            if tr.remaining <= 0:
-                break
-            tr.phase = f"local[sibling{i}]"
-            runs.append(run(np.asarray(x, dtype=float), min(probe, tr.remaining)))
+        sibs = self.siblings(best.x) if self.siblings is not None and tr.remaining > 0 else []
+        if sibs:  # scored first, probed like the candidates: not from far above the best
+            tr.phase = "siblings"
+            S = np.array(sibs, dtype=float)[: tr.remaining]
+            F_s = tr.evaluate(S)
+            for i in np.argsort(F_s, kind="stable"):
+                if tr.remaining <= 0 or F_s[i] > SKIP_FACTOR * best.fun:
+                    break
+                tr.phase = f"local[sibling{i}]"
+                runs.append(run(S[i], min(probe, tr.remaining)))
         best = min(runs, key=lambda r: r.fun)  # the probes close to the best continue
         near = CONTINUE * best.fun
         going = [r for r in sorted(runs, key=lambda r: r.fun)
                  if r.status == STATUS_MAX_EVALS and r.fun <= near]  # fmt: skip
         # budget left: the other unfinished probes continue too, the best first (a basin
         # whose probe started higher can end lower: the 3-story's 38.9 Hz mode)
+        far = SKIP_FACTOR * best.fun
         rest = [r for r in sorted(runs, key=lambda r: r.fun)
-                if r.status == STATUS_MAX_EVALS and r.fun > near]  # fmt: skip
+                if r.status == STATUS_MAX_EVALS and near < r.fun <= far]  # fmt: skip
         for label, group in (("best", going), ("more", rest)):
             for i, r0 in enumerate(group):
                 if tr.remaining <= 0:
