@@ -80,8 +80,8 @@ class Metric:
         return ()
 
     def residual_blocks(self, conditions: Sequence[Condition]) -> list[int] | None:
-        """The residual vector's runs of consecutive samples, one per sensor and condition
-        ; None here: the residuals are not samples."""
+        """The residual vector's runs of consecutive samples, one per sensor and condition;
+        None here: the residuals are not samples."""
         return None
 
     def has_noise_floor(self) -> bool:
