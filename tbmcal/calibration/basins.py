@@ -117,6 +117,14 @@ def _separated(a: np.ndarray, b: np.ndarray, unit_std: np.ndarray) -> np.ndarray
     return np.abs(a - b) > tol
 
 
+def _likelihood_scale(unc: Uncertainty) -> tuple[float, float]:
+    """β, the precision of the Laplace noise model (m_eff / (m s²)), and the 95 % limit
+    χ²_{n, 0.95} of β ΔSSR for the n free parameters."""
+    s2 = max(float(unc.noise_std) ** 2, 1e-300)
+    beta = unc.n_effective / max(unc.n_residuals, 1) / s2
+    return beta, float(chi2.ppf(LEVEL, len(unc.names)))
+
+
 def find_rivals(
     unc: Uncertainty,
     x_best: np.ndarray,
@@ -146,11 +154,7 @@ def find_rivals(
             break
     if not pool:
         return []
-    n = len(unc.names)
-    m = unc.n_residuals
-    s2 = max(float(unc.noise_std) ** 2, 1e-300)
-    beta = unc.n_effective / max(m, 1) / s2
-    limit = float(chi2.ppf(LEVEL, n))
+    beta, limit = _likelihood_scale(unc)
     ssr_best = float(r_best @ r_best)
     R = np.atleast_2d(residuals_batch(np.array([x for x, _ in pool])))
     out = []
@@ -209,9 +213,7 @@ def near_rivals(
         return []
     P = np.array(pool)
     R = np.atleast_2d(residuals_batch(np.vstack([P, 0.5 * (P + x_best)])))
-    s2 = max(float(unc.noise_std) ** 2, 1e-300)
-    beta = unc.n_effective / max(unc.n_residuals, 1) / s2
-    limit = float(chi2.ppf(LEVEL, len(unc.names)))
+    beta, limit = _likelihood_scale(unc)
     ssr_best = float(r_best @ r_best)
     out = []
     for x, r, r_mid in zip(P, R[: len(P)], R[len(P) :], strict=True):
